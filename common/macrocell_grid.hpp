@@ -1,0 +1,65 @@
+// The empty-space-skipping grid: the volume cut into cubes of `cellSize` voxels, each with the
+// minimum and maximum value that interpolation inside it can read, classified against the transfer
+// table (a cell is empty when every sample in it gets opacity 0).
+//
+// There is one global grid, and blocks of the distributed renderers are cut on its planes, so that
+// skipping is identical in every decomposition and sample counts compare exactly (NOTES.md 5).
+// Cell c along an axis spans voxel coordinates [plane(c), plane(c+1)); the planes sit half a voxel
+// before voxel centres, the first at -0.5 and the last at dims - 0.5 (the volume's box).
+#pragma once
+
+#include "brick.hpp"
+#include "transfer_function.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace ertvr {
+
+// A box of cells, half-open: [lo, hi) per axis.
+struct CellBox {
+    std::array<int, 3> lo{0, 0, 0}, hi{0, 0, 0};
+    long long cellCount() const {
+        return static_cast<long long>(hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+    }
+};
+
+class MacrocellGrid {
+public:
+    MacrocellGrid(std::array<int, 3> volumeDims, int cellSize);
+
+    // Fills the value range of the cells in `region` from `brick`, which must hold those cells'
+    // voxels and one ghost voxel around them.
+    void computeRanges(const Brick& brick, const CellBox& region);
+    // Marks cells empty against `table`; with skipping off no cell is empty.
+    void classify(const TransferTable& table, bool skippingEnabled);
+
+    int cellSize() const { return cellSize_; }
+    const std::array<int, 3>& cells() const { return cells_; }
+    const std::array<int, 3>& volumeDims() const { return dims_; }
+    CellBox all() const { return {{0, 0, 0}, cells_}; }
+
+    // Voxel coordinate of the plane in front of cell c along `axis` (c in 0..cells).
+    double plane(int axis, int c) const { return std::min(c * cellSize_, dims_[axis]) - 0.5; }
+    // First voxel index of cell c along `axis` (c in 0..cells; cells gives the volume's extent).
+    int firstVoxel(int axis, int c) const { return std::min(c * cellSize_, dims_[axis]); }
+
+    std::size_t cellIndex(int cx, int cy, int cz) const {
+        return static_cast<std::size_t>(cx) +
+               static_cast<std::size_t>(cells_[0]) * (static_cast<std::size_t>(cy) + static_cast<std::size_t>(cells_[1]) * cz);
+    }
+    bool empty(std::size_t cell) const { return empty_[cell] != 0; }
+    const std::uint8_t* emptyFlags() const { return empty_.data(); }
+    long long emptyCellCount() const;
+
+private:
+    std::array<int, 3> dims_;
+    int cellSize_;
+    std::array<int, 3> cells_;
+    std::vector<float> min_, max_;
+    std::vector<std::uint8_t> empty_;
+};
+
+}  // namespace ertvr

@@ -1,0 +1,297 @@
+#include "ray_caster.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+namespace ertvr {
+
+void SubImage::reset(const PixelRect& r) {
+    rect = r;
+    pixels.resize(4 * static_cast<std::size_t>(std::max<long long>(r.area(), 0)));
+    for (std::size_t i = 0; i < pixels.size(); i += 4) {
+        pixels[i] = pixels[i + 1] = pixels[i + 2] = 0.0f;
+        pixels[i + 3] = 1.0f;
+    }
+}
+
+RenderCounters& RenderCounters::operator+=(const RenderCounters& o) {
+    samples += o.samples;
+    samplesSkippedEmpty += o.samplesSkippedEmpty;
+    raysCast += o.raysCast;
+    raysTerminatedEarly += o.raysTerminatedEarly;
+    pixelsSkippedOpaque += o.pixelsSkippedOpaque;
+    gradientEvaluations += o.gradientEvaluations;
+    return *this;
+}
+
+RayCaster::RayCaster(const MacrocellGrid& grid, const TransferTable& table, const RenderSpec& spec,
+                     std::array<double, 3> spacing)
+    : grid_(grid), table_(table), spec_(spec), spacing_(spacing) {
+    const double unit = std::min({spacing[0], spacing[1], spacing[2]});
+    dt_ = spec.step * unit;
+    epsilon_ = static_cast<float>(1.0 - spec.ertThreshold);
+}
+
+namespace {
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+// Everything a kernel needs for one render() call.
+struct KernelContext {
+    const MacrocellGrid* grid;
+    const TransferTable* table;
+    const Camera* camera;
+    const float* data;
+    std::array<int, 3> brickOrigin;
+    std::size_t strideY, strideZ;
+    CellBox region;
+    PixelRect rect;
+    const float* transparencyIn;
+    SubImage* out;
+    std::array<double, 3> spacing;
+    double dt;
+    float epsilon;
+    ShadingSpec shading;
+};
+
+// Sampling in brick-local voxel coordinates; the ghost layer keeps every read in bounds.
+template <Interpolation kInterp>
+inline float sampleAt(const KernelContext& c, float x, float y, float z) {
+    if constexpr (kInterp == Interpolation::Nearest) {
+        const std::size_t i = static_cast<std::size_t>(x + 0.5f), j = static_cast<std::size_t>(y + 0.5f),
+                          k = static_cast<std::size_t>(z + 0.5f);
+        return c.data[i + c.strideY * j + c.strideZ * k];
+    } else {
+        const int ix = static_cast<int>(x), iy = static_cast<int>(y), iz = static_cast<int>(z);
+        const float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy), fz = z - static_cast<float>(iz);
+        const float* p = c.data + static_cast<std::size_t>(ix) + c.strideY * iy + c.strideZ * iz;
+        const std::size_t sy = c.strideY, sz = c.strideZ;
+        const float c00 = p[0] + fx * (p[1] - p[0]);
+        const float c10 = p[sy] + fx * (p[sy + 1] - p[sy]);
+        const float c01 = p[sz] + fx * (p[sz + 1] - p[sz]);
+        const float c11 = p[sz + sy] + fx * (p[sz + sy + 1] - p[sz + sy]);
+        const float c0 = c00 + fy * (c10 - c00);
+        const float c1 = c01 + fy * (c11 - c01);
+        return c0 + fz * (c1 - c0);
+    }
+}
+
+// The ray in the grid's voxel coordinates, and the t of any grid plane along it. t stays in world
+// units; every plane's t comes from this one formula, so two regions sharing a face agree exactly
+// on where a ray crosses it.
+struct GridRay {
+    double o[3], d[3], inv[3];
+
+    double tAt(const MacrocellGrid& g, int axis, int c) const { return (g.plane(axis, c) - o[axis]) * inv[axis]; }
+
+    // Clips the ray to the cell box [lo, hi) on every axis; false when it misses.
+    bool clip(const MacrocellGrid& g, const CellBox& box, double& tIn, double& tOut) const {
+        tIn = 0.0;
+        tOut = kInfinity;
+        for (int a = 0; a < 3; ++a) {
+            if (d[a] == 0.0) {
+                if (o[a] < g.plane(a, box.lo[a]) || o[a] >= g.plane(a, box.hi[a])) return false;
+                continue;
+            }
+            const double tl = tAt(g, a, box.lo[a]), th = tAt(g, a, box.hi[a]);
+            tIn = std::max(tIn, d[a] > 0 ? tl : th);
+            tOut = std::min(tOut, d[a] > 0 ? th : tl);
+        }
+        return tIn < tOut;
+    }
+};
+
+template <bool kShaded, Interpolation kInterp>
+void castPixel(const KernelContext& c, int px, int py, float tInFront, float* outPixel, RenderCounters& n) {
+    const MacrocellGrid& g = *c.grid;
+    const Ray ray = c.camera->ray(px + 0.5, py + 0.5);
+    GridRay r;
+    for (int a = 0; a < 3; ++a) {
+        r.o[a] = ray.origin[a] / c.spacing[a];
+        r.d[a] = ray.direction[a] / c.spacing[a];
+        r.inv[a] = r.d[a] != 0.0 ? 1.0 / r.d[a] : kInfinity;
+    }
+    double t0, tVolumeOut, ta, tb;
+    if (!r.clip(g, g.all(), t0, tVolumeOut)) return;
+    if (!r.clip(g, c.region, ta, tb)) return;
+    ta = std::max(ta, t0);
+    if (ta >= tb) return;
+    ++n.raysCast;
+
+    // The macrocell the ray is in at ta, per axis: the last cell whose front plane it has passed.
+    int cell[3], stepDir[3];
+    double tNext[3];
+    for (int a = 0; a < 3; ++a) {
+        if (r.d[a] > 0) {
+            int ci = c.region.lo[a];
+            while (ci + 1 < c.region.hi[a] && r.tAt(g, a, ci + 1) <= ta) ++ci;
+            cell[a] = ci;
+            stepDir[a] = 1;
+            tNext[a] = r.tAt(g, a, ci + 1);
+        } else if (r.d[a] < 0) {
+            int ci = c.region.hi[a] - 1;
+            while (ci - 1 >= c.region.lo[a] && r.tAt(g, a, ci) <= ta) --ci;
+            cell[a] = ci;
+            stepDir[a] = -1;
+            tNext[a] = r.tAt(g, a, ci);
+        } else {
+            int ci = c.region.lo[a];
+            while (ci + 1 < c.region.hi[a] && g.plane(a, ci + 1) <= r.o[a]) ++ci;
+            cell[a] = ci;
+            stepDir[a] = 0;
+            tNext[a] = kInfinity;
+        }
+    }
+
+    const auto sampleIndex = [&](double t) { return static_cast<long long>(std::ceil((t - t0) / c.dt)); };
+    // Brick-local ray: sample k sits at local + (t0 + k dt) * d.
+    double local[3];
+    for (int a = 0; a < 3; ++a) local[a] = r.o[a] - c.brickOrigin[a];
+    const float stepX = static_cast<float>(c.dt * r.d[0]), stepY = static_cast<float>(c.dt * r.d[1]),
+                stepZ = static_cast<float>(c.dt * r.d[2]);
+    // Headlight: the light comes from the eye, so the half vector of Blinn-Phong is the light itself.
+    const float lx = static_cast<float>(-ray.direction.x), ly = static_cast<float>(-ray.direction.y),
+                lz = static_cast<float>(-ray.direction.z);
+    const float gradScaleX = static_cast<float>(0.5 / c.spacing[0]), gradScaleY = static_cast<float>(0.5 / c.spacing[1]),
+                gradScaleZ = static_cast<float>(0.5 / c.spacing[2]);
+
+    const float stopBelow = c.epsilon / tInFront;
+    float cr = 0, cg = 0, cb = 0, T = 1.0f;
+    const std::uint8_t* empty = g.emptyFlags();
+    long long kBegin = sampleIndex(ta);
+    bool terminated = false;
+    while (!terminated) {
+        const double tCellEnd = std::min({tNext[0], tNext[1], tNext[2], tb});
+        const long long kEnd = sampleIndex(tCellEnd);
+        if (kEnd > kBegin) {
+            if (empty[g.cellIndex(cell[0], cell[1], cell[2])]) {
+                n.samplesSkippedEmpty += static_cast<std::uint64_t>(kEnd - kBegin);
+            } else {
+                const double tStart = t0 + static_cast<double>(kBegin) * c.dt;
+                const float x0 = static_cast<float>(local[0] + tStart * r.d[0]);
+                const float y0 = static_cast<float>(local[1] + tStart * r.d[1]);
+                const float z0 = static_cast<float>(local[2] + tStart * r.d[2]);
+                const long long count = kEnd - kBegin;
+                long long k = 0;
+                for (; k < count; ++k) {
+                    const float fk = static_cast<float>(k);
+                    const float x = x0 + fk * stepX, y = y0 + fk * stepY, z = z0 + fk * stepZ;
+                    Rgba s = c.table->lookup(sampleAt<kInterp>(c, x, y, z));
+                    if constexpr (kShaded) {
+                        if (s.a > 0.0f) {
+                            const float gx = (sampleAt<kInterp>(c, x + 1, y, z) - sampleAt<kInterp>(c, x - 1, y, z)) * gradScaleX;
+                            const float gy = (sampleAt<kInterp>(c, x, y + 1, z) - sampleAt<kInterp>(c, x, y - 1, z)) * gradScaleY;
+                            const float gz = (sampleAt<kInterp>(c, x, y, z + 1) - sampleAt<kInterp>(c, x, y, z - 1)) * gradScaleZ;
+                            ++n.gradientEvaluations;
+                            const float g2 = gx * gx + gy * gy + gz * gz;
+                            // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
+                            float shade = 1.0f, highlight = 0.0f;
+                            if (g2 > 1e-20f) {
+                                const float ndotl = std::abs(gx * lx + gy * ly + gz * lz) / std::sqrt(g2);
+                                shade = c.shading.ambient + c.shading.diffuse * ndotl;
+                                highlight = c.shading.specular * std::pow(ndotl, c.shading.shininess) * s.a;
+                            }
+                            s.r = s.r * shade + highlight;
+                            s.g = s.g * shade + highlight;
+                            s.b = s.b * shade + highlight;
+                        }
+                    }
+                    cr += T * s.r;
+                    cg += T * s.g;
+                    cb += T * s.b;
+                    T *= 1.0f - s.a;
+                    if (T < stopBelow) {
+                        terminated = true;
+                        ++k;
+                        break;
+                    }
+                }
+                n.samples += static_cast<std::uint64_t>(k);
+            }
+        }
+        if (terminated || tCellEnd >= tb) break;
+        // Step into the next cell on every axis whose plane the ray crosses at tCellEnd.
+        bool left = false;
+        for (int a = 0; a < 3; ++a) {
+            if (tNext[a] != tCellEnd) continue;
+            cell[a] += stepDir[a];
+            if (cell[a] < c.region.lo[a] || cell[a] >= c.region.hi[a]) left = true;
+            else tNext[a] = r.tAt(g, a, stepDir[a] > 0 ? cell[a] + 1 : cell[a]);
+        }
+        if (left) break;
+        kBegin = kEnd;
+    }
+    if (terminated) ++n.raysTerminatedEarly;
+    outPixel[0] = cr;
+    outPixel[1] = cg;
+    outPixel[2] = cb;
+    outPixel[3] = T;
+}
+
+template <bool kShaded, Interpolation kInterp>
+void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounters& n) {
+    for (int y = nextRow.fetch_add(1); y < c.rect.y1; y = nextRow.fetch_add(1)) {
+        for (int x = c.rect.x0; x < c.rect.x1; ++x) {
+            const float tIn = c.transparencyIn
+                                  ? c.transparencyIn[static_cast<std::size_t>(y - c.rect.y0) * c.rect.width() + (x - c.rect.x0)]
+                                  : 1.0f;
+            if (tIn < c.epsilon) {
+                ++n.pixelsSkippedOpaque;
+                continue;
+            }
+            castPixel<kShaded, kInterp>(c, x, y, tIn, c.out->at(x, y), n);
+        }
+    }
+}
+
+using RowKernel = void (*)(const KernelContext&, std::atomic<int>&, RenderCounters&);
+
+RowKernel selectKernel(bool shaded, Interpolation interp) {
+    if (shaded)
+        return interp == Interpolation::Nearest ? &renderRows<true, Interpolation::Nearest>
+                                                : &renderRows<true, Interpolation::Trilinear>;
+    return interp == Interpolation::Nearest ? &renderRows<false, Interpolation::Nearest>
+                                            : &renderRows<false, Interpolation::Trilinear>;
+}
+
+}  // namespace
+
+RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, const Camera& camera, const PixelRect& rect,
+                                 const float* transparencyIn, SubImage& out, int threads) const {
+    out.reset(rect);
+    RenderCounters total;
+    if (rect.isEmpty() || region.cellCount() <= 0) return total;
+
+    KernelContext c{};
+    c.grid = &grid_;
+    c.table = &table_;
+    c.camera = &camera;
+    c.data = brick.data();
+    c.brickOrigin = brick.origin();
+    c.strideY = static_cast<std::size_t>(brick.dims()[0]);
+    c.strideZ = static_cast<std::size_t>(brick.dims()[0]) * brick.dims()[1];
+    c.region = region;
+    c.rect = rect;
+    c.transparencyIn = transparencyIn;
+    c.out = &out;
+    c.spacing = spacing_;
+    c.dt = dt_;
+    c.epsilon = epsilon_;
+    c.shading = spec_.shading;
+
+    const RowKernel kernel = selectKernel(spec_.shading.enabled, spec_.interpolation);
+    std::atomic<int> nextRow{rect.y0};
+    threads = std::clamp(threads, 1, std::max(1, rect.height()));
+    std::vector<RenderCounters> counters(static_cast<std::size_t>(threads));
+    std::vector<std::thread> workers;
+    for (int i = 1; i < threads; ++i) workers.emplace_back(kernel, std::cref(c), std::ref(nextRow), std::ref(counters[i]));
+    kernel(c, nextRow, counters[0]);
+    for (auto& w : workers) w.join();
+    for (const auto& n : counters) total += n;
+    return total;
+}
+
+}  // namespace ertvr

@@ -1,0 +1,192 @@
+#include "volume_generators.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <thread>
+#include <vector>
+
+namespace ertvr {
+namespace {
+
+// Runs fn(k) for every z slice, slices dealt round-robin to one thread per core.
+template <class Fn>
+void forEachSlice(int slices, const Fn& fn) {
+    const int threads = std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, std::max(slices, 1));
+    std::vector<std::thread> pool;
+    pool.reserve(static_cast<std::size_t>(threads));
+    for (int t = 0; t < threads; ++t)
+        pool.emplace_back([&, t] {
+            for (int k = t; k < slices; k += threads) fn(k);
+        });
+    for (auto& thread : pool) thread.join();
+}
+
+// Physical position of voxel (i, j, k) relative to the centre of the box of voxel centres.
+struct CentredFrame {
+    std::array<double, 3> centre{}, spacing{};
+    explicit CentredFrame(const GeneratorSpec& spec) : spacing(spec.spacing) {
+        for (int a = 0; a < 3; ++a) centre[a] = (spec.dims[a] - 1) * spec.spacing[a] / 2.0;
+    }
+    std::array<double, 3> at(int i, int j, int k) const {
+        return {i * spacing[0] - centre[0], j * spacing[1] - centre[1], k * spacing[2] - centre[2]};
+    }
+};
+
+// The box spans the voxel centres plus half a voxel on every side.
+std::array<double, 3> halfExtents(const GeneratorSpec& spec) {
+    return {spec.dims[0] * spec.spacing[0] / 2.0, spec.dims[1] * spec.spacing[1] / 2.0,
+            spec.dims[2] * spec.spacing[2] / 2.0};
+}
+
+// Generalised Laguerre polynomial L_k^alpha(x) by the three-term recurrence.
+double laguerre(int k, double alpha, double x) {
+    double prev = 1.0;
+    if (k == 0) return prev;
+    double cur = 1.0 + alpha - x;
+    for (int q = 1; q < k; ++q) {
+        const double next = ((2.0 * q + 1.0 + alpha - x) * cur - (q + alpha) * prev) / (q + 1.0);
+        prev = cur;
+        cur = next;
+    }
+    return cur;
+}
+
+// Associated Legendre function P_l^m(x), m >= 0, by the standard upward recurrence in l.
+double legendre(int l, int m, double x) {
+    double pmm = 1.0;
+    const double root = std::sqrt(std::max(0.0, 1.0 - x * x));
+    for (int q = 1; q <= m; ++q) pmm *= -(2.0 * q - 1.0) * root;
+    if (l == m) return pmm;
+    double pm1 = x * (2.0 * m + 1.0) * pmm;
+    for (int q = m + 2; q <= l; ++q) {
+        const double next = (x * (2.0 * q - 1.0) * pm1 - (q + m - 1.0) * pmm) / (q - m);
+        pmm = pm1;
+        pm1 = next;
+    }
+    return pm1;
+}
+
+// |psi_nlm|^2 up to a constant factor (the result is rescaled to a maximum of 1, so the
+// normalisation constants of R_nl and Y_lm would cancel anyway). |e^{im phi}| = 1, so the density
+// does not depend on the azimuth and only |m| matters.
+void fillHydrogen(const GeneratorSpec& spec, Volume& volume) {
+    const int n = spec.n, l = spec.l, m = std::abs(spec.m);
+    const double extent = spec.extent > 0 ? spec.extent : 3.0 * n * n;
+    const auto half = halfExtents(spec);
+    const double bohrPerUnit = extent / *std::max_element(half.begin(), half.end());
+    const CentredFrame frame(spec);
+    forEachSlice(spec.dims[2], [&](int k) {
+        for (int j = 0; j < spec.dims[1]; ++j)
+            for (int i = 0; i < spec.dims[0]; ++i) {
+                const auto p = frame.at(i, j, k);
+                const double x = p[0] * bohrPerUnit, y = p[1] * bohrPerUnit, z = p[2] * bohrPerUnit;
+                const double r = std::sqrt(x * x + y * y + z * z);
+                const double cosTheta = r > 0 ? z / r : 1.0;
+                const double rho = 2.0 * r / n;
+                const double radial = std::exp(-rho / 2.0) * std::pow(rho, l) * laguerre(n - l - 1, 2.0 * l + 1.0, rho);
+                const double angular = legendre(l, m, cosTheta);
+                volume.at(i, j, k) = static_cast<float>(radial * radial * angular * angular);
+            }
+    });
+    const float peak = *std::max_element(volume.values.begin(), volume.values.end());
+    // Dividing by the largest value makes that voxel exactly 1.
+    if (peak > 0)
+        for (float& v : volume.values) v /= peak;
+}
+
+void fillSlab(const GeneratorSpec& spec, Volume& volume) {
+    const auto value = static_cast<float>(spec.value);
+    if (spec.thickness <= 0) {
+        std::fill(volume.values.begin(), volume.values.end(), value);
+        return;
+    }
+    const double centre = (spec.dims[spec.axis] - 1) / 2.0;  // in voxels
+    forEachSlice(spec.dims[2], [&](int k) {
+        for (int j = 0; j < spec.dims[1]; ++j)
+            for (int i = 0; i < spec.dims[0]; ++i) {
+                const std::array<int, 3> ijk{i, j, k};
+                if (std::abs(ijk[spec.axis] - centre) <= spec.thickness / 2.0) volume.at(i, j, k) = value;
+            }
+    });
+}
+
+void fillSphere(const GeneratorSpec& spec, Volume& volume) {
+    const auto half = halfExtents(spec);
+    const double radius = spec.radius * *std::min_element(half.begin(), half.end());
+    const auto value = static_cast<float>(spec.value);
+    const CentredFrame frame(spec);
+    forEachSlice(spec.dims[2], [&](int k) {
+        for (int j = 0; j < spec.dims[1]; ++j)
+            for (int i = 0; i < spec.dims[0]; ++i) {
+                const auto p = frame.at(i, j, k);
+                if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2] <= radius * radius) volume.at(i, j, k) = value;
+            }
+    });
+}
+
+// A lattice value in [0, 1) from the point and the seed (splitmix64 finaliser: cheap and well mixed).
+double latticeValue(std::int64_t x, std::int64_t y, std::int64_t z, std::uint64_t seed) {
+    std::uint64_t h = seed * 0x9E3779B97F4A7C15ull;
+    for (const std::int64_t c : {x, y, z}) {
+        h ^= static_cast<std::uint64_t>(c) + 0x9E3779B97F4A7C15ull + (h << 6) + (h >> 2);
+        h ^= h >> 30;
+        h *= 0xBF58476D1CE4E5B9ull;
+        h ^= h >> 27;
+        h *= 0x94D049BB133111EBull;
+        h ^= h >> 31;
+    }
+    return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
+
+double smoothstep(double t) { return t * t * (3.0 - 2.0 * t); }
+
+// Value noise of one octave at a point given in lattice units.
+double valueNoise(double x, double y, double z, std::uint64_t seed) {
+    const double fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
+    const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy), iz = static_cast<std::int64_t>(fz);
+    const double tx = smoothstep(x - fx), ty = smoothstep(y - fy), tz = smoothstep(z - fz);
+    auto lerp = [](double a, double b, double t) { return a + (b - a) * t; };
+    double plane[2];
+    for (int dz = 0; dz < 2; ++dz) {
+        const double c00 = latticeValue(ix, iy, iz + dz, seed), c10 = latticeValue(ix + 1, iy, iz + dz, seed);
+        const double c01 = latticeValue(ix, iy + 1, iz + dz, seed), c11 = latticeValue(ix + 1, iy + 1, iz + dz, seed);
+        plane[dz] = lerp(lerp(c00, c10, tx), lerp(c01, c11, tx), ty);
+    }
+    return lerp(plane[0], plane[1], tz);
+}
+
+void fillNoise(const GeneratorSpec& spec, Volume& volume) {
+    constexpr int kOctaves = 4;
+    const double feature = spec.feature > 0 ? spec.feature : 1.0;
+    forEachSlice(spec.dims[2], [&](int k) {
+        for (int j = 0; j < spec.dims[1]; ++j)
+            for (int i = 0; i < spec.dims[0]; ++i) {
+                double sum = 0, weight = 0, amplitude = 1, frequency = 1 / feature;
+                for (int octave = 0; octave < kOctaves; ++octave) {
+                    // Each octave gets its own seed so the octaves do not line up.
+                    sum += amplitude * valueNoise(i * frequency, j * frequency, k * frequency, spec.seed + octave);
+                    weight += amplitude;
+                    amplitude *= 0.5;
+                    frequency *= 2;
+                }
+                volume.at(i, j, k) = static_cast<float>(std::clamp(sum / weight, 0.0, 1.0));
+            }
+    });
+}
+
+}  // namespace
+
+Volume generateVolume(const GeneratorSpec& spec) {
+    Volume volume(spec.dims, spec.spacing);
+    volume.sourceType = VoxelType::Float32;
+    switch (spec.kind) {
+        case GeneratorKind::Hydrogen: fillHydrogen(spec, volume); break;
+        case GeneratorKind::Slab: fillSlab(spec, volume); break;
+        case GeneratorKind::Sphere: fillSphere(spec, volume); break;
+        case GeneratorKind::Noise: fillNoise(spec, volume); break;
+    }
+    return volume;
+}
+
+}  // namespace ertvr

@@ -1,0 +1,62 @@
+// Reading and writing volume files: raw, NRRD (attached or detached header; raw or gzip encoding)
+// and NIfTI-1 (.nii, .nii.gz). Types uint8, int16, uint16, float32.
+//
+// Every failure throws VolumeError whose message names the file, the field and what was expected;
+// a file whose size does not match its header is an error, never a short read.
+#pragma once
+
+#include "volume.hpp"
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace ertvr {
+
+class VolumeError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+enum class VolumeFormat { Auto, Raw, Nrrd, Nifti };
+
+// How a headerless raw file is laid out (given in the scene file).
+struct RawLayout {
+    std::array<int, 3> dims{0, 0, 0};
+    VoxelType type = VoxelType::UInt8;
+    bool bigEndian = false;
+    std::uint64_t headerBytes = 0;  // bytes to skip before the data
+    std::array<double, 3> spacing{1.0, 1.0, 1.0};
+};
+
+// Detects the format from the extension (.nrrd, .nhdr, .nii, .nii.gz, .raw) and, where that is not
+// conclusive, from the first bytes (the "NRRD" magic, a 348-byte NIfTI header, a gzip stream).
+VolumeFormat detectVolumeFormat(const std::filesystem::path& file);
+
+// Reads a volume. `raw` is required for VolumeFormat::Raw and ignored otherwise.
+Volume readVolume(const std::filesystem::path& file, VolumeFormat format = VolumeFormat::Auto,
+                  const std::optional<RawLayout>& raw = std::nullopt);
+
+struct NrrdWriteOptions {
+    VoxelType type = VoxelType::Float32;
+    bool gzip = false;
+    bool detached = false;  // write FILE.nhdr + FILE.raw(.gz) instead of one .nrrd file
+};
+// Writes `volume` as NRRD, converting the values to options.type (rounded and clamped).
+void writeNrrd(const Volume& volume, const std::filesystem::path& file, const NrrdWriteOptions& options = {});
+
+// Writes `volume` as single-file NIfTI-1; gzip-compressed when the name ends in .nii.gz.
+void writeNifti(const Volume& volume, const std::filesystem::path& file, VoxelType type = VoxelType::Float32);
+
+// The summary `ertvr info` prints.
+struct VolumeSummary {
+    float min = 0, max = 0;
+    double mean = 0;
+    std::array<std::uint64_t, 16> histogram{};  // 16 equal bins over [min, max]
+};
+VolumeSummary summarizeVolume(const Volume& volume);
+
+}  // namespace ertvr

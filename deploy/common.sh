@@ -1,0 +1,36 @@
+# Shared by deploy/launch.sh and deploy/test.sh: install what is missing, then build.
+# Sourced, not run.
+
+ERTVR_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+ERTVR_BUILD=${ERTVR_BUILD:-$ERTVR_ROOT/build}
+
+# Debian 12 package names. libopencv-core-dev: OpenImageIO's CMake config names OpenCV's include folder.
+ERTVR_PACKAGES=(
+  build-essential cmake ninja-build pkg-config
+  libzmq3-dev cppzmq-dev
+  libopenimageio-dev libopencv-core-dev openimageio-tools
+  nlohmann-json3-dev catch2 libcli11-dev zlib1g-dev
+)
+
+ertvr_install_packages() {
+  local missing=()
+  for p in "${ERTVR_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "installing: ${missing[*]}"
+  local sudo=""
+  [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+# ertvr_build [targets...]: configure (Release) and build into $ERTVR_BUILD.
+ertvr_build() {
+  cmake -S "$ERTVR_ROOT" -B "$ERTVR_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  if [ $# -gt 0 ]; then
+    cmake --build "$ERTVR_BUILD" --parallel "$(nproc)" --target "$@"
+  else
+    cmake --build "$ERTVR_BUILD" --parallel "$(nproc)"
+  fi
+}

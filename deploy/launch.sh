@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The README's main command: installs what is missing, builds, and renders a scene (by default the
+# embedded hydrogen atom, generated in memory, no download) to out/default.png and
+# out/default.stats.json. Usage: deploy/launch.sh [SCENE] [ertvr render options...]
+set -euo pipefail
+source "$(dirname "$0")/common.sh"
+ertvr_install_packages
+ertvr_build ertvr
+
+scene=$ERTVR_ROOT/deploy/scenes/hydrogen.json
+if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then
+  scene=$1
+  shift
+fi
+mkdir -p "$ERTVR_ROOT/out"
+"$ERTVR_BUILD/bin/ertvr" render "$scene" --out "$ERTVR_ROOT/out/default.png" \
+  --stats "$ERTVR_ROOT/out/default.stats.json" "$@"
+echo "image: $ERTVR_ROOT/out/default.png"
+echo "stats: $ERTVR_ROOT/out/default.stats.json"

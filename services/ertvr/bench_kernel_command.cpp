@@ -1,0 +1,131 @@
+// `ertvr bench-kernel`: throughput of the sequential kernel (samples per second per thread) on
+// scenes, with shading off and on, written as JSON, CSV and a Markdown table with the machine and date.
+#include "commands.hpp"
+
+#include "render_stats.hpp"
+#include "scene.hpp"
+#include "sequential_renderer.hpp"
+#include "volume_source.hpp"
+
+#include <sys/utsname.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <memory>
+#include <vector>
+
+namespace ertvr::cli {
+namespace {
+
+struct BenchKernelOptions {
+    std::vector<std::string> scenes;
+    int threads = 1;
+    int frames = 5;
+    std::string outDir;
+};
+
+std::string today() {
+    const std::time_t now = std::time(nullptr);
+    char buf[32];
+    std::strftime(buf, sizeof buf, "%Y-%m-%d", std::gmtime(&now));
+    return buf;
+}
+
+std::string cpuModel() {
+    std::ifstream in("/proc/cpuinfo");
+    std::string line;
+    while (std::getline(in, line))
+        if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+    return "unknown";
+}
+
+nlohmann::json machineJson() {
+    utsname u{};
+    uname(&u);
+    return {{"cpu", cpuModel()}, {"hardware_threads", defaultThreads()}, {"kernel", std::string(u.release)},
+            {"host", std::string(u.nodename)}, {"date", today()}};
+}
+
+struct Row {
+    std::string scene;
+    bool shading;
+    double medianMs;
+    std::uint64_t samples, gradients;
+    double samplesPerSecondPerThread;
+};
+
+Row measure(const Scene& base, bool shading, const BenchKernelOptions& o) {
+    Scene scene = base;
+    scene.render.shading.enabled = shading;
+    SequentialRenderer renderer(scene, loadVolume(scene.volume), o.threads);
+    renderer.render(0);  // warm caches and pages
+    std::vector<double> ms;
+    FrameResult last;
+    for (int i = 0; i < o.frames; ++i) {
+        last = renderer.render(0);
+        ms.push_back(last.wallMs);
+    }
+    std::sort(ms.begin(), ms.end());
+    const double median = ms[ms.size() / 2];
+    return {scene.source.stem().string(), shading, median, last.counters.samples, last.counters.gradientEvaluations,
+            static_cast<double>(last.counters.samples) / (median / 1000.0) / o.threads};
+}
+
+void run(const BenchKernelOptions& o) {
+    std::vector<Row> rows;
+    for (const std::string& path : o.scenes) {
+        const Scene scene = loadScene(path);
+        for (bool shading : {false, true}) {
+            const Row row = measure(scene, shading, o);
+            std::printf("%-12s shading %-3s  %8.1f ms  N = %10llu  %7.2f M samples/s/thread\n", row.scene.c_str(),
+                        shading ? "on" : "off", row.medianMs, static_cast<unsigned long long>(row.samples),
+                        row.samplesPerSecondPerThread / 1e6);
+            rows.push_back(row);
+        }
+    }
+    const std::filesystem::path dir = o.outDir.empty() ? std::filesystem::path("bench/results") / today() : std::filesystem::path(o.outDir);
+    std::filesystem::create_directories(dir);
+    nlohmann::json json{{"machine", machineJson()}, {"threads", o.threads}, {"frames", o.frames}};
+    std::ofstream csv(dir / "kernel.csv");
+    csv << "scene,shading,threads,median_ms,samples,gradient_evaluations,samples_per_second_per_thread\n";
+    std::ofstream md(dir / "kernel.md");
+    md << "# Sequential kernel throughput\n\n" << "Machine: " << cpuModel() << ", " << defaultThreads()
+       << " hardware threads; date " << today() << "; " << o.threads << " rendering thread(s); median of " << o.frames
+       << " frames after one warm-up; view 0 of each scene.\n\n"
+       << "| scene | shading | median ms | N (samples) | gradients | M samples/s/thread |\n|---|---|---|---|---|---|\n";
+    for (const Row& r : rows) {
+        json["results"].push_back({{"scene", r.scene}, {"shading", r.shading}, {"median_ms", r.medianMs},
+                                   {"samples", r.samples}, {"gradient_evaluations", r.gradients},
+                                   {"samples_per_second_per_thread", r.samplesPerSecondPerThread}});
+        csv << r.scene << ',' << (r.shading ? "on" : "off") << ',' << o.threads << ',' << r.medianMs << ',' << r.samples
+            << ',' << r.gradients << ',' << r.samplesPerSecondPerThread << '\n';
+        char line[256];
+        std::snprintf(line, sizeof line, "| %s | %s | %.1f | %llu | %llu | %.2f |\n", r.scene.c_str(),
+                      r.shading ? "on" : "off", r.medianMs, static_cast<unsigned long long>(r.samples),
+                      static_cast<unsigned long long>(r.gradients), r.samplesPerSecondPerThread / 1e6);
+        md << line;
+    }
+    writeJsonFile(dir / "kernel.json", json);
+    std::printf("results -> %s/kernel.{json,csv,md}\n", dir.string().c_str());
+}
+
+}  // namespace
+
+void addBenchKernelCommand(CLI::App& app) {
+    auto options = std::make_shared<BenchKernelOptions>();
+    CLI::App* cmd = app.add_subcommand("bench-kernel",
+                                       "Measure the sequential kernel's samples per second per thread, shading off and on");
+    cmd->add_option("scenes", options->scenes, "Scene files (default: deploy/scenes/hydrogen.json)")
+        ->default_val(std::vector<std::string>{"deploy/scenes/hydrogen.json"});
+    cmd->add_option("--threads", options->threads, "Rendering threads (default 1: per-core figures)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--frames", options->frames, "Timed frames per case; the median is reported")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--out-dir", options->outDir, "Where to write kernel.{json,csv,md} (default bench/results/<date>)");
+    cmd->callback([options] { run(*options); });
+}
+
+}  // namespace ertvr::cli

@@ -1,0 +1,25 @@
+# End-to-end tests of the `ertvr` executable: real processes, real files.
+ertvr_add_test_dir(services)
+add_dependencies(test_render_cli ertvr)
+
+# Bad input through the command line: each case must fail with a message naming what is wrong,
+# exit non-zero and leave no output behind (expect_failure.sh checks all three).
+set(bad ${CMAKE_CURRENT_SOURCE_DIR}/bad-input)
+set(expect ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.sh)
+set(ertvr $<TARGET_FILE:ertvr>)
+function(ertvr_bad_input name regex)
+  add_test(NAME cli/bad-input/${name} COMMAND ${expect} "${regex}" ${ARGN})
+endfunction()
+ertvr_bad_input(missing-scene-file "no-such-scene.json" ${ertvr} render ${bad}/no-such-scene.json --out @OUT@/a.png)
+ertvr_bad_input(invalid-json "not-json.json: invalid JSON" ${ertvr} render ${bad}/not-json.json --out @OUT@/a.png)
+ertvr_bad_input(unknown-key "unknown key 'stepp'" ${ertvr} render ${bad}/unknown-key.json --out @OUT@/a.png)
+ertvr_bad_input(negative-step "render.step" ${ertvr} render ${bad}/negative-step.json --out @OUT@/a.png)
+ertvr_bad_input(missing-volume-file "no-such-volume.nrrd" ${ertvr} render ${bad}/missing-volume-file.json --out @OUT@/a.png)
+ertvr_bad_input(truncated-raw "ten-bytes.raw" ${ertvr} render ${bad}/truncated-raw.json --out @OUT@/a.png)
+ertvr_bad_input(truncated-nrrd "truncated.nrrd" ${ertvr} render ${bad}/truncated-nrrd.json --out @OUT@/a.png)
+ertvr_bad_input(eye-at-centre "camera" ${ertvr} render ${bad}/eye-at-centre.json --out @OUT@/a.png)
+ertvr_bad_input(bad-out-extension "--out: expected a file name ending in .png or .exr"
+  ${ertvr} render ${CMAKE_SOURCE_DIR}/deploy/scenes/slab.json --out @OUT@/a.jpg2)
+ertvr_bad_input(zero-views "--views" ${ertvr} render ${CMAKE_SOURCE_DIR}/deploy/scenes/slab.json --views 0 --out @OUT@/a.png)
+ertvr_bad_input(info-missing-file "no-such-volume.nrrd" ${ertvr} info ${bad}/no-such-volume.nrrd)
+ertvr_bad_input(info-bad-dims "--dims" ${ertvr} info ${bad}/ten-bytes.raw --dims 4x4)
