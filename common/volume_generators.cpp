@@ -1,26 +1,14 @@
 #include "volume_generators.hpp"
 
+#include "parallel_for.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <thread>
 #include <vector>
 
 namespace ertvr {
 namespace {
-
-// Runs fn(k) for every z slice, slices dealt round-robin to one thread per core.
-template <class Fn>
-void forEachSlice(int slices, const Fn& fn) {
-    const int threads = std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, std::max(slices, 1));
-    std::vector<std::thread> pool;
-    pool.reserve(static_cast<std::size_t>(threads));
-    for (int t = 0; t < threads; ++t)
-        pool.emplace_back([&, t] {
-            for (int k = t; k < slices; k += threads) fn(k);
-        });
-    for (auto& thread : pool) thread.join();
-}
 
 // Physical position of voxel (i, j, k) relative to the centre of the box of voxel centres.
 struct CentredFrame {
@@ -76,7 +64,7 @@ void fillHydrogen(const GeneratorSpec& spec, Volume& volume) {
     const auto half = halfExtents(spec);
     const double bohrPerUnit = extent / *std::max_element(half.begin(), half.end());
     const CentredFrame frame(spec);
-    forEachSlice(spec.dims[2], [&](int k) {
+    parallelFor(spec.dims[2], [&](int k) {
         for (int j = 0; j < spec.dims[1]; ++j)
             for (int i = 0; i < spec.dims[0]; ++i) {
                 const auto p = frame.at(i, j, k);
@@ -102,7 +90,7 @@ void fillSlab(const GeneratorSpec& spec, Volume& volume) {
         return;
     }
     const double centre = (spec.dims[spec.axis] - 1) / 2.0;  // in voxels
-    forEachSlice(spec.dims[2], [&](int k) {
+    parallelFor(spec.dims[2], [&](int k) {
         for (int j = 0; j < spec.dims[1]; ++j)
             for (int i = 0; i < spec.dims[0]; ++i) {
                 const std::array<int, 3> ijk{i, j, k};
@@ -116,7 +104,7 @@ void fillSphere(const GeneratorSpec& spec, Volume& volume) {
     const double radius = spec.radius * *std::min_element(half.begin(), half.end());
     const auto value = static_cast<float>(spec.value);
     const CentredFrame frame(spec);
-    forEachSlice(spec.dims[2], [&](int k) {
+    parallelFor(spec.dims[2], [&](int k) {
         for (int j = 0; j < spec.dims[1]; ++j)
             for (int i = 0; i < spec.dims[0]; ++i) {
                 const auto p = frame.at(i, j, k);
@@ -159,7 +147,7 @@ double valueNoise(double x, double y, double z, std::uint64_t seed) {
 void fillNoise(const GeneratorSpec& spec, Volume& volume) {
     constexpr int kOctaves = 4;
     const double feature = spec.feature > 0 ? spec.feature : 1.0;
-    forEachSlice(spec.dims[2], [&](int k) {
+    parallelFor(spec.dims[2], [&](int k) {
         for (int j = 0; j < spec.dims[1]; ++j)
             for (int i = 0; i < spec.dims[0]; ++i) {
                 double sum = 0, weight = 0, amplitude = 1, frequency = 1 / feature;

@@ -1,9 +1,10 @@
 #include "volume_resample.hpp"
 
+#include "parallel_for.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <thread>
 #include <vector>
 
 namespace ertvr {
@@ -66,14 +67,7 @@ Volume resampleTrilinear(const Volume& in, std::array<int, 3> newDims) {
         }
     };
 
-    // Slices dealt round-robin to one thread per core.
-    const int threads = std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, std::max(newDims[2], 1));
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t)
-        pool.emplace_back([&, t] {
-            for (int k = t; k < newDims[2]; k += threads) slice(k);
-        });
-    for (auto& thread : pool) thread.join();
+    parallelFor(newDims[2], slice);
     return out;
 }
 
