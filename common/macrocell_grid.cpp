@@ -4,9 +4,12 @@
 
 namespace ertvr {
 
-MacrocellGrid::MacrocellGrid(std::array<int, 3> volumeDims, int cellSize) : dims_(volumeDims), cellSize_(cellSize) {
+CellGeometry::CellGeometry(std::array<int, 3> volumeDims, int cellSize) : dims_(volumeDims), cellSize_(cellSize) {
     for (int a = 0; a < 3; ++a) cells_[a] = (dims_[a] + cellSize_ - 1) / cellSize_;
-    const std::size_t n = static_cast<std::size_t>(cells_[0]) * cells_[1] * cells_[2];
+}
+
+MacrocellGrid::MacrocellGrid(std::array<int, 3> volumeDims, int cellSize) : CellGeometry(volumeDims, cellSize) {
+    const std::size_t n = cellCount();
     min_.assign(n, std::numeric_limits<float>::max());
     max_.assign(n, std::numeric_limits<float>::lowest());
     empty_.assign(n, 0);
@@ -22,7 +25,7 @@ void MacrocellGrid::computeRanges(const Brick& brick, const CellBox& region) {
                 const std::array<int, 3> c{cx, cy, cz};
                 for (int a = 0; a < 3; ++a) {
                     lo[a] = std::max(firstVoxel(a, c[a]) - 1, 0);
-                    hi[a] = std::min(firstVoxel(a, c[a] + 1), dims_[a] - 1);
+                    hi[a] = std::min(firstVoxel(a, c[a] + 1), volumeDims()[a] - 1);
                 }
                 float mn = std::numeric_limits<float>::max(), mx = std::numeric_limits<float>::lowest();
                 for (int k = lo[2]; k <= hi[2]; ++k)

@@ -26,15 +26,11 @@ struct CellBox {
     }
 };
 
-class MacrocellGrid {
+// Where the cells are: shared by the macrocell grid, the blocks of a decomposition and the ray
+// caster, so that every one of them puts the planes in the same place.
+class CellGeometry {
 public:
-    MacrocellGrid(std::array<int, 3> volumeDims, int cellSize);
-
-    // Fills the value range of the cells in `region` from `brick`, which must hold those cells'
-    // voxels and one ghost voxel around them.
-    void computeRanges(const Brick& brick, const CellBox& region);
-    // Marks cells empty against `table`; with skipping off no cell is empty.
-    void classify(const TransferTable& table, bool skippingEnabled);
+    CellGeometry(std::array<int, 3> volumeDims, int cellSize);
 
     int cellSize() const { return cellSize_; }
     const std::array<int, 3>& cells() const { return cells_; }
@@ -50,14 +46,29 @@ public:
         return static_cast<std::size_t>(cx) +
                static_cast<std::size_t>(cells_[0]) * (static_cast<std::size_t>(cy) + static_cast<std::size_t>(cells_[1]) * cz);
     }
-    bool empty(std::size_t cell) const { return empty_[cell] != 0; }
-    const std::uint8_t* emptyFlags() const { return empty_.data(); }
-    long long emptyCellCount() const;
+    std::size_t cellCount() const { return static_cast<std::size_t>(cells_[0]) * cells_[1] * cells_[2]; }
 
 private:
     std::array<int, 3> dims_;
     int cellSize_;
     std::array<int, 3> cells_;
+};
+
+class MacrocellGrid : public CellGeometry {
+public:
+    MacrocellGrid(std::array<int, 3> volumeDims, int cellSize);
+
+    // Fills the value range of the cells in `region` from `brick`, which must hold those cells'
+    // voxels and one ghost voxel around them.
+    void computeRanges(const Brick& brick, const CellBox& region);
+    // Marks cells empty against `table`; with skipping off no cell is empty.
+    void classify(const TransferTable& table, bool skippingEnabled);
+
+    bool empty(std::size_t cell) const { return empty_[cell] != 0; }
+    const std::uint8_t* emptyFlags() const { return empty_.data(); }
+    long long emptyCellCount() const;
+
+private:
     std::vector<float> min_, max_;
     std::vector<std::uint8_t> empty_;
 };
