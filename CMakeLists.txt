@@ -21,6 +21,7 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(cppzmq CONFIG REQUIRED)
 # Debian 12's OpenImageIO config names OpenCV's include folder even when only the core is wanted;
 # deploy/test.sh installs libopencv-core-dev so the folder exists.
 find_package(OpenImageIO CONFIG REQUIRED)

@@ -1,1 +1,4 @@
+add_subdirectory(support)
+add_subdirectory(renderer)
+add_subdirectory(compositor)
 add_subdirectory(ertvr)

@@ -15,4 +15,5 @@ function(ertvr_add_test_dir dir)
 endfunction()
 
 ertvr_add_test_dir(common)
+ertvr_add_test_dir(proto ertvr_proto)
 add_subdirectory(services)

@@ -2,7 +2,11 @@
 add_executable(ertvr
   main.cpp
   render_command.cpp
+  distributed_render.cpp
+  local_cluster.cpp
   info_command.cpp
   resample_command.cpp
   bench_kernel_command.cpp)
-target_link_libraries(ertvr PRIVATE ertvr_common CLI11::CLI11)
+target_link_libraries(ertvr PRIVATE ertvr_service CLI11::CLI11)
+# A --local run starts these from the folder of ertvr.
+add_dependencies(ertvr ertvr-render ertvr-composite)

@@ -1,7 +1,10 @@
-// `ertvr render`: renders a scene and writes the image(s) and the stats file.
+// `ertvr render`: renders a scene and writes the image(s) and the stats file, with the distributed
+// pipeline (renderers and compositors over ZeroMQ, the default) or the sequential renderer.
 #include "commands.hpp"
 
+#include "distributed_render.hpp"
 #include "image.hpp"
+#include "local_cluster.hpp"
 #include "render_stats.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
@@ -10,7 +13,9 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -25,6 +30,15 @@ struct RenderOptions {
     int threads = 0;
     bool sequential = false;
     std::string pngEncoding = "srgb";
+    // distributed
+    int renderers = 3, compositors = 1;
+    std::string blocks = "4x4x4", tiles = "8x8";
+    std::string ert = "global";
+    std::string cluster;
+    bool local = false;  // the default unless --cluster is given
+    int timeout = 60;
+    bool compareSequential = false;
+    std::string logLevel = "warn";
 };
 
 // One view: FILE. Several: <stem>_<NN><ext>, numbered from 00.
@@ -35,9 +49,37 @@ std::filesystem::path viewOutput(const std::filesystem::path& out, int view, int
     return out.parent_path() / (out.stem().string() + suffix + out.extension().string());
 }
 
+std::array<int, 2> parseTiles(const std::string& text) {
+    std::array<int, 2> t{};
+    int used = 0;
+    if (std::sscanf(text.c_str(), "%dx%d%n", &t[0], &t[1], &used) != 2 || used != static_cast<int>(text.size()) ||
+        t[0] < 1 || t[1] < 1)
+        throw std::invalid_argument("--tiles: expected SXxSY with positive integers, got '" + text + "'");
+    return t;
+}
+
+proto::ErtMode parseErt(const std::string& text) {
+    if (text == "global") return proto::ErtMode::Global;
+    if (text == "local") return proto::ErtMode::Local;
+    return proto::ErtMode::None;
+}
+
+double maxDifference(const Image& a, const Image& b) {
+    double d = 0;
+    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
+    return d;
+}
+
+struct RenderedView {
+    Image image;
+    double wallMs;
+    std::uint64_t samples;
+    nlohmann::json stats;
+};
+
 void run(const RenderOptions& o) {
     const auto setupStart = std::chrono::steady_clock::now();
-    const Scene scene = loadScene(o.scene);
+    Scene scene = loadScene(o.scene);
     const int viewCount = o.views > 0 ? std::min<int>(o.views, static_cast<int>(scene.camera.views.size()))
                                       : static_cast<int>(scene.camera.views.size());
     const std::filesystem::path out = o.out.empty() ? std::filesystem::path("out") / (scene.source.stem().string() + ".png")
@@ -47,59 +89,111 @@ void run(const RenderOptions& o) {
         throw std::invalid_argument("--out: expected a file name ending in .png or .exr, got '" + out.string() + "'");
     const std::filesystem::path statsPath =
         o.stats.empty() ? out.parent_path() / (out.stem().string() + ".stats.json") : std::filesystem::path(o.stats);
-    if (!out.parent_path().empty()) std::filesystem::create_directories(out.parent_path());
-    if (!statsPath.parent_path().empty()) std::filesystem::create_directories(statsPath.parent_path());
     const PngEncoding encoding = o.pngEncoding == "linear" ? PngEncoding::Linear : PngEncoding::Srgb;
     const int threads = o.threads > 0 ? o.threads : defaultThreads();
-
-    Volume volume = loadVolume(scene.volume);
-    const std::array<int, 3> dims = volume.dims;
-    const std::array<double, 3> spacing = volume.spacing;
-    const std::string sourceType(toString(volume.sourceType));
-    SequentialRenderer renderer(scene, std::move(volume), threads);
-    const double setupMs =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - setupStart).count();
-
-    nlohmann::json frames = nlohmann::json::array();
-    RenderCounters total;
-    double totalMs = 0;
-    for (int view = 0; view < viewCount; ++view) {
-        const FrameResult frame = renderer.render(view);
-        const std::filesystem::path file = viewOutput(out, view, viewCount);
-        writeImage(frame.image, file, scene.image.background, encoding);
-        nlohmann::json entry = countersJson(frame.counters);
-        entry["view"] = view;
-        entry["wall_ms"] = frame.wallMs;
-        entry["output"] = file.string();
-        frames.push_back(entry);
-        total += frame.counters;
-        totalMs += frame.wallMs;
-        std::printf("view %d: %.1f ms, N = %llu samples, %llu skipped (empty), %llu rays terminated early -> %s\n", view,
-                    frame.wallMs, static_cast<unsigned long long>(frame.counters.samples),
-                    static_cast<unsigned long long>(frame.counters.samplesSkippedEmpty),
-                    static_cast<unsigned long long>(frame.counters.raysTerminatedEarly), file.string().c_str());
-    }
+    const bool distributed = !o.sequential;
+    const proto::ErtMode ert = parseErt(o.ert);
 
     nlohmann::json stats;
     stats["ertvr_stats_version"] = kStatsVersion;
-    stats["method"] = "sequential";
     stats["scene_file"] = scene.source.string();
     stats["scene"] = scene.echo;
-    stats["volume"] = {{"dims", dims},
-                       {"spacing", spacing},
-                       {"source_type", sourceType},
-                       {"brick_bytes", renderer.brick().bytes()}};
     stats["image"] = {{"width", scene.image.width}, {"height", scene.image.height}, {"png_encoding", o.pngEncoding}};
-    stats["macrocells"] = {{"size", renderer.grid().cellSize()},
-                           {"cells", renderer.grid().cells()},
-                           {"empty", renderer.grid().emptyCellCount()}};
-    stats["threads"] = threads;
-    stats["setup_ms"] = setupMs;
+
+    // The sequential renderer: the method itself, or the reference a distributed run is compared with.
+    // With --ert none the reference renders without ERT too.
+    Scene reference = scene;
+    if (ert == proto::ErtMode::None) reference.render.ertThreshold = 1.0;
+    std::unique_ptr<SequentialRenderer> sequential;
+    if (!distributed || o.compareSequential) {
+        Volume volume = loadVolume(reference.volume);
+        stats["volume"] = {{"dims", volume.dims}, {"spacing", volume.spacing}, {"source_type", std::string(toString(volume.sourceType))}};
+        sequential = std::make_unique<SequentialRenderer>(reference, std::move(volume), threads);
+        stats["macrocells"] = {{"size", sequential->grid().cellSize()},
+                               {"cells", sequential->grid().cells()},
+                               {"empty", sequential->grid().emptyCellCount()}};
+    }
+
+    std::unique_ptr<LocalCluster> cluster;
+    std::unique_ptr<service::Logger> log;
+    std::unique_ptr<DistributedRenderer> pipeline;
+    std::function<RenderedView(int)> renderView;
+    if (distributed) {
+        DistributedOptions d;
+        d.blocks = parseDims(o.blocks, "--blocks");
+        d.tiles = parseTiles(o.tiles);
+        d.ert = ert;
+        d.serviceThreads = o.threads > 0 ? o.threads : 1;
+        d.timeout = std::chrono::seconds(o.timeout);
+        ClusterEndpoints endpoints;
+        if (o.local && !o.cluster.empty()) throw std::invalid_argument("--local and --cluster exclude each other");
+        if (!o.cluster.empty()) {
+            endpoints = readClusterFile(o.cluster);
+        } else {
+            if (o.renderers < 1) throw std::invalid_argument("--renderers: expected at least 1");
+            if (o.compositors < 1) throw std::invalid_argument("--compositors: expected at least 1");
+            cluster = std::make_unique<LocalCluster>(o.renderers, o.compositors, o.logLevel, std::chrono::seconds(o.timeout * 5));
+            for (const auto& p : cluster->renderers()) endpoints.renderers.push_back(p.endpoint);
+            for (const auto& p : cluster->compositors()) endpoints.compositors.push_back(p.endpoint);
+        }
+        log = std::make_unique<service::Logger>("ertvr", service::parseLogLevel(o.logLevel));
+        pipeline = std::make_unique<DistributedRenderer>(scene, endpoints, d, *log);
+        std::printf("%s", pipeline->assignmentText().c_str());
+        stats["method"] = "cyclic";
+        stats["ert"] = o.ert;
+        stats["cluster"] = pipeline->setupStats();
+        stats["cluster"]["mode"] = o.cluster.empty() ? "local" : "cluster";
+        renderView = [&](int view) {
+            DistributedFrame f = pipeline->render(view);
+            return RenderedView{std::move(f.image), f.wallMs, f.samples, std::move(f.stats)};
+        };
+    } else {
+        stats["method"] = "sequential";
+        stats["threads"] = threads;
+        stats["volume"]["brick_bytes"] = sequential->brick().bytes();
+        renderView = [&](int view) {
+            FrameResult f = sequential->render(view);
+            nlohmann::json entry = countersJson(f.counters);
+            entry["view"] = view;
+            entry["wall_ms"] = f.wallMs;
+            return RenderedView{std::move(f.image), f.wallMs, f.counters.samples, std::move(entry)};
+        };
+    }
+    stats["setup_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - setupStart).count();
+
+    // Render everything before writing anything, so a failure leaves no image behind.
+    std::vector<RenderedView> rendered;
+    for (int view = 0; view < viewCount; ++view) {
+        rendered.push_back(renderView(view));
+        RenderedView& r = rendered.back();
+        std::printf("view %d: %.1f ms, N = %llu samples", view, r.wallMs, static_cast<unsigned long long>(r.samples));
+        if (distributed && sequential) {
+            const FrameResult s = sequential->render(view);
+            const double ratio = static_cast<double>(r.samples) / static_cast<double>(std::max<std::uint64_t>(s.counters.samples, 1));
+            const double diff = maxDifference(r.image, s.image);
+            r.stats["sequential"] = {{"samples", s.counters.samples}, {"wall_ms", s.wallMs}, {"max_abs_difference", diff}};
+            r.stats["samples_ratio_to_sequential"] = ratio;
+            std::printf(", N_%s / N_sequential = %.4f, max |difference| to sequential = %.2g", o.ert.c_str(), ratio, diff);
+        }
+        std::printf("\n");
+    }
+    if (!out.parent_path().empty()) std::filesystem::create_directories(out.parent_path());
+    if (!statsPath.parent_path().empty()) std::filesystem::create_directories(statsPath.parent_path());
+    nlohmann::json frames = nlohmann::json::array();
+    double totalMs = 0;
+    std::uint64_t totalSamples = 0;
+    for (int view = 0; view < viewCount; ++view) {
+        RenderedView& r = rendered[static_cast<std::size_t>(view)];
+        const std::filesystem::path file = viewOutput(out, view, viewCount);
+        writeImage(r.image, file, scene.image.background, encoding);
+        r.stats["output"] = file.string();
+        frames.push_back(r.stats);
+        totalMs += r.wallMs;
+        totalSamples += r.samples;
+        std::printf("-> %s\n", file.string().c_str());
+    }
     stats["frames"] = frames;
-    nlohmann::json totals = countersJson(total);
-    totals["frames"] = viewCount;
-    totals["wall_ms"] = totalMs;
-    stats["totals"] = totals;
+    stats["totals"] = {{"frames", viewCount}, {"wall_ms", totalMs}, {"samples", totalSamples}};
     writeJsonFile(statsPath, stats);
     std::printf("stats -> %s\n", statsPath.string().c_str());
 }
@@ -116,11 +210,31 @@ void addRenderCommand(CLI::App& app) {
     cmd->add_option("--stats", options->stats, "Stats file (JSON). Default <out stem>.stats.json beside the image");
     cmd->add_option("--views", options->views, "Render only the first K views of the scene (default all)")
         ->check(CLI::PositiveNumber);
-    cmd->add_option("--threads", options->threads, "Rendering threads (default: all cores)")->check(CLI::PositiveNumber);
-    cmd->add_flag("--sequential", options->sequential, "Use the sequential ray caster (the reference renderer)");
+    cmd->add_option("--threads", options->threads,
+                    "Rendering threads: of the sequential renderer (default all cores), or of each renderer process "
+                    "(default 1)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_flag("--sequential", options->sequential, "Use the sequential ray caster in this process (the reference)");
     cmd->add_option("--png-encoding", options->pngEncoding,
                     "How PNG stores linear colour: srgb (default) or linear (as VTK and ParaView write it)")
         ->check(CLI::IsMember({"srgb", "linear"}));
+    cmd->add_option("--renderers", options->renderers, "Renderer processes r (with --local; default 3)");
+    cmd->add_option("--compositors", options->compositors, "Compositor processes c (with --local; default 1)");
+    cmd->add_option("--blocks", options->blocks, "Volume blocks VXxVYxVZ, dealt cyclically to the renderers (default 4x4x4)");
+    cmd->add_option("--tiles", options->tiles, "Screen tiles SXxSY, dealt to the compositors (default 8x8)");
+    cmd->add_option("--ert", options->ert,
+                    "Early ray termination: global (transparency shared through the compositors, the default), local "
+                    "(each block starts at T = 1) or none")
+        ->check(CLI::IsMember({"global", "local", "none"}));
+    cmd->add_flag("--local", options->local, "Start the renderers and compositors here as child processes (the default)");
+    cmd->add_option("--cluster", options->cluster,
+                    "Use services already running at the endpoints of this file (deploy/cluster.example.json)");
+    cmd->add_option("--timeout", options->timeout, "Seconds to wait for any answer from a service (default 60)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_flag("--compare-sequential", options->compareSequential,
+                  "Also render each view sequentially here and report N / N_sequential and the largest difference");
+    cmd->add_option("--log-level", options->logLevel, "Services' log level: error, warn (default), info, debug")
+        ->check(CLI::IsMember({"error", "warn", "info", "debug"}));
     cmd->callback([options] { run(*options); });
 }
 

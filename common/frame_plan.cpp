@@ -1,0 +1,26 @@
+#include "frame_plan.hpp"
+
+namespace ertvr {
+
+FramePlan FramePlan::make(const CameraSpec& cameraSpec, const ViewSpec& view, const ImageSpec& image,
+                          const BlockGrid& blocks, const Box& volume) {
+    FramePlan plan{Camera::fromView(cameraSpec, view, volume, image.width, image.height), {}, {}};
+    plan.order = blocks.frontToBack(plan.camera);
+    plan.footprints.reserve(static_cast<std::size_t>(blocks.count()));
+    for (int b = 0; b < blocks.count(); ++b) plan.footprints.push_back(blocks.footprint(b, plan.camera));
+    return plan;
+}
+
+std::vector<int> FramePlan::blocksOverlapping(const TileGrid& tiles, int tileId) const {
+    const PixelRect tile = tiles.rect(tileId);
+    std::vector<int> m;
+    for (int b : order)
+        if (!TileGrid::intersect(footprints[static_cast<std::size_t>(b)], tile).isEmpty()) m.push_back(b);
+    return m;
+}
+
+std::vector<int> FramePlan::tilesOf(const TileGrid& tiles, int blockId) const {
+    return tiles.overlapping(footprints[static_cast<std::size_t>(blockId)]);
+}
+
+}  // namespace ertvr

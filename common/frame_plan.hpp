@@ -1,0 +1,31 @@
+// What the launcher, every renderer and every compositor must agree on for one frame, computed by
+// the same code from the same inputs: the camera, the blocks front to back, each block's footprint
+// on the screen and, per tile, list M (the blocks that overlap it, front to back). A block sends a
+// subimage to a tile exactly when the tile's M holds it.
+#pragma once
+
+#include "block_grid.hpp"
+#include "camera.hpp"
+#include "ray_caster.hpp"
+#include "scene.hpp"
+#include "tile_grid.hpp"
+
+#include <vector>
+
+namespace ertvr {
+
+struct FramePlan {
+    Camera camera;
+    std::vector<int> order;             // every block id, front to back
+    std::vector<PixelRect> footprints;  // by block id
+
+    static FramePlan make(const CameraSpec& cameraSpec, const ViewSpec& view, const ImageSpec& image,
+                          const BlockGrid& blocks, const Box& volume);
+
+    // List M of a tile: the blocks whose footprint intersects the tile, front to back.
+    std::vector<int> blocksOverlapping(const TileGrid& tiles, int tileId) const;
+    // The tiles a block's subimage goes to, in id order.
+    std::vector<int> tilesOf(const TileGrid& tiles, int blockId) const;
+};
+
+}  // namespace ertvr

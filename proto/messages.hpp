@@ -1,0 +1,148 @@
+// The wire protocol between the launcher, the renderer processes (RP) and the compositor processes
+// (CP): one struct per message, and encode/decode to and from the bytes of one ZeroMQ frame.
+//
+// Every message is little-endian on the wire whatever the host: an 8-byte header (magic, version,
+// type) and then the struct's fields in declaration order (README.md has the table). decode trusts
+// nothing: every count, enum, rectangle and cross-field constraint is checked and a violation throws
+// ProtocolError naming the message type and the field. encode applies the same checks, so a sender
+// finds its own mistake and whatever encode produces, decode accepts.
+#pragma once
+
+#include "ray_caster.hpp"  // PixelRect, RenderCounters
+#include "scene.hpp"       // ViewSpec
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+namespace ertvr::proto {
+
+inline constexpr std::uint16_t kVersion = 1;
+inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
+inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
+
+enum class MessageType : std::uint16_t {
+    Setup = 1,
+    Ready,
+    FrameStart,
+    TransparencyRequest,
+    TransparencyReply,
+    Subimage,
+    RendererFinish,
+    TileResult,
+    CompositorFinish,
+    Error,
+    Shutdown
+};
+enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
+enum class ErtMode : std::uint8_t { Global = 0, Local = 1, None = 2 };
+
+// Launcher -> every RP and CP, once before the first frame.
+struct Setup {
+    Role role = Role::Renderer;
+    std::uint32_t rank = 0;
+    std::string sceneJson;
+    std::string sceneDir;
+    std::array<std::int32_t, 3> volumeDims{};
+    std::array<double, 3> spacing{};
+    std::int32_t cellSize = 0;
+    std::array<std::int32_t, 3> blockCounts{};
+    std::array<std::int32_t, 2> tileCounts{};
+    std::int32_t imageWidth = 0, imageHeight = 0;
+    std::uint32_t renderers = 0, compositors = 0;
+    std::vector<std::int32_t> blockOwner, tileOwner;
+    std::vector<std::string> compositorEndpoints;
+    ErtMode ert = ErtMode::Global;
+    std::uint32_t threads = 1;
+};
+
+// Service -> launcher, after Setup.
+struct Ready {
+    Role role = Role::Renderer;
+    std::uint32_t rank = 0;
+    std::uint64_t peakRssBytes = 0;
+};
+
+// Launcher -> all.
+struct FrameStart {
+    std::uint32_t frameId = 0;
+    ViewSpec view;
+};
+
+// RP -> CP.
+struct TransparencyRequest {
+    std::uint32_t frameId = 0, blockId = 0, tileId = 0;
+    PixelRect rect;
+};
+
+// CP -> RP: one float per pixel of rect, row by row.
+struct TransparencyReply {
+    std::uint32_t frameId = 0, blockId = 0, tileId = 0;
+    PixelRect rect;
+    std::vector<float> transparency;
+};
+
+// RP -> CP: rect is the bounding rectangle of the non-blank pixels (may be empty); 4 floats per
+// pixel (r, g, b premultiplied, T), row by row.
+struct Subimage {
+    std::uint32_t frameId = 0, blockId = 0, tileId = 0;
+    bool culled = false;
+    PixelRect rect;
+    std::vector<float> pixels;
+};
+
+// RP -> every CP and the launcher.
+struct RendererFinish {
+    std::uint32_t frameId = 0, rank = 0;
+    RenderCounters counters;
+    double renderMs = 0;
+    std::uint32_t blocksRendered = 0, blocksCulled = 0;
+    std::uint64_t transparencyRequests = 0, messagesSent = 0, bytesSent = 0, peakRssBytes = 0;
+};
+
+// CP -> launcher: 4 floats per pixel (r, g, b, T), row by row.
+struct TileResult {
+    std::uint32_t frameId = 0, tileId = 0;
+    PixelRect rect;
+    std::vector<float> pixels;
+};
+
+// CP -> launcher.
+struct CompositorFinish {
+    std::uint32_t frameId = 0, rank = 0;
+    std::uint64_t subimagesComposited = 0, subimagesBufferedEarly = 0, transparencyRequestsServed = 0,
+                  messagesReceived = 0, bytesReceived = 0, peakRssBytes = 0;
+};
+
+struct Error {
+    std::uint32_t code = 0;
+    std::string text;
+};
+
+struct Shutdown {};
+
+// The alternatives are in MessageType order (typeOf relies on it).
+using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
+                             RendererFinish, TileResult, CompositorFinish, Error, Shutdown>;
+
+class ProtocolError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+// Throws ProtocolError when the message is inconsistent (a pixel count that is not rect area times
+// channels, an inverted or out-of-range rect, an invalid Setup) or too big for the wire.
+std::vector<std::uint8_t> encode(const Message& message);
+// Throws ProtocolError on anything malformed.
+Message decode(const std::uint8_t* data, std::size_t size);
+
+MessageType typeOf(const Message& message);
+// "setup", "ready", "frame_start", "transparency_request", ...; "unknown" for any other value.
+std::string_view typeName(MessageType type);
+
+}  // namespace ertvr::proto

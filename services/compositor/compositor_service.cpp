@@ -1,0 +1,143 @@
+#include "compositor_service.hpp"
+
+#include "process_stats.hpp"
+
+#include <cstdio>
+
+namespace ertvr::service {
+
+CompositorService::CompositorService(const CompositorOptions& options, Logger& log)
+    : options_(options), log_(log), transport_(log) {}
+
+int CompositorService::run() {
+    std::string bound;
+    router_ = transport_.bindRouter(options_.bind, bound);
+    std::printf("ENDPOINT %s\n", bound.c_str());
+    std::fflush(stdout);
+    log_.info("listening on %s", bound.c_str());
+    for (;;) {
+        auto in = transport_.receive(options_.idleTimeout);
+        if (!in) {
+            log_.error("no message for %lld s: the launcher is gone; exiting",
+                       static_cast<long long>(options_.idleTimeout.count() / 1000));
+            return 1;
+        }
+        try {
+            if (auto* m = std::get_if<proto::Setup>(&in->message)) onSetup(in->peer, *m);
+            else if (auto* f = std::get_if<proto::FrameStart>(&in->message)) onFrameStart(*f);
+            else if (auto* r = std::get_if<proto::TransparencyRequest>(&in->message)) onTransparencyRequest(in->peer, *r);
+            else if (auto* s = std::get_if<proto::Subimage>(&in->message)) onSubimage(*s);
+            else if (auto* d = std::get_if<proto::RendererFinish>(&in->message)) onRendererFinish(*d);
+            else if (std::holds_alternative<proto::Shutdown>(in->message)) {
+                log_.info("shutdown");
+                return 0;
+            } else {
+                log_.warn("ignored an unexpected %s message",
+                          std::string(proto::typeName(proto::typeOf(in->message))).c_str());
+            }
+        } catch (const std::exception& e) {
+            fail(e.what());
+            if (!session_) return 1;  // a setup that cannot be used: nothing more to do
+        }
+    }
+}
+
+void CompositorService::fail(const std::string& text) {
+    log_.error("%s", text.c_str());
+    if (!launcher_.empty()) transport_.sendTo(router_, launcher_, proto::Error{1, text});
+}
+
+void CompositorService::onSetup(const std::string& peer, const proto::Setup& setup) {
+    launcher_ = peer;
+    if (setup.role != proto::Role::Compositor) throw std::invalid_argument("setup: sent to a compositor for another role");
+    log_.setName("ertvr-composite " + std::to_string(setup.rank));
+    session_ = std::make_unique<Session>(setup);
+    log_.info("setup: %d tiles, %d blocks, %u renderers", session_->tiles.count(), session_->blocks.count(), setup.renderers);
+    transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes()});
+}
+
+void CompositorService::onFrameStart(const proto::FrameStart& start) {
+    if (!session_) throw std::runtime_error("frame start before setup");
+    const FramePlan plan = session_->plan(start.view);
+    tiles_.clear();
+    for (int t = 0; t < session_->tiles.count(); ++t)
+        if (session_->tileOwner(t) == static_cast<int>(session_->setup.rank))
+            tiles_.emplace(t, TileCompositor(t, session_->tiles.rect(t), plan.blocksOverlapping(session_->tiles, t)));
+    frame_ = start.frameId;
+    renderersFinished_ = 0;
+    requestsServed_ = 0;
+    log_.debug("frame %u: %zu tiles", start.frameId, tiles_.size());
+    // The launcher starts the renderers only after every compositor has acknowledged the frame, so
+    // no request or subimage of this frame can arrive before the frame's lists exist.
+    transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Compositor, session_->setup.rank, peakRssBytes()});
+    if (session_->setup.renderers == 0) finishFrame();
+}
+
+TileCompositor* CompositorService::tile(std::uint32_t frameId, std::uint32_t tileId, const char* what) {
+    if (!frame_ || frameId != *frame_) {
+        log_.warn("dropped a %s for frame %u (current frame %d)", what, frameId, frame_ ? static_cast<int>(*frame_) : -1);
+        return nullptr;
+    }
+    const auto it = tiles_.find(static_cast<int>(tileId));
+    if (it == tiles_.end()) {
+        log_.warn("dropped a %s for tile %u, which this compositor does not own", what, tileId);
+        return nullptr;
+    }
+    return &it->second;
+}
+
+void CompositorService::onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request) {
+    TileCompositor* t = tile(request.frameId, request.tileId, "transparency request");
+    if (!t) return;
+    const PixelRect clipped = TileGrid::intersect(request.rect, t->rect());
+    if (clipped.x0 != request.rect.x0 || clipped.y0 != request.rect.y0 || clipped.x1 != request.rect.x1 ||
+        clipped.y1 != request.rect.y1) {
+        log_.warn("dropped a transparency request whose rectangle leaves tile %u", request.tileId);
+        return;
+    }
+    proto::TransparencyReply reply{request.frameId, request.blockId, request.tileId, request.rect, {}};
+    reply.transparency.resize(static_cast<std::size_t>(request.rect.area()));
+    t->transparency(request.rect, reply.transparency.data());
+    ++requestsServed_;
+    transport_.sendTo(router_, peer, reply);
+}
+
+void CompositorService::onSubimage(const proto::Subimage& sub) {
+    TileCompositor* t = tile(sub.frameId, sub.tileId, "subimage");
+    if (!t) return;
+    try {
+        t->accept(static_cast<int>(sub.blockId), sub.rect, sub.pixels.data());
+    } catch (const std::invalid_argument& e) {
+        log_.warn("dropped a subimage: %s", e.what());
+    }
+}
+
+void CompositorService::onRendererFinish(const proto::RendererFinish& finish) {
+    if (!frame_ || finish.frameId != *frame_) {
+        log_.warn("dropped a finish for frame %u", finish.frameId);
+        return;
+    }
+    if (++renderersFinished_ == session_->setup.renderers) finishFrame();
+}
+
+void CompositorService::finishFrame() {
+    // Every renderer sends its finish after its last subimage on the same connection, so by now every
+    // subimage of the frame has arrived: an incomplete tile means one was lost or refused.
+    std::uint64_t composited = 0, early = 0;
+    for (const auto& [id, t] : tiles_) {
+        if (!t.complete())
+            throw std::runtime_error("frame " + std::to_string(*frame_) + ": tile " + std::to_string(id) + " has " +
+                                     std::to_string(t.composited()) + " subimages composited when all renderers finished");
+        composited += t.composited();
+        early += t.bufferedEarly();
+    }
+    for (const auto& [id, t] : tiles_)
+        transport_.sendTo(router_, launcher_, proto::TileResult{*frame_, static_cast<std::uint32_t>(id), t.rect(), t.pixels()});
+    const Traffic in = transport_.received().total();
+    transport_.sendTo(router_, launcher_,
+                      proto::CompositorFinish{*frame_, session_->setup.rank, composited, early, requestsServed_,
+                                              in.messages, in.bytes, peakRssBytes()});
+    frame_.reset();
+}
+
+}  // namespace ertvr::service

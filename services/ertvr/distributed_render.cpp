@@ -1,0 +1,184 @@
+#include "distributed_render.hpp"
+
+#include "block_assignment.hpp"
+#include "block_grid.hpp"
+#include "macrocell_grid.hpp"
+#include "render_stats.hpp"
+#include "tile_grid.hpp"
+#include "volume_source.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace ertvr::cli {
+
+ClusterEndpoints readClusterFile(const std::string& file) {
+    std::ifstream in(file);
+    if (!in) throw std::runtime_error(file + ": cannot open cluster file");
+    nlohmann::json json;
+    try {
+        json = nlohmann::json::parse(in);
+    } catch (const nlohmann::json::exception& e) {
+        throw std::runtime_error(file + ": invalid JSON: " + e.what());
+    }
+    ClusterEndpoints endpoints;
+    for (const char* key : {"renderers", "compositors"}) {
+        if (!json.is_object() || !json.contains(key) || !json[key].is_array() || json[key].empty())
+            throw std::runtime_error(file + ": " + key + ": expected a non-empty array of endpoints");
+        for (const auto& e : json[key]) {
+            if (!e.is_string()) throw std::runtime_error(file + ": " + key + ": expected endpoint strings, got " + e.dump());
+            (std::string(key) == "renderers" ? endpoints.renderers : endpoints.compositors).push_back(e.get<std::string>());
+        }
+    }
+    for (const auto& [key, value] : json.items())
+        if (key != "renderers" && key != "compositors" && key != "description")
+            throw std::runtime_error(file + ": unknown key '" + key + "'");
+    return endpoints;
+}
+
+DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
+                                         const DistributedOptions& options, service::Logger& log)
+    : scene_(scene), options_(options), log_(log), transport_(log), tileCounts_(options.tiles) {
+    const int r = static_cast<int>(endpoints.renderers.size()), c = static_cast<int>(endpoints.compositors.size());
+    const VolumeHeader header = describeVolume(scene.volume);
+    volumeDims_ = header.dims;
+    const CellGeometry geometry(header.dims, scene.render.macrocellSize);
+    const BlockGrid blocks(geometry, header.spacing, options.blocks);
+    const BlockAssignment assignment(options.blocks, r);
+    const TileGrid tiles(scene.image.width, scene.image.height, options.tiles);
+    const TileAssignment tileAssignment(tiles, c);
+    assignmentText_ = assignment.describe();
+
+    proto::Setup setup;
+    setup.sceneJson = scene.echo.dump();
+    setup.sceneDir = std::filesystem::absolute(scene.source).parent_path().string();
+    setup.volumeDims = header.dims;
+    setup.spacing = header.spacing;
+    setup.cellSize = scene.render.macrocellSize;
+    setup.blockCounts = options.blocks;
+    setup.tileCounts = options.tiles;
+    setup.imageWidth = scene.image.width;
+    setup.imageHeight = scene.image.height;
+    setup.renderers = static_cast<std::uint32_t>(r);
+    setup.compositors = static_cast<std::uint32_t>(c);
+    setup.blockOwner = assignment.owners();
+    setup.tileOwner = tileAssignment.owners();
+    setup.compositorEndpoints = endpoints.compositors;
+    setup.ert = options.ert;
+    setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
+
+    for (const auto& e : endpoints.compositors) compositors_.push_back(transport_.connectDealer(e));
+    for (const auto& e : endpoints.renderers) renderers_.push_back(transport_.connectDealer(e));
+    setup.role = proto::Role::Compositor;
+    for (int i = 0; i < c; ++i) {
+        setup.rank = static_cast<std::uint32_t>(i);
+        transport_.send(compositors_[static_cast<std::size_t>(i)], setup);
+    }
+    setup.role = proto::Role::Renderer;
+    for (int i = 0; i < r; ++i) {
+        setup.rank = static_cast<std::uint32_t>(i);
+        transport_.send(renderers_[static_cast<std::size_t>(i)], setup);
+    }
+    nlohmann::json ready = nlohmann::json::array();
+    for (int answered = 0; answered < r + c; ++answered) {
+        const service::Incoming in = receiveOrThrow("every service to finish its setup");
+        const auto* m = std::get_if<proto::Ready>(&in.message);
+        if (!m) throw std::runtime_error("expected a ready message after setup");
+        ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
+                         {"rank", m->rank},
+                         {"peak_rss_bytes", m->peakRssBytes}});
+    }
+    setupStats_ = {{"renderers", r}, {"compositors", c}, {"blocks", options.blocks}, {"tiles", options.tiles},
+                   {"block_owner", setup.blockOwner}, {"tile_owner", setup.tileOwner}, {"ready", ready},
+                   {"volume_bytes", header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * 4u}};
+}
+
+DistributedRenderer::~DistributedRenderer() {
+    for (int s : compositors_) transport_.send(s, proto::Shutdown{});
+    for (int s : renderers_) transport_.send(s, proto::Shutdown{});
+}
+
+service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waitingFor) {
+    auto in = transport_.receive(options_.timeout);
+    if (!in)
+        throw std::runtime_error("no answer within " + std::to_string(options_.timeout.count()) + " s while waiting for " +
+                                 waitingFor + "; a service is gone or stuck");
+    if (const auto* e = std::get_if<proto::Error>(&in->message))
+        throw std::runtime_error("service at " + transport_.endpointOf(in->socket) + " reported: " + e->text);
+    return std::move(*in);
+}
+
+DistributedFrame DistributedRenderer::render(int viewIndex) {
+    const std::uint32_t frameId = nextFrame_++;
+    const proto::FrameStart start{frameId, scene_.camera.views.at(static_cast<std::size_t>(viewIndex))};
+    const auto begin = std::chrono::steady_clock::now();
+
+    for (int s : compositors_) transport_.send(s, start);
+    for (std::size_t acked = 0; acked < compositors_.size();) {
+        const service::Incoming in = receiveOrThrow("the compositors to accept frame " + std::to_string(frameId));
+        if (std::holds_alternative<proto::Ready>(in.message)) ++acked;
+    }
+    for (int s : renderers_) transport_.send(s, start);
+
+    DistributedFrame frame;
+    frame.image = Image(scene_.image.width, scene_.image.height);
+    const std::size_t tiles = static_cast<std::size_t>(tileCounts_[0]) * tileCounts_[1];
+    std::size_t tilesReceived = 0, renderersDone = 0, compositorsDone = 0;
+    nlohmann::json perRenderer = nlohmann::json::array(), perCompositor = nlohmann::json::array();
+    RenderCounters total;
+    while (tilesReceived < tiles || renderersDone < renderers_.size() || compositorsDone < compositors_.size()) {
+        service::Incoming in = receiveOrThrow("frame " + std::to_string(frameId) + " (" + std::to_string(tilesReceived) +
+                                              "/" + std::to_string(tiles) + " tiles, " + std::to_string(renderersDone) +
+                                              " renderers finished)");
+        if (const auto* t = std::get_if<proto::TileResult>(&in.message)) {
+            if (t->frameId != frameId) continue;
+            const PixelRect& r = t->rect;
+            for (int y = r.y0; y < r.y1; ++y)
+                for (int x = r.x0; x < r.x1; ++x) {
+                    const float* p = &t->pixels[4 * (static_cast<std::size_t>(y - r.y0) * r.width() + (x - r.x0))];
+                    float* q = frame.image.at(x, y);
+                    q[0] = p[0];
+                    q[1] = p[1];
+                    q[2] = p[2];
+                    q[3] = 1.0f - p[3];
+                }
+            ++tilesReceived;
+        } else if (const auto* f = std::get_if<proto::RendererFinish>(&in.message)) {
+            total += f->counters;
+            nlohmann::json entry = countersJson(f->counters);
+            entry["rank"] = f->rank;
+            entry["render_ms"] = f->renderMs;
+            entry["blocks_rendered"] = f->blocksRendered;
+            entry["blocks_culled"] = f->blocksCulled;
+            entry["transparency_requests"] = f->transparencyRequests;
+            entry["messages_sent"] = f->messagesSent;
+            entry["bytes_sent"] = f->bytesSent;
+            entry["peak_rss_bytes"] = f->peakRssBytes;
+            perRenderer.push_back(entry);
+            ++renderersDone;
+        } else if (const auto* d = std::get_if<proto::CompositorFinish>(&in.message)) {
+            perCompositor.push_back({{"rank", d->rank},
+                                     {"subimages_composited", d->subimagesComposited},
+                                     {"subimages_buffered_early", d->subimagesBufferedEarly},
+                                     {"transparency_requests_served", d->transparencyRequestsServed},
+                                     {"messages_received", d->messagesReceived},
+                                     {"bytes_received", d->bytesReceived},
+                                     {"peak_rss_bytes", d->peakRssBytes}});
+            ++compositorsDone;
+        }
+    }
+    frame.wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+    frame.samples = total.samples;
+    frame.stats = countersJson(total);
+    frame.stats["view"] = viewIndex;
+    frame.stats["wall_ms"] = frame.wallMs;
+    std::uint64_t culled = 0;
+    for (const auto& e : perRenderer) culled += e["blocks_culled"].get<std::uint64_t>();
+    frame.stats["blocks_culled"] = culled;
+    frame.stats["renderers"] = perRenderer;
+    frame.stats["compositors"] = perCompositor;
+    return frame;
+}
+
+}  // namespace ertvr::cli

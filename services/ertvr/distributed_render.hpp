@@ -1,0 +1,70 @@
+// The launcher's side of a distributed frame: cuts the volume into blocks and deals them to the
+// renderers (BlockAssignment), deals the tiles to the compositors, sends every service its Setup,
+// then per frame starts the compositors, then the renderers, and gathers the final tiles.
+#pragma once
+
+#include "image.hpp"
+#include "log.hpp"
+#include "messages.hpp"
+#include "scene.hpp"
+#include "zmq_transport.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <chrono>
+#include <string>
+#include <vector>
+
+namespace ertvr::cli {
+
+struct ClusterEndpoints {
+    std::vector<std::string> renderers, compositors;
+};
+
+// Reads a cluster file: {"renderers": ["tcp://host:port", ...], "compositors": [...]}.
+ClusterEndpoints readClusterFile(const std::string& file);
+
+struct DistributedOptions {
+    std::array<int, 3> blocks{4, 4, 4};
+    std::array<int, 2> tiles{8, 8};
+    proto::ErtMode ert = proto::ErtMode::Global;
+    int serviceThreads = 1;
+    std::chrono::seconds timeout{60};  // for every answer the launcher waits for
+};
+
+struct DistributedFrame {
+    Image image;
+    double wallMs = 0;
+    nlohmann::json stats;  // per-frame stats: N total and per renderer, times, traffic, memory
+    std::uint64_t samples = 0;
+};
+
+class DistributedRenderer {
+public:
+    // Connects to the services and sends them their Setup; waits until all are ready.
+    DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints, const DistributedOptions& options,
+                        service::Logger& log);
+    ~DistributedRenderer();
+
+    DistributedFrame render(int viewIndex);
+    const nlohmann::json& setupStats() const { return setupStats_; }
+    const std::string& assignmentText() const { return assignmentText_; }
+
+private:
+    // Waits for one message from any service; throws on timeout (naming who is missing) or on an Error.
+    service::Incoming receiveOrThrow(const std::string& waitingFor);
+
+    const Scene& scene_;
+    DistributedOptions options_;
+    service::Logger& log_;
+    service::ZmqTransport transport_;
+    std::vector<int> renderers_, compositors_;  // DEALER sockets
+    std::array<int, 3> volumeDims_{};
+    std::array<int, 2> tileCounts_{};
+    std::uint32_t nextFrame_ = 0;
+    nlohmann::json setupStats_;
+    std::string assignmentText_;
+};
+
+}  // namespace ertvr::cli

@@ -1,0 +1,209 @@
+#include "renderer_service.hpp"
+
+#include "process_stats.hpp"
+#include "volume_source.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <stdexcept>
+
+namespace ertvr::service {
+
+RendererService::RendererService(const RendererOptions& options, Logger& log)
+    : options_(options), log_(log), transport_(log) {}
+
+int RendererService::run() {
+    std::string bound;
+    router_ = transport_.bindRouter(options_.bind, bound);
+    std::printf("ENDPOINT %s\n", bound.c_str());
+    std::fflush(stdout);
+    log_.info("listening on %s", bound.c_str());
+    for (;;) {
+        auto in = transport_.receive(options_.idleTimeout);
+        if (!in) {
+            log_.error("no message for %lld s: the launcher is gone; exiting",
+                       static_cast<long long>(options_.idleTimeout.count() / 1000));
+            return 1;
+        }
+        try {
+            if (auto* s = std::get_if<proto::Setup>(&in->message)) onSetup(in->peer, *s);
+            else if (auto* f = std::get_if<proto::FrameStart>(&in->message)) renderFrame(*f);
+            else if (std::holds_alternative<proto::Shutdown>(in->message)) {
+                log_.info("shutdown");
+                return 0;
+            } else {
+                log_.warn("ignored an unexpected %s message",
+                          std::string(proto::typeName(proto::typeOf(in->message))).c_str());
+            }
+        } catch (const std::exception& e) {
+            log_.error("%s", e.what());
+            if (!launcher_.empty()) transport_.sendTo(router_, launcher_, proto::Error{1, e.what()});
+            if (!caster_) return 1;  // a setup that cannot be used
+        }
+    }
+}
+
+void RendererService::onSetup(const std::string& peer, const proto::Setup& setup) {
+    launcher_ = peer;
+    if (setup.role != proto::Role::Renderer) throw std::invalid_argument("setup: sent to a renderer for another role");
+    log_.setName("ertvr-render " + std::to_string(setup.rank));
+    session_ = std::make_unique<Session>(setup);
+    RenderSpec render = session_->scene.render;
+    if (setup.ert == proto::ErtMode::None) render.ertThreshold = 1.0;
+    function_ = std::make_unique<TransferFunction>(session_->scene.transfer);
+    table_ = std::make_unique<TransferTable>(*function_, render.step);
+    grid_ = std::make_unique<MacrocellGrid>(setup.volumeDims, setup.cellSize);
+    loadBlocks();
+    grid_->classify(*table_, render.emptySpaceSkipping);
+    caster_ = std::make_unique<RayCaster>(*grid_, *table_, render, setup.spacing);
+    for (const std::string& endpoint : setup.compositorEndpoints) compositorSockets_.push_back(transport_.connectDealer(endpoint));
+    std::size_t bytes = 0;
+    for (const auto& b : owned_) bytes += b.brick.bytes();
+    log_.info("setup: %zu blocks, %.1f MiB of voxels (ghost included)", owned_.size(), bytes / 1048576.0);
+    transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes()});
+}
+
+void RendererService::loadBlocks() {
+    // Only this renderer's blocks are read from the source, each with the ghost layer its samples and
+    // gradients need; the whole volume is never in this process's memory.
+    const int ghost = session_->scene.render.shading.enabled ? 2 : 1;
+    const std::array<int, 3> dims = session_->setup.volumeDims;
+    std::vector<int> ids;
+    std::vector<VoxelBox> boxes;
+    for (const Block& b : session_->blocks.blocks())
+        if (session_->blockOwner(b.id) == static_cast<int>(session_->setup.rank)) {
+            ids.push_back(b.id);
+            boxes.push_back(Brick::sourceBox(dims, b.voxelLo, b.voxelHi, ghost));
+        }
+    const std::vector<Volume> regions = loadVolumeRegions(session_->scene.volume, boxes);
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+        const Block& b = session_->blocks.block(ids[i]);
+        owned_.push_back({b.id, Brick::fromRegion(regions[i], boxes[i].lo, dims, b.voxelLo, b.voxelHi, ghost)});
+        grid_->computeRanges(owned_.back().brick, b.cells);
+    }
+}
+
+void RendererService::renderFrame(const proto::FrameStart& start) {
+    if (!caster_) throw std::runtime_error("frame start before setup");
+    const auto begin = std::chrono::steady_clock::now();
+    const FramePlan plan = session_->plan(start.view);
+    const proto::ErtMode ert = session_->setup.ert;
+    const int threads = static_cast<int>(std::max(1u, session_->setup.threads));
+
+    // List L: this renderer's blocks in the frame's front-to-back order.
+    std::vector<const OwnedBlock*> list;
+    for (int id : plan.order)
+        for (const OwnedBlock& b : owned_)
+            if (b.id == id) list.push_back(&b);
+
+    FrameTotals totals;
+    std::vector<float> tIn;
+    SubImage sub;
+    for (const OwnedBlock* block : list) {
+        const PixelRect footprint = plan.footprints[static_cast<std::size_t>(block->id)];
+        const std::vector<int> tiles = plan.tilesOf(session_->tiles, block->id);
+        if (tiles.empty()) continue;  // off screen: no tile lists this block
+        const float* transparency = nullptr;
+        if (ert == proto::ErtMode::Global) {
+            fetchTransparency(start.frameId, block->id, footprint, tiles, tIn, totals);
+            const float eps = caster_->epsilon();
+            if (std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; })) {
+                // Everything in front is already opaque: the block is culled whole.
+                ++totals.blocksCulled;
+                totals.counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(footprint.area());
+                sendPieces(start.frameId, block->id, footprint, tiles, nullptr);
+                continue;
+            }
+            transparency = tIn.data();
+        }
+        totals.counters += caster_->render(block->brick, session_->blocks.block(block->id).cells, plan.camera, footprint,
+                                           transparency, sub, threads);
+        ++totals.blocksRendered;
+        sendPieces(start.frameId, block->id, footprint, tiles, &sub);
+    }
+
+    proto::RendererFinish finish;
+    finish.frameId = start.frameId;
+    finish.rank = session_->setup.rank;
+    finish.counters = totals.counters;
+    finish.renderMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+    finish.blocksRendered = totals.blocksRendered;
+    finish.blocksCulled = totals.blocksCulled;
+    finish.transparencyRequests = totals.transparencyRequests;
+    const Traffic out = transport_.sent().total();
+    finish.messagesSent = out.messages;
+    finish.bytesSent = out.bytes;
+    finish.peakRssBytes = peakRssBytes();
+    for (int socket : compositorSockets_) transport_.send(socket, finish);
+    transport_.sendTo(router_, launcher_, finish);
+}
+
+void RendererService::fetchTransparency(std::uint32_t frameId, int block, const PixelRect& footprint,
+                                        const std::vector<int>& tiles, std::vector<float>& tIn, FrameTotals& totals) {
+    tIn.assign(static_cast<std::size_t>(footprint.area()), 1.0f);
+    for (int t : tiles) {
+        const PixelRect piece = TileGrid::intersect(footprint, session_->tiles.rect(t));
+        transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))],
+                        proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(block), static_cast<std::uint32_t>(t), piece});
+        ++totals.transparencyRequests;
+    }
+    std::size_t pending = tiles.size();
+    while (pending > 0) {
+        auto in = transport_.receive(options_.replyTimeout);
+        if (!in)
+            throw std::runtime_error("frame " + std::to_string(frameId) + ": no transparency reply for block " +
+                                     std::to_string(block) + " within " +
+                                     std::to_string(options_.replyTimeout.count() / 1000) + " s; a compositor is gone");
+        const auto* reply = std::get_if<proto::TransparencyReply>(&in->message);
+        if (!reply) {
+            if (std::holds_alternative<proto::Shutdown>(in->message)) throw std::runtime_error("shutdown during a frame");
+            log_.warn("ignored a %s message while waiting for transparency",
+                      std::string(proto::typeName(proto::typeOf(in->message))).c_str());
+            continue;
+        }
+        const PixelRect& r = reply->rect;
+        const PixelRect inside = TileGrid::intersect(r, footprint);
+        if (reply->frameId != frameId || reply->blockId != static_cast<std::uint32_t>(block) || inside.area() != r.area()) {
+            log_.warn("ignored a stale or foreign transparency reply (frame %u block %u)", reply->frameId, reply->blockId);
+            continue;
+        }
+        for (int y = r.y0; y < r.y1; ++y)
+            std::copy_n(&reply->transparency[static_cast<std::size_t>(y - r.y0) * r.width()], r.width(),
+                        &tIn[static_cast<std::size_t>(y - footprint.y0) * footprint.width() + (r.x0 - footprint.x0)]);
+        --pending;
+    }
+}
+
+void RendererService::sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint,
+                                 const std::vector<int>& tiles, const SubImage* sub) {
+    for (int t : tiles) {
+        proto::Subimage piece;
+        piece.frameId = frameId;
+        piece.blockId = static_cast<std::uint32_t>(block);
+        piece.tileId = static_cast<std::uint32_t>(t);
+        piece.culled = sub == nullptr;
+        if (sub) {
+            // Only the bounding rectangle of the non-blank pixels travels (paper phase 5).
+            const PixelRect area = TileGrid::intersect(footprint, session_->tiles.rect(t));
+            PixelRect box{area.x1, area.y1, area.x0, area.y0};
+            for (int y = area.y0; y < area.y1; ++y)
+                for (int x = area.x0; x < area.x1; ++x) {
+                    const float* p = sub->at(x, y);
+                    if (p[0] == 0.0f && p[1] == 0.0f && p[2] == 0.0f && p[3] == 1.0f) continue;
+                    box.x0 = std::min(box.x0, x);
+                    box.y0 = std::min(box.y0, y);
+                    box.x1 = std::max(box.x1, x + 1);
+                    box.y1 = std::max(box.y1, y + 1);
+                }
+            if (!box.isEmpty()) {
+                piece.rect = box;
+                piece.pixels.reserve(4 * static_cast<std::size_t>(box.area()));
+                for (int y = box.y0; y < box.y1; ++y)
+                    piece.pixels.insert(piece.pixels.end(), sub->at(box.x0, y), sub->at(box.x0, y) + 4 * box.width());
+            }
+        }
+        transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))], piece);
+    }
+}
+
+}  // namespace ertvr::service

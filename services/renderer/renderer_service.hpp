@@ -1,0 +1,70 @@
+// The rendering process (RP), paper 3.3 phases 1-6: holds only its own blocks (plus a ghost layer);
+// per frame it orders them front to back (list L) and for each block fetches the transparency of the
+// block's footprint from the compositors that own those tiles, casts the pixels not yet opaque from
+// that transparency on (global ERT), sends the subimage pieces to the tiles' owners, and finally
+// reports that it has finished.
+#pragma once
+
+#include "brick.hpp"
+#include "log.hpp"
+#include "macrocell_grid.hpp"
+#include "ray_caster.hpp"
+#include "session.hpp"
+#include "transfer_function.hpp"
+#include "zmq_transport.hpp"
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace ertvr::service {
+
+struct RendererOptions {
+    std::string bind = "tcp://127.0.0.1:*";
+    std::chrono::milliseconds idleTimeout{std::chrono::seconds(300)};
+    std::chrono::milliseconds replyTimeout{std::chrono::seconds(60)};  // for each transparency reply
+};
+
+class RendererService {
+public:
+    RendererService(const RendererOptions& options, Logger& log);
+    // Prints "ENDPOINT <endpoint>" on stdout once bound, then serves until Shutdown (0) or a fatal
+    // error / idle timeout (1).
+    int run();
+
+private:
+    struct OwnedBlock {
+        int id;
+        Brick brick;
+    };
+    struct FrameTotals {
+        RenderCounters counters;
+        std::uint32_t blocksRendered = 0, blocksCulled = 0;
+        std::uint64_t transparencyRequests = 0;
+    };
+
+    void onSetup(const std::string& peer, const proto::Setup& setup);
+    void loadBlocks();
+    void renderFrame(const proto::FrameStart& start);
+    // Fills `tIn` (one value per pixel of `footprint`) from the compositors' replies.
+    void fetchTransparency(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
+                           std::vector<float>& tIn, FrameTotals& totals);
+    void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
+                    const SubImage* sub);
+
+    RendererOptions options_;
+    Logger& log_;
+    ZmqTransport transport_;
+    int router_ = -1;
+    std::string launcher_;
+    std::unique_ptr<Session> session_;
+    std::vector<int> compositorSockets_;  // DEALER per compositor rank
+    std::vector<OwnedBlock> owned_;
+    std::unique_ptr<TransferFunction> function_;
+    std::unique_ptr<TransferTable> table_;
+    std::unique_ptr<MacrocellGrid> grid_;
+    std::unique_ptr<RayCaster> caster_;
+};
+
+}  // namespace ertvr::service

@@ -1,0 +1,34 @@
+// What a renderer or compositor knows after the launcher's Setup: the scene and the geometry of the
+// decomposition, rebuilt locally by the same code the launcher used, so that every process computes
+// the same frame plans.
+#pragma once
+
+#include "block_grid.hpp"
+#include "camera.hpp"
+#include "frame_plan.hpp"
+#include "macrocell_grid.hpp"
+#include "messages.hpp"
+#include "scene.hpp"
+#include "tile_grid.hpp"
+
+namespace ertvr::service {
+
+struct Session {
+    proto::Setup setup;
+    Scene scene;
+    CellGeometry geometry;
+    BlockGrid blocks;
+    TileGrid tiles;
+    Box volume;
+
+    // Throws std::invalid_argument (or SceneError) when the setup is inconsistent.
+    explicit Session(const proto::Setup& s);
+
+    FramePlan plan(const ViewSpec& view) const {
+        return FramePlan::make(scene.camera, view, scene.image, blocks, volume);
+    }
+    int blockOwner(int block) const { return setup.blockOwner[static_cast<std::size_t>(block)]; }
+    int tileOwner(int tile) const { return setup.tileOwner[static_cast<std::size_t>(tile)]; }
+};
+
+}  // namespace ertvr::service

@@ -1,0 +1,117 @@
+#include "zmq_transport.hpp"
+
+#include <stdexcept>
+
+namespace ertvr::service {
+
+void TrafficByType::add(proto::MessageType type, std::size_t bytes) {
+    Traffic& t = byType[static_cast<std::size_t>(type) % byType.size()];
+    ++t.messages;
+    t.bytes += bytes;
+}
+
+Traffic TrafficByType::total() const {
+    Traffic sum;
+    for (const Traffic& t : byType) {
+        sum.messages += t.messages;
+        sum.bytes += t.bytes;
+    }
+    return sum;
+}
+
+ZmqTransport::ZmqTransport(const Logger& log) : log_(log), context_(1) {}
+
+namespace {
+void configure(zmq::socket_t& socket) {
+    // Bounded shutdown: unsent messages are kept at most this long after close.
+    socket.set(zmq::sockopt::linger, 2000);
+    // The transport refuses anything larger than the protocol allows before it is even buffered.
+    socket.set(zmq::sockopt::maxmsgsize, static_cast<std::int64_t>(proto::kMaxMessageBytes));
+}
+}  // namespace
+
+int ZmqTransport::bindRouter(const std::string& endpoint, std::string& bound) {
+    zmq::socket_t socket(context_, zmq::socket_type::router);
+    configure(socket);
+    try {
+        socket.bind(endpoint);
+    } catch (const zmq::error_t& e) {
+        throw std::runtime_error("cannot bind " + endpoint + ": " + e.what());
+    }
+    bound = socket.get(zmq::sockopt::last_endpoint);
+    sockets_.push_back(std::move(socket));
+    isRouter_.push_back(true);
+    endpoints_.push_back(bound);
+    return static_cast<int>(sockets_.size()) - 1;
+}
+
+int ZmqTransport::connectDealer(const std::string& endpoint) {
+    zmq::socket_t socket(context_, zmq::socket_type::dealer);
+    configure(socket);
+    try {
+        socket.connect(endpoint);
+    } catch (const zmq::error_t& e) {
+        throw std::runtime_error("cannot connect to " + endpoint + ": " + e.what());
+    }
+    sockets_.push_back(std::move(socket));
+    isRouter_.push_back(false);
+    endpoints_.push_back(endpoint);
+    return static_cast<int>(sockets_.size()) - 1;
+}
+
+void ZmqTransport::sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message) {
+    std::vector<std::uint8_t> bytes = proto::encode(message);
+    sent_.add(proto::typeOf(message), bytes.size());
+    if (peer) socket.send(zmq::buffer(*peer), zmq::send_flags::sndmore);
+    zmq::message_t body(bytes.data(), bytes.size());
+    socket.send(body, zmq::send_flags::none);
+}
+
+void ZmqTransport::send(int socket, const proto::Message& message) {
+    sendFrames(sockets_.at(static_cast<std::size_t>(socket)), nullptr, message);
+}
+
+void ZmqTransport::sendTo(int socket, const std::string& peer, const proto::Message& message) {
+    sendFrames(sockets_.at(static_cast<std::size_t>(socket)), &peer, message);
+}
+
+std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    std::vector<zmq::pollitem_t> items;
+    for (auto& s : sockets_) items.push_back({s.handle(), 0, ZMQ_POLLIN, 0});
+    for (;;) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+        if (left.count() < 0) return std::nullopt;
+        zmq::poll(items, left);
+        for (std::size_t i = 0; i < items.size(); ++i) {
+            if (!(items[i].revents & ZMQ_POLLIN)) continue;
+            std::vector<zmq::message_t> frames;
+            do {
+                frames.emplace_back();
+                (void)sockets_[i].recv(frames.back(), zmq::recv_flags::none);
+            } while (frames.back().more());
+            Incoming in;
+            in.socket = static_cast<int>(i);
+            const std::size_t expected = isRouter_[i] ? 2 : 1;
+            if (frames.size() != expected) {
+                ++rejected_;
+                log_.warn("dropped a message of %zu frames on %s (expected %zu)", frames.size(), endpoints_[i].c_str(),
+                          expected);
+                continue;
+            }
+            if (isRouter_[i]) in.peer = frames[0].to_string();
+            const zmq::message_t& body = frames.back();
+            try {
+                in.message = proto::decode(static_cast<const std::uint8_t*>(body.data()), body.size());
+            } catch (const proto::ProtocolError& e) {
+                ++rejected_;
+                log_.warn("dropped a malformed message on %s: %s", endpoints_[i].c_str(), e.what());
+                continue;
+            }
+            received_.add(proto::typeOf(in.message), body.size());
+            return in;
+        }
+    }
+}
+
+}  // namespace ertvr::service

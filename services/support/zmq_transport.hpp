@@ -1,0 +1,73 @@
+// ZeroMQ carrying protocol messages between the launcher, renderers and compositors.
+//
+// Every service binds one ROUTER socket, where its peers' requests and streams arrive tagged with the
+// sender's routing id, and connects one DEALER socket to each peer it talks to. A DEALER->ROUTER
+// pair keeps message order, which is what lets a renderer's "finish" follow its last subimage. Every
+// message is decoded and validated on arrival; a malformed one is logged and dropped, never acted on.
+#pragma once
+
+#include "log.hpp"
+#include "messages.hpp"
+
+#include <zmq.hpp>
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ertvr::service {
+
+struct Traffic {
+    std::uint64_t messages = 0, bytes = 0;
+};
+
+// Messages and bytes per message type, one direction.
+struct TrafficByType {
+    std::array<Traffic, 16> byType{};
+    void add(proto::MessageType type, std::size_t bytes);
+    Traffic total() const;
+};
+
+struct Incoming {
+    int socket = -1;     // which of this transport's sockets it came in on
+    std::string peer;    // the sender's routing id (ROUTER sockets), empty on DEALER sockets
+    proto::Message message;
+};
+
+class ZmqTransport {
+public:
+    explicit ZmqTransport(const Logger& log);
+
+    // Binds a ROUTER socket ("tcp://127.0.0.1:*" picks a free port) and returns its index; `bound`
+    // receives the resolved endpoint.
+    int bindRouter(const std::string& endpoint, std::string& bound);
+    // Connects a DEALER socket to a peer's ROUTER and returns its index.
+    int connectDealer(const std::string& endpoint);
+
+    void send(int socket, const proto::Message& message);                           // on a DEALER
+    void sendTo(int socket, const std::string& peer, const proto::Message& message);  // on a ROUTER
+
+    // The next valid message on any socket, or nothing once `timeout` has passed.
+    std::optional<Incoming> receive(std::chrono::milliseconds timeout);
+
+    const TrafficByType& sent() const { return sent_; }
+    const TrafficByType& received() const { return received_; }
+    std::uint64_t rejected() const { return rejected_; }
+    const std::string& endpointOf(int socket) const { return endpoints_[static_cast<std::size_t>(socket)]; }
+
+private:
+    void sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message);
+
+    const Logger& log_;
+    zmq::context_t context_;
+    std::vector<zmq::socket_t> sockets_;
+    std::vector<bool> isRouter_;
+    std::vector<std::string> endpoints_;
+    TrafficByType sent_, received_;
+    std::uint64_t rejected_ = 0;
+};
+
+}  // namespace ertvr::service

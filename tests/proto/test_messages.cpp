@@ -1,0 +1,519 @@
+// The wire protocol: every message survives a round trip field for field, the bytes are the
+// documented little-endian layout, and decode turns every kind of malformed input (truncation,
+// forged counts, bad enums, inconsistent fields, random noise) into a ProtocolError naming the
+// message and the field, never a crash or a huge allocation.
+#include "messages.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <string>
+#include <tuple>
+#include <vector>
+
+using namespace ertvr::proto;
+using ertvr::PixelRect;
+using ertvr::RenderCounters;
+using ertvr::Vec3;
+using ertvr::ViewSpec;
+using Bytes = std::vector<std::uint8_t>;
+using Catch::Matchers::Contains;
+
+namespace {
+
+// ---- Field-by-field equality; floats compare bit for bit so NaN payloads count too.
+
+bool same(const PixelRect& a, const PixelRect& b) {
+    return std::tie(a.x0, a.y0, a.x1, a.y1) == std::tie(b.x0, b.y0, b.x1, b.y1);
+}
+bool same(const std::vector<float>& a, const std::vector<float>& b) {
+    return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
+}
+bool same(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+bool same(const ViewSpec& a, const ViewSpec& b) {
+    return a.kind == b.kind && a.azimuthDeg == b.azimuthDeg && a.elevationDeg == b.elevationDeg &&
+           a.distance == b.distance && same(a.eye, b.eye) && same(a.center, b.center);
+}
+bool same(const RenderCounters& a, const RenderCounters& b) {
+    return std::tie(a.samples, a.samplesSkippedEmpty, a.raysCast, a.raysTerminatedEarly, a.pixelsSkippedOpaque,
+                    a.gradientEvaluations) == std::tie(b.samples, b.samplesSkippedEmpty, b.raysCast,
+                                                       b.raysTerminatedEarly, b.pixelsSkippedOpaque,
+                                                       b.gradientEvaluations);
+}
+bool same(const Setup& a, const Setup& b) {
+    const auto fields = [](const Setup& s) {
+        return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
+                        s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
+                        s.tileOwner, s.compositorEndpoints, s.ert, s.threads);
+    };
+    return fields(a) == fields(b);
+}
+bool same(const Ready& a, const Ready& b) {
+    return std::tie(a.role, a.rank, a.peakRssBytes) == std::tie(b.role, b.rank, b.peakRssBytes);
+}
+bool same(const FrameStart& a, const FrameStart& b) { return a.frameId == b.frameId && same(a.view, b.view); }
+bool same(const TransparencyRequest& a, const TransparencyRequest& b) {
+    return std::tie(a.frameId, a.blockId, a.tileId) == std::tie(b.frameId, b.blockId, b.tileId) && same(a.rect, b.rect);
+}
+bool same(const TransparencyReply& a, const TransparencyReply& b) {
+    return std::tie(a.frameId, a.blockId, a.tileId) == std::tie(b.frameId, b.blockId, b.tileId) &&
+           same(a.rect, b.rect) && same(a.transparency, b.transparency);
+}
+bool same(const Subimage& a, const Subimage& b) {
+    return std::tie(a.frameId, a.blockId, a.tileId, a.culled) == std::tie(b.frameId, b.blockId, b.tileId, b.culled) &&
+           same(a.rect, b.rect) && same(a.pixels, b.pixels);
+}
+bool same(const RendererFinish& a, const RendererFinish& b) {
+    const auto fields = [](const RendererFinish& m) {
+        return std::tie(m.frameId, m.rank, m.renderMs, m.blocksRendered, m.blocksCulled, m.transparencyRequests,
+                        m.messagesSent, m.bytesSent, m.peakRssBytes);
+    };
+    return fields(a) == fields(b) && same(a.counters, b.counters);
+}
+bool same(const TileResult& a, const TileResult& b) {
+    return std::tie(a.frameId, a.tileId) == std::tie(b.frameId, b.tileId) && same(a.rect, b.rect) &&
+           same(a.pixels, b.pixels);
+}
+bool same(const CompositorFinish& a, const CompositorFinish& b) {
+    const auto fields = [](const CompositorFinish& m) {
+        return std::tie(m.frameId, m.rank, m.subimagesComposited, m.subimagesBufferedEarly,
+                        m.transparencyRequestsServed, m.messagesReceived, m.bytesReceived, m.peakRssBytes);
+    };
+    return fields(a) == fields(b);
+}
+bool same(const Error& a, const Error& b) { return a.code == b.code && a.text == b.text; }
+bool same(const Shutdown&, const Shutdown&) { return true; }
+
+template <typename T>
+T roundTrip(const T& message) {
+    const Bytes bytes = encode(message);
+    const Message decoded = decode(bytes.data(), bytes.size());
+    REQUIRE(std::holds_alternative<T>(decoded));
+    return std::get<T>(decoded);
+}
+
+Message decodeBytes(const Bytes& bytes) { return decode(bytes.data(), bytes.size()); }
+
+void putU32(Bytes& bytes, std::size_t offset, std::uint32_t value) {
+    for (int i = 0; i < 4; ++i) bytes[offset + i] = static_cast<std::uint8_t>(value >> (8 * i));
+}
+
+void putF64(Bytes& bytes, std::size_t offset, double value) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &value, sizeof bits);
+    for (int i = 0; i < 8; ++i) bytes[offset + i] = static_cast<std::uint8_t>(bits >> (8 * i));
+}
+
+// ---- Sample messages: every field away from its default.
+
+Setup sampleSetup() {
+    Setup s;
+    s.role = Role::Renderer;
+    s.rank = 1;
+    s.sceneJson = R"({"volume": {"generator": {"kind": "sphere"}}, "name": "k\u00e4se"})";
+    s.sceneDir = std::string("/data/scenes\0odd", 16);
+    s.volumeDims = {64, 32, 16};
+    s.spacing = {1.0, 0.5, 2.25};
+    s.cellSize = 8;
+    s.blockCounts = {2, 2, 1};
+    s.tileCounts = {3, 2};
+    s.imageWidth = 640;
+    s.imageHeight = 480;
+    s.renderers = 2;
+    s.compositors = 3;
+    s.blockOwner = {0, 1, 1, 0};
+    s.tileOwner = {0, 1, 2, 2, 1, 0};
+    s.compositorEndpoints = {"tcp://10.0.0.1:5555", "tcp://10.0.0.2:5555", "ipc:///tmp/ertvr-cp2"};
+    s.ert = ErtMode::Local;
+    s.threads = 2;
+    return s;
+}
+
+// Byte offset of blockOwner's first element in the encoding of `s`: header, role, rank, the two
+// strings, volumeDims, spacing, cellSize, blockCounts, tileCounts, image size, process counts, count.
+std::size_t firstBlockOwnerOffset(const Setup& s) {
+    return 8 + 1 + 4 + (4 + s.sceneJson.size()) + (4 + s.sceneDir.size()) + 12 + 24 + 4 + 12 + 8 + 8 + 8 + 4;
+}
+
+FrameStart sampleFrameStart() {
+    FrameStart f;
+    f.frameId = 42;
+    f.view.kind = ViewSpec::Kind::LookAt;
+    f.view.azimuthDeg = -37.5;
+    f.view.elevationDeg = 12.25;
+    f.view.distance = 321.0;
+    f.view.eye = {1.5, -2.5, 3.5};
+    f.view.center = {-0.125, 0.0, 1e-300};
+    return f;
+}
+
+// rect 4x6 at (4, 6), 96 floats including values a renderer should never produce but must not
+// crash on: NaN, infinity, negative zero.
+Subimage sampleSubimage() {
+    Subimage s;
+    s.frameId = 7;
+    s.blockId = 3;
+    s.tileId = 5;
+    s.culled = true;
+    s.rect = {4, 6, 8, 12};
+    for (int i = 0; i < 96; ++i) s.pixels.push_back(0.25f * static_cast<float>(i) - 3.0f);
+    s.pixels[10] = std::numeric_limits<float>::quiet_NaN();
+    s.pixels[11] = std::numeric_limits<float>::infinity();
+    s.pixels[12] = -0.0f;
+    return s;
+}
+
+}  // namespace
+
+TEST_CASE("every message type survives a round trip", "[proto]") {
+    SECTION("setup") {
+        const Setup s = sampleSetup();
+        CHECK(same(s, roundTrip(s)));
+    }
+    SECTION("setup for a compositor without endpoints") {
+        Setup s = sampleSetup();
+        s.role = Role::Compositor;
+        s.rank = 2;
+        s.compositorEndpoints.clear();
+        s.ert = ErtMode::None;
+        CHECK(same(s, roundTrip(s)));
+    }
+    SECTION("ready") {
+        const Ready r{Role::Compositor, 3, 0x0123456789abcdefULL};
+        CHECK(same(r, roundTrip(r)));
+    }
+    SECTION("frame_start, look-at") {
+        const FrameStart f = sampleFrameStart();
+        CHECK(same(f, roundTrip(f)));
+    }
+    SECTION("frame_start, orbit without distance") {
+        FrameStart f = sampleFrameStart();
+        f.view.kind = ViewSpec::Kind::Orbit;
+        f.view.distance.reset();
+        const FrameStart back = roundTrip(f);
+        CHECK(same(f, back));
+        CHECK_FALSE(back.view.distance.has_value());
+    }
+    SECTION("transparency_request") {
+        const TransparencyRequest t{9, 8, 7, {1, 2, 65536, 65536}};
+        CHECK(same(t, roundTrip(t)));
+    }
+    SECTION("transparency_reply") {
+        TransparencyReply t{1, 2, 3, {10, 20, 13, 22}, {}};
+        for (int i = 0; i < 6; ++i) t.transparency.push_back(1.0f / static_cast<float>(i + 1));
+        CHECK(same(t, roundTrip(t)));
+    }
+    SECTION("subimage") {
+        const Subimage s = sampleSubimage();
+        const Subimage back = roundTrip(s);
+        CHECK(same(s, back));
+        CHECK(std::isnan(back.pixels[10]));
+    }
+    SECTION("renderer_finish") {
+        RendererFinish r;
+        r.frameId = 5;
+        r.rank = 6;
+        r.counters = {1, 2, 3, 4, 5, 0xffffffffffffffffULL};
+        r.renderMs = 12.375;
+        r.blocksRendered = 17;
+        r.blocksCulled = 4;
+        r.transparencyRequests = 100;
+        r.messagesSent = 200;
+        r.bytesSent = 1ULL << 40;
+        r.peakRssBytes = 123456789;
+        CHECK(same(r, roundTrip(r)));
+    }
+    SECTION("tile_result") {
+        TileResult t{11, 12, {0, 0, 3, 1}, {}};
+        for (int i = 0; i < 12; ++i) t.pixels.push_back(static_cast<float>(i) * 1e-3f);
+        CHECK(same(t, roundTrip(t)));
+    }
+    SECTION("compositor_finish") {
+        const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8};
+        CHECK(same(c, roundTrip(c)));
+    }
+    SECTION("error") {
+        const Error e{17, "renderer 3: out of memory\nwhile loading block 12"};
+        CHECK(same(e, roundTrip(e)));
+    }
+    SECTION("shutdown") { CHECK(same(Shutdown{}, roundTrip(Shutdown{}))); }
+}
+
+TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
+    for (const PixelRect rect : {PixelRect{10, 10, 10, 10}, PixelRect{3, 5, 3, 9}, PixelRect{0, 0, 0, 0}}) {
+        Subimage s;
+        s.frameId = 1;
+        s.rect = rect;
+        const Subimage back = roundTrip(s);
+        CHECK(same(s, back));
+        CHECK(back.pixels.empty());
+    }
+}
+
+TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x01, 0x00, 0x0b, 0x00});
+    const Bytes error = encode(Error{0x01020304, "hi"});
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x01, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+                         0x00, 'h', 'i'});
+    // 1.0f is 0x3f800000.
+    const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
+    REQUIRE(tile.size() == 8 + 8 + 16 + 4 + 16);
+    CHECK(Bytes(tile.begin() + 36, tile.begin() + 40) == Bytes{0x00, 0x00, 0x80, 0x3f});
+}
+
+TEST_CASE("typeOf and typeName", "[proto]") {
+    CHECK(typeOf(Setup{}) == MessageType::Setup);
+    CHECK(typeOf(Subimage{}) == MessageType::Subimage);
+    CHECK(typeOf(Shutdown{}) == MessageType::Shutdown);
+    CHECK(typeName(MessageType::FrameStart) == "frame_start");
+    CHECK(typeName(MessageType::TransparencyRequest) == "transparency_request");
+    CHECK(typeName(MessageType::CompositorFinish) == "compositor_finish");
+    CHECK(typeName(static_cast<MessageType>(99)) == "unknown");
+}
+
+TEST_CASE("every truncation of a subimage and a setup is rejected", "[proto]") {
+    for (const Bytes& bytes : {encode(sampleSubimage()), encode(sampleSetup())}) {
+        for (std::size_t length = 0; length < bytes.size(); ++length) {
+            INFO("prefix of " << length << " of " << bytes.size() << " bytes");
+            REQUIRE_THROWS_AS(decode(bytes.data(), length), ProtocolError);
+        }
+    }
+}
+
+TEST_CASE("header errors", "[proto]") {
+    const Bytes valid = encode(sampleSubimage());
+    SECTION("shorter than the header") {
+        CHECK_THROWS_WITH(decode(valid.data(), 7), Contains("shorter than the 8-byte header"));
+    }
+    SECTION("wrong magic") {
+        Bytes bytes = valid;
+        bytes[0] = 'X';
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("not an ertvr message"));
+    }
+    SECTION("other version") {
+        Bytes bytes = valid;
+        bytes[4] = 2;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("version 2") && Contains("speaks 1"));
+    }
+    SECTION("unknown type") {
+        Bytes bytes = valid;
+        bytes[6] = 99;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("unknown message type 99"));
+    }
+    SECTION("unknown type 0") {
+        Bytes bytes = valid;
+        bytes[6] = 0;
+        CHECK_THROWS_AS(decodeBytes(bytes), ProtocolError);
+    }
+}
+
+TEST_CASE("a trailing byte is rejected", "[proto]") {
+    for (Bytes bytes : {encode(sampleSubimage()), encode(Shutdown{}), encode(sampleSetup())}) {
+        bytes.push_back(0);
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("1 trailing bytes"));
+    }
+}
+
+TEST_CASE("forged huge counts are rejected before allocating", "[proto]") {
+    const auto start = std::chrono::steady_clock::now();
+    SECTION("subimage pixels") {
+        Bytes bytes = encode(sampleSubimage());
+        putU32(bytes, 8 + 12 + 1 + 16, 0xffffffffu);  // header, ids, culled, rect
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("subimage: pixels: count 4294967295"));
+    }
+    SECTION("setup sceneJson") {
+        Bytes bytes = encode(sampleSetup());
+        putU32(bytes, 8 + 1 + 4, 4000000000u);  // header, role, rank
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: sceneJson"));
+    }
+    SECTION("setup blockOwner") {
+        const Setup s = sampleSetup();
+        Bytes bytes = encode(s);
+        putU32(bytes, firstBlockOwnerOffset(s) - 4, 4000000000u);
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: blockOwner: count 4000000000"));
+    }
+    SECTION("a string longer than 16 MiB with the bytes present") {
+        Bytes bytes = encode(Error{1, ""});
+        const std::size_t length = (std::size_t(16) << 20) + 1;
+        putU32(bytes, 12, static_cast<std::uint32_t>(length));
+        bytes.resize(bytes.size() + length, 'a');
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("error: text: string of 16777217 bytes exceeds"));
+    }
+    CHECK(std::chrono::steady_clock::now() - start < std::chrono::seconds(1));
+}
+
+TEST_CASE("rects must be ordered and in range", "[proto]") {
+    SECTION("encode refuses an inverted rect") {
+        CHECK_THROWS_WITH(encode(TransparencyRequest{1, 2, 3, {5, 0, 3, 2}}),
+                          Contains("transparency_request: rect: [5, 3) x [0, 2) is inverted"));
+        CHECK_THROWS_AS(encode(Subimage{1, 2, 3, false, {0, 4, 2, 1}, {}}), ProtocolError);
+    }
+    SECTION("encode refuses negative and oversized coordinates") {
+        CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, 3, {-1, 0, 3, 2}}), ProtocolError);
+        CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, 3, {0, 0, 65537, 2}}), ProtocolError);
+    }
+    SECTION("decode refuses an inverted rect") {
+        Bytes bytes = encode(TransparencyRequest{1, 2, 3, {1, 2, 3, 4}});
+        putU32(bytes, 20, 5);  // x0 past x1
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("transparency_request: rect:") && Contains("inverted"));
+    }
+    SECTION("decode refuses a negative coordinate") {
+        Bytes bytes = encode(TransparencyRequest{1, 2, 3, {1, 2, 3, 4}});
+        putU32(bytes, 24, 0xffffffffu);  // y0 = -1
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("outside [0, 65536]"));
+    }
+}
+
+TEST_CASE("pixel counts must match the rect", "[proto]") {
+    SECTION("encode") {
+        Subimage s = sampleSubimage();
+        s.pixels.pop_back();
+        CHECK_THROWS_WITH(encode(s), "subimage: pixels: expected 96 floats for rect 4x6, got 95");
+        CHECK_THROWS_WITH(encode(TransparencyReply{1, 2, 3, {0, 0, 2, 2}, {1, 1, 1, 1, 1}}),
+                          "transparency_reply: transparency: expected 4 floats for rect 2x2, got 5");
+        CHECK_THROWS_AS(encode(TileResult{1, 2, {0, 0, 1, 1}, {1, 1, 1}}), ProtocolError);
+    }
+    SECTION("decode") {
+        Bytes bytes = encode(sampleSubimage());
+        putU32(bytes, 8 + 12 + 1 + 16, 95);
+        bytes.erase(bytes.end() - 4, bytes.end());
+        CHECK_THROWS_WITH(decodeBytes(bytes), "subimage: pixels: expected 96 floats for rect 4x6, got 95");
+    }
+}
+
+TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
+    SECTION("bool 2") {
+        Bytes bytes = encode(sampleSubimage());
+        bytes[20] = 2;  // culled, after header and ids
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("subimage: culled: invalid bool byte 2"));
+    }
+    SECTION("role 7") {
+        Bytes bytes = encode(sampleSetup());
+        bytes[8] = 7;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: role: value 7 out of range"));
+        Bytes ready = encode(Ready{});
+        ready[8] = 7;
+        CHECK_THROWS_WITH(decodeBytes(ready), Contains("ready: role"));
+    }
+    SECTION("ert mode 3") {
+        Bytes bytes = encode(sampleSetup());
+        bytes[bytes.size() - 5] = 3;  // ert, before threads
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: ert"));
+    }
+    SECTION("view kind 2") {
+        Bytes bytes = encode(sampleFrameStart());
+        bytes[12] = 2;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("frame_start: view.kind"));
+    }
+    SECTION("encode refuses them too") {
+        Setup s = sampleSetup();
+        s.role = static_cast<Role>(7);
+        CHECK_THROWS_AS(encode(s), ProtocolError);
+    }
+}
+
+TEST_CASE("setup consistency", "[proto]") {
+    SECTION("owner out of range on encode") {
+        Setup s = sampleSetup();
+        s.blockOwner[2] = 2;
+        CHECK_THROWS_WITH(encode(s), Contains("setup: blockOwner: owner 2 out of range [0, 2)"));
+        s = sampleSetup();
+        s.tileOwner[0] = -1;
+        CHECK_THROWS_WITH(encode(s), Contains("setup: tileOwner: owner -1"));
+    }
+    SECTION("owner out of range on decode") {
+        const Setup s = sampleSetup();
+        Bytes bytes = encode(s);
+        putU32(bytes, firstBlockOwnerOffset(s), 5);
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: blockOwner: owner 5 out of range [0, 2)"));
+    }
+    SECTION("owner vector sizes follow the grids") {
+        Setup s = sampleSetup();
+        s.blockOwner.push_back(0);
+        CHECK_THROWS_WITH(encode(s), Contains("setup: blockOwner: expected 4 owners, got 5"));
+        s = sampleSetup();
+        s.tileCounts = {3, 3};
+        CHECK_THROWS_WITH(encode(s), Contains("setup: tileOwner: expected 9 owners, got 6"));
+    }
+    SECTION("grid products that overflow do not match") {
+        Setup s = sampleSetup();
+        s.blockCounts = {std::numeric_limits<std::int32_t>::max(), std::numeric_limits<std::int32_t>::max(), 2};
+        CHECK_THROWS_WITH(encode(s), Contains("setup: blockOwner: expected"));
+    }
+    SECTION("sizes must be positive") {
+        for (auto spoil : {+[](Setup& s) { s.volumeDims[1] = 0; }, +[](Setup& s) { s.cellSize = -8; },
+                           +[](Setup& s) { s.blockCounts[2] = 0; }, +[](Setup& s) { s.tileCounts[0] = 0; },
+                           +[](Setup& s) { s.imageWidth = 0; }, +[](Setup& s) { s.imageHeight = -1; },
+                           +[](Setup& s) { s.spacing[0] = 0; }, +[](Setup& s) { s.threads = 0; }}) {
+            Setup s = sampleSetup();
+            spoil(s);
+            CHECK_THROWS_AS(encode(s), ProtocolError);
+        }
+    }
+    SECTION("non-finite spacing") {
+        Setup s = sampleSetup();
+        s.spacing[2] = std::numeric_limits<double>::infinity();
+        CHECK_THROWS_WITH(encode(s), Contains("setup: spacing: non-finite"));
+    }
+    SECTION("rank within its role") {
+        Setup s = sampleSetup();
+        s.rank = 2;
+        CHECK_THROWS_WITH(encode(s), Contains("setup: rank"));
+    }
+    SECTION("a renderer needs every compositor endpoint") {
+        Setup s = sampleSetup();
+        s.compositorEndpoints.pop_back();
+        CHECK_THROWS_WITH(encode(s), Contains("setup: compositorEndpoints: expected 3 endpoints, got 2"));
+        s.compositorEndpoints.clear();
+        CHECK_THROWS_AS(encode(s), ProtocolError);
+    }
+}
+
+TEST_CASE("camera fields must be finite", "[proto]") {
+    SECTION("encode") {
+        FrameStart f = sampleFrameStart();
+        f.view.azimuthDeg = std::numeric_limits<double>::quiet_NaN();
+        CHECK_THROWS_WITH(encode(f), Contains("frame_start: view.azimuthDeg: non-finite"));
+        f = sampleFrameStart();
+        f.view.distance = std::numeric_limits<double>::infinity();
+        CHECK_THROWS_WITH(encode(f), Contains("frame_start: view.distance"));
+        f = sampleFrameStart();
+        f.view.center.z = -std::numeric_limits<double>::infinity();
+        CHECK_THROWS_WITH(encode(f), Contains("frame_start: view.center"));
+    }
+    SECTION("decode") {
+        Bytes bytes = encode(sampleFrameStart());
+        putF64(bytes, 8 + 4 + 1, std::numeric_limits<double>::infinity());  // header, frameId, kind
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("frame_start: view.azimuthDeg: non-finite"));
+    }
+}
+
+TEST_CASE("random bytes either decode or throw ProtocolError", "[proto]") {
+    std::mt19937 rng(20240611);
+    std::uniform_int_distribution<int> length(0, 200), byte(0, 255), type(1, 11);
+    int decoded = 0, rejected = 0;
+    for (int i = 0; i < 20000; ++i) {
+        Bytes bytes(static_cast<std::size_t>(length(rng)));
+        for (std::uint8_t& b : bytes) b = static_cast<std::uint8_t>(byte(rng));
+        // Half the buffers carry a valid header so the decoder gets past it into the fields.
+        if (i % 2 == 0 && bytes.size() >= 8) {
+            putU32(bytes, 0, kMagic);
+            bytes[4] = static_cast<std::uint8_t>(kVersion);
+            bytes[5] = 0;
+            bytes[6] = static_cast<std::uint8_t>(type(rng));
+            bytes[7] = 0;
+        }
+        try {
+            decodeBytes(bytes);
+            ++decoded;
+        } catch (const ProtocolError&) {
+            ++rejected;
+        }
+    }
+    CHECK(decoded + rejected == 20000);
+    CHECK(rejected > 10000);
+}
