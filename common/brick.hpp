@@ -19,6 +19,16 @@ public:
     // Copies voxels [lo, hi) of `volume` (voxel indices, per axis) and `ghost` voxels around them.
     static Brick extract(const Volume& volume, std::array<int, 3> lo, std::array<int, 3> hi, int ghost);
 
+    // The voxels a brick of [lo, hi) with `ghost` needs from the volume: [lo - ghost, hi + ghost)
+    // clamped to [0, volumeDims), since the voxels beyond the volume repeat its edge.
+    static VoxelBox sourceBox(std::array<int, 3> volumeDims, std::array<int, 3> lo, std::array<int, 3> hi, int ghost);
+
+    // Like extract(), from a region of the volume whose voxel (0, 0, 0) is the volume's `regionLo`
+    // and which covers sourceBox(volumeDims, lo, hi, ghost); a region that does not cover it throws
+    // std::invalid_argument.
+    static Brick fromRegion(const Volume& region, std::array<int, 3> regionLo, std::array<int, 3> volumeDims,
+                            std::array<int, 3> lo, std::array<int, 3> hi, int ghost);
+
     // Global voxel index of stored element (0, 0, 0): lo - ghost.
     const std::array<int, 3>& origin() const { return origin_; }
     // Stored extent per axis, ghost included.

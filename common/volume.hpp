@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -36,5 +37,31 @@ struct Volume {
     float at(int i, int j, int k) const { return values[index(i, j, k)]; }
     float& at(int i, int j, int k) { return values[index(i, j, k)]; }
 };
+
+// Half-open voxel box [lo, hi) per axis: the part of a volume a renderer holds or a reader cuts out.
+struct VoxelBox {
+    std::array<int, 3> lo{}, hi{};
+
+    std::array<int, 3> dims() const { return {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}; }
+};
+
+// "[lo0,hi0)x[lo1,hi1)x[lo2,hi2)", for messages.
+inline std::string toString(const VoxelBox& box) {
+    std::string out;
+    for (int a = 0; a < 3; ++a)
+        out += (a ? ")x[" : "[") + std::to_string(box.lo[a]) + "," + std::to_string(box.hi[a]);
+    return out + ")";
+}
+
+// Why `box` cannot be cut from a volume of `dims` voxels, or "" when it can.
+inline std::string boxProblem(const VoxelBox& box, const std::array<int, 3>& dims) {
+    for (int a = 0; a < 3; ++a)
+        if (box.lo[a] >= box.hi[a]) return "is empty";
+    for (int a = 0; a < 3; ++a)
+        if (box.lo[a] < 0 || box.hi[a] > dims[a])
+            return "reaches outside the " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" +
+                   std::to_string(dims[2]) + " voxels of the volume";
+    return {};
+}
 
 }  // namespace ertvr

@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace ertvr {
@@ -55,61 +58,95 @@ double legendre(int l, int m, double x) {
     return pm1;
 }
 
+// Evaluates field(i, j, k) at the global index of every voxel of `box`, in parallel over its slices.
+template <class Field>
+Volume sampleBox(const GeneratorSpec& spec, const VoxelBox& box, const Field& field) {
+    Volume volume(box.dims(), spec.spacing);
+    volume.sourceType = VoxelType::Float32;
+    parallelFor(box.hi[2] - box.lo[2], [&](int z) {
+        for (int y = 0; y < box.hi[1] - box.lo[1]; ++y) {
+            float* row = &volume.at(0, y, z);
+            for (int i = box.lo[0]; i < box.hi[0]; ++i) *row++ = field(i, box.lo[1] + y, box.lo[2] + z);
+        }
+    });
+    return volume;
+}
+
 // |psi_nlm|^2 up to a constant factor (the result is rescaled to a maximum of 1, so the
 // normalisation constants of R_nl and Y_lm would cancel anyway). |e^{im phi}| = 1, so the density
 // does not depend on the azimuth and only |m| matters.
-void fillHydrogen(const GeneratorSpec& spec, Volume& volume) {
-    const int n = spec.n, l = spec.l, m = std::abs(spec.m);
-    const double extent = spec.extent > 0 ? spec.extent : 3.0 * n * n;
-    const auto half = halfExtents(spec);
-    const double bohrPerUnit = extent / *std::max_element(half.begin(), half.end());
-    const CentredFrame frame(spec);
+class HydrogenDensity {
+public:
+    explicit HydrogenDensity(const GeneratorSpec& spec) : n_(spec.n), l_(spec.l), m_(std::abs(spec.m)), frame_(spec) {
+        const double extent = spec.extent > 0 ? spec.extent : 3.0 * n_ * n_;
+        const auto half = halfExtents(spec);
+        bohrPerUnit_ = extent / *std::max_element(half.begin(), half.end());
+    }
+
+    float operator()(int i, int j, int k) const {
+        const auto p = frame_.at(i, j, k);
+        const double x = p[0] * bohrPerUnit_, y = p[1] * bohrPerUnit_, z = p[2] * bohrPerUnit_;
+        const double r = std::sqrt(x * x + y * y + z * z);
+        const double cosTheta = r > 0 ? z / r : 1.0;
+        const double rho = 2.0 * r / n_;
+        const double radial = std::exp(-rho / 2.0) * std::pow(rho, l_) * laguerre(n_ - l_ - 1, 2.0 * l_ + 1.0, rho);
+        const double angular = legendre(l_, m_, cosTheta);
+        return static_cast<float>(radial * radial * angular * angular);
+    }
+
+private:
+    int n_, l_, m_;
+    CentredFrame frame_;
+    double bohrPerUnit_ = 1.0;
+};
+
+// The largest density over the whole grid, evaluated voxel by voxel so no grid is ever stored: a
+// region is normalised exactly as the whole volume would be.
+float gridPeak(const GeneratorSpec& spec, const HydrogenDensity& density) {
+    std::vector<float> slicePeak(static_cast<std::size_t>(spec.dims[2]));
     parallelFor(spec.dims[2], [&](int k) {
+        float peak = -std::numeric_limits<float>::infinity();
         for (int j = 0; j < spec.dims[1]; ++j)
-            for (int i = 0; i < spec.dims[0]; ++i) {
-                const auto p = frame.at(i, j, k);
-                const double x = p[0] * bohrPerUnit, y = p[1] * bohrPerUnit, z = p[2] * bohrPerUnit;
-                const double r = std::sqrt(x * x + y * y + z * z);
-                const double cosTheta = r > 0 ? z / r : 1.0;
-                const double rho = 2.0 * r / n;
-                const double radial = std::exp(-rho / 2.0) * std::pow(rho, l) * laguerre(n - l - 1, 2.0 * l + 1.0, rho);
-                const double angular = legendre(l, m, cosTheta);
-                volume.at(i, j, k) = static_cast<float>(radial * radial * angular * angular);
-            }
+            for (int i = 0; i < spec.dims[0]; ++i) peak = std::max(peak, density(i, j, k));
+        slicePeak[static_cast<std::size_t>(k)] = peak;
     });
-    const float peak = *std::max_element(volume.values.begin(), volume.values.end());
+    return *std::max_element(slicePeak.begin(), slicePeak.end());
+}
+
+// Every region of the hydrogen density, normalised by the peak of the whole grid, which is
+// evaluated once for all of them.
+std::vector<Volume> hydrogenRegions(const GeneratorSpec& spec, const std::vector<VoxelBox>& boxes) {
+    const HydrogenDensity density(spec);
+    std::vector<Volume> volumes;
+    for (const VoxelBox& box : boxes) volumes.push_back(sampleBox(spec, box, density));
+    // A box of the whole grid holds every density already, which saves evaluating them twice.
+    const bool wholeGrid = boxes.size() == 1 && boxes[0].lo == std::array<int, 3>{0, 0, 0} && boxes[0].hi == spec.dims;
+    const float peak = wholeGrid ? *std::max_element(volumes[0].values.begin(), volumes[0].values.end())
+                                 : gridPeak(spec, density);
     // Dividing by the largest value makes that voxel exactly 1.
     if (peak > 0)
-        for (float& v : volume.values) v /= peak;
+        for (Volume& volume : volumes)
+            for (float& v : volume.values) v /= peak;
+    return volumes;
 }
 
-void fillSlab(const GeneratorSpec& spec, Volume& volume) {
+Volume slabRegion(const GeneratorSpec& spec, const VoxelBox& box) {
     const auto value = static_cast<float>(spec.value);
-    if (spec.thickness <= 0) {
-        std::fill(volume.values.begin(), volume.values.end(), value);
-        return;
-    }
     const double centre = (spec.dims[spec.axis] - 1) / 2.0;  // in voxels
-    parallelFor(spec.dims[2], [&](int k) {
-        for (int j = 0; j < spec.dims[1]; ++j)
-            for (int i = 0; i < spec.dims[0]; ++i) {
-                const std::array<int, 3> ijk{i, j, k};
-                if (std::abs(ijk[spec.axis] - centre) <= spec.thickness / 2.0) volume.at(i, j, k) = value;
-            }
+    return sampleBox(spec, box, [&](int i, int j, int k) {
+        const std::array<int, 3> ijk{i, j, k};
+        return spec.thickness <= 0 || std::abs(ijk[spec.axis] - centre) <= spec.thickness / 2.0 ? value : 0.0f;
     });
 }
 
-void fillSphere(const GeneratorSpec& spec, Volume& volume) {
+Volume sphereRegion(const GeneratorSpec& spec, const VoxelBox& box) {
     const auto half = halfExtents(spec);
     const double radius = spec.radius * *std::min_element(half.begin(), half.end());
     const auto value = static_cast<float>(spec.value);
     const CentredFrame frame(spec);
-    parallelFor(spec.dims[2], [&](int k) {
-        for (int j = 0; j < spec.dims[1]; ++j)
-            for (int i = 0; i < spec.dims[0]; ++i) {
-                const auto p = frame.at(i, j, k);
-                if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2] <= radius * radius) volume.at(i, j, k) = value;
-            }
+    return sampleBox(spec, box, [&](int i, int j, int k) {
+        const auto p = frame.at(i, j, k);
+        return p[0] * p[0] + p[1] * p[1] + p[2] * p[2] <= radius * radius ? value : 0.0f;
     });
 }
 
@@ -144,37 +181,45 @@ double valueNoise(double x, double y, double z, std::uint64_t seed) {
     return lerp(plane[0], plane[1], tz);
 }
 
-void fillNoise(const GeneratorSpec& spec, Volume& volume) {
+Volume noiseRegion(const GeneratorSpec& spec, const VoxelBox& box) {
     constexpr int kOctaves = 4;
     const double feature = spec.feature > 0 ? spec.feature : 1.0;
-    parallelFor(spec.dims[2], [&](int k) {
-        for (int j = 0; j < spec.dims[1]; ++j)
-            for (int i = 0; i < spec.dims[0]; ++i) {
-                double sum = 0, weight = 0, amplitude = 1, frequency = 1 / feature;
-                for (int octave = 0; octave < kOctaves; ++octave) {
-                    // Each octave gets its own seed so the octaves do not line up.
-                    sum += amplitude * valueNoise(i * frequency, j * frequency, k * frequency, spec.seed + octave);
-                    weight += amplitude;
-                    amplitude *= 0.5;
-                    frequency *= 2;
-                }
-                volume.at(i, j, k) = static_cast<float>(std::clamp(sum / weight, 0.0, 1.0));
-            }
+    return sampleBox(spec, box, [&](int i, int j, int k) {
+        double sum = 0, weight = 0, amplitude = 1, frequency = 1 / feature;
+        for (int octave = 0; octave < kOctaves; ++octave) {
+            // Each octave gets its own seed so the octaves do not line up.
+            sum += amplitude * valueNoise(i * frequency, j * frequency, k * frequency, spec.seed + octave);
+            weight += amplitude;
+            amplitude *= 0.5;
+            frequency *= 2;
+        }
+        return static_cast<float>(std::clamp(sum / weight, 0.0, 1.0));
     });
 }
 
 }  // namespace
 
-Volume generateVolume(const GeneratorSpec& spec) {
-    Volume volume(spec.dims, spec.spacing);
-    volume.sourceType = VoxelType::Float32;
-    switch (spec.kind) {
-        case GeneratorKind::Hydrogen: fillHydrogen(spec, volume); break;
-        case GeneratorKind::Slab: fillSlab(spec, volume); break;
-        case GeneratorKind::Sphere: fillSphere(spec, volume); break;
-        case GeneratorKind::Noise: fillNoise(spec, volume); break;
+Volume generateVolume(const GeneratorSpec& spec) { return generateVolumeRegion(spec, {{0, 0, 0}, spec.dims}); }
+
+Volume generateVolumeRegion(const GeneratorSpec& spec, const VoxelBox& box) {
+    return std::move(generateVolumeRegions(spec, {box}).front());
+}
+
+std::vector<Volume> generateVolumeRegions(const GeneratorSpec& spec, const std::vector<VoxelBox>& boxes) {
+    for (const VoxelBox& box : boxes)
+        if (const std::string problem = boxProblem(box, spec.dims); !problem.empty())
+            throw std::invalid_argument("generator region " + toString(box) + ": " + problem);
+    if (spec.kind == GeneratorKind::Hydrogen) return hydrogenRegions(spec, boxes);
+    std::vector<Volume> volumes;
+    for (const VoxelBox& box : boxes) {
+        switch (spec.kind) {
+            case GeneratorKind::Slab: volumes.push_back(slabRegion(spec, box)); break;
+            case GeneratorKind::Sphere: volumes.push_back(sphereRegion(spec, box)); break;
+            case GeneratorKind::Noise: volumes.push_back(noiseRegion(spec, box)); break;
+            case GeneratorKind::Hydrogen: break;
+        }
     }
-    return volume;
+    return volumes;
 }
 
 }  // namespace ertvr

@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace ertvr {
 
@@ -35,5 +36,14 @@ struct GeneratorSpec {
 
 // Builds the volume; runs in parallel over slices. Parameters are assumed valid (the scene parser checks them).
 Volume generateVolume(const GeneratorSpec& spec);
+
+// The voxels of `box` (non-empty, inside spec.dims) exactly as generateVolume gives them, holding only
+// the box: hydrogen's normalisation still takes the maximum over the whole grid, evaluated voxel by
+// voxel, which costs as much time as generating the whole volume. A box that is empty or reaches
+// outside the grid throws std::invalid_argument naming it.
+Volume generateVolumeRegion(const GeneratorSpec& spec, const VoxelBox& box);
+// Several regions at once: the hydrogen density's normalisation (the peak over the whole grid) is
+// computed once for all of them.
+std::vector<Volume> generateVolumeRegions(const GeneratorSpec& spec, const std::vector<VoxelBox>& boxes);
 
 }  // namespace ertvr

@@ -21,6 +21,8 @@
 #include <string_view>
 #include <system_error>
 #include <type_traits>
+#include <utility>
+#include <variant>
 #include <vector>
 
 namespace ertvr {
@@ -133,16 +135,23 @@ void decodeAs(const unsigned char* in, std::size_t count, bool swap, float* out)
     }
 }
 
-std::vector<float> decodeSamples(const unsigned char* in, std::size_t count, VoxelType type, bool bigEndian) {
-    std::vector<float> out(count);
-    const bool swap = needsSwap(bigEndian);
+// What turns stored samples into values besides their type: byte order and the rescale a file asks for.
+struct SampleCoding {
+    bool bigEndian = false;
+    std::optional<std::array<float, 2>> rescale;  // value = stored * slope + intercept (NIfTI scl_slope, scl_inter)
+};
+
+void decodeSamples(const unsigned char* in, std::size_t count, VoxelType type, const SampleCoding& coding, float* out) {
+    const bool swap = needsSwap(coding.bigEndian);
     switch (type) {
-        case VoxelType::UInt8: decodeAs<std::uint8_t>(in, count, false, out.data()); break;
-        case VoxelType::Int16: decodeAs<std::int16_t>(in, count, swap, out.data()); break;
-        case VoxelType::UInt16: decodeAs<std::uint16_t>(in, count, swap, out.data()); break;
-        case VoxelType::Float32: decodeAs<float>(in, count, swap, out.data()); break;
+        case VoxelType::UInt8: decodeAs<std::uint8_t>(in, count, false, out); break;
+        case VoxelType::Int16: decodeAs<std::int16_t>(in, count, swap, out); break;
+        case VoxelType::UInt16: decodeAs<std::uint16_t>(in, count, swap, out); break;
+        case VoxelType::Float32: decodeAs<float>(in, count, swap, out); break;
     }
-    return out;
+    if (!coding.rescale) return;
+    const auto [slope, intercept] = *coding.rescale;
+    for (std::size_t i = 0; i < count; ++i) out[i] = out[i] * slope + intercept;
 }
 
 template <class T>
@@ -189,51 +198,6 @@ constexpr std::size_t kZChunk = std::size_t{1} << 30;  // zlib counts in unsigne
     fail(file, field, "expected " + std::to_string(expected) + " bytes got " + std::to_string(got));
 }
 
-// Inflates a whole gzip stream (or several concatenated members) that must yield exactly `expected` bytes.
-Bytes gunzip(const unsigned char* in, std::size_t inSize, std::uint64_t expected, const fs::path& file,
-             std::string_view field) {
-    if (expected > inSize * kMaxInflateRatio + 1024)
-        fail(file, field, std::to_string(inSize) + " compressed bytes cannot hold the expected " +
-                              std::to_string(expected) + " bytes");
-    z_stream zs{};
-    if (inflateInit2(&zs, 16 + MAX_WBITS) != Z_OK) fail(file, field, "zlib could not start");
-    const std::unique_ptr<z_stream, int (*)(z_stream*)> guard(&zs, inflateEnd);
-
-    Bytes out(expected);
-    std::array<unsigned char, 65536> overflow;  // counts what a stream produces beyond `expected`
-    std::uint64_t produced = 0;
-    std::size_t consumed = 0;
-    while (true) {
-        if (zs.avail_in == 0 && consumed < inSize) {
-            zs.next_in = const_cast<unsigned char*>(in + consumed);
-            zs.avail_in = static_cast<uInt>(std::min(inSize - consumed, kZChunk));
-            consumed += zs.avail_in;
-        }
-        unsigned char* dst = produced < expected ? out.data() + produced : overflow.data();
-        const std::size_t room = produced < expected ? std::min<std::uint64_t>(expected - produced, kZChunk)
-                                                     : overflow.size();
-        zs.next_out = dst;
-        zs.avail_out = static_cast<uInt>(room);
-        const int ret = inflate(&zs, Z_NO_FLUSH);
-        produced += room - zs.avail_out;
-        if (ret == Z_STREAM_END) {
-            const bool moreInput = zs.avail_in > 0 || consumed < inSize;
-            if (!moreInput) break;
-            // Concatenated gzip members form one valid stream; anything else after the end is corruption.
-            if (inflateReset(&zs) != Z_OK) fail(file, field, "gzip stream corrupted");
-            continue;
-        }
-        if (ret == Z_DATA_ERROR || ret == Z_NEED_DICT || ret == Z_STREAM_ERROR)
-            fail(file, field, std::string("gzip stream corrupted (") + (zs.msg ? zs.msg : "invalid data") + ")");
-        if (ret == Z_MEM_ERROR) fail(file, field, "out of memory while decompressing");
-        if (ret == Z_BUF_ERROR && zs.avail_in == 0 && consumed >= inSize)
-            fail(file, field, "gzip stream truncated after " + std::to_string(produced) + " of " +
-                                  std::to_string(expected) + " bytes");
-    }
-    if (produced != expected) failLength(file, field, expected, produced);
-    return out;
-}
-
 struct GzCloser {
     void operator()(gzFile_s* gz) const { gzclose(gz); }
 };
@@ -260,6 +224,112 @@ std::uint64_t gzReadUpTo(gzFile gz, unsigned char* out, std::uint64_t n, const f
         fail(file, field, std::string("gzip stream corrupted (") + (msg ? msg : "zlib error") + ")");
     return done;
 }
+
+// ---- sample sources ----------------------------------------------------------------------------
+
+// Samples that can only be read in file order: a gzip stream, or a NIfTI file through gzread.
+class SampleStream {
+public:
+    virtual ~SampleStream() = default;
+    // The next n bytes; a stream that ends first is an error.
+    virtual void read(unsigned char* out, std::uint64_t n) = 0;
+    // Checks that the stream ends here, since data beyond the volume means the header is wrong.
+    virtual void finish() = 0;
+};
+
+// A gzip stream (or several concatenated members, which form one valid stream) inflated from the file
+// chunk by chunk, so neither the compressed nor the decompressed data is ever held whole. It must
+// yield exactly `expected` bytes.
+class InflateStream final : public SampleStream {
+public:
+    InflateStream(std::ifstream in, fs::path dataPath, std::uint64_t compressedBytes, std::uint64_t expected,
+                  fs::path file, std::string field)
+        : in_(std::move(in)), dataPath_(std::move(dataPath)), file_(std::move(file)), field_(std::move(field)),
+          unread_(compressedBytes), expected_(expected) {
+        if (expected > compressedBytes * kMaxInflateRatio + 1024)
+            fail(file_, field_, std::to_string(compressedBytes) + " compressed bytes cannot hold the expected " +
+                                    std::to_string(expected) + " bytes");
+        if (inflateInit2(&zs_, 16 + MAX_WBITS) != Z_OK) fail(file_, field_, "zlib could not start");
+    }
+    ~InflateStream() override { inflateEnd(&zs_); }
+    InflateStream(const InflateStream&) = delete;
+    InflateStream& operator=(const InflateStream&) = delete;
+
+    void read(unsigned char* out, std::uint64_t n) override {
+        if (inflateInto(out, n) != n) failLength(file_, field_, expected_, produced_);
+    }
+
+    void finish() override {
+        std::array<unsigned char, 65536> overflow;  // counts what the stream produces beyond `expected`
+        while (!ended_) inflateInto(overflow.data(), overflow.size());
+        if (produced_ != expected_) failLength(file_, field_, expected_, produced_);
+    }
+
+private:
+    // Inflates up to n bytes; fewer only when the stream has ended.
+    std::uint64_t inflateInto(unsigned char* out, std::uint64_t n) {
+        std::uint64_t done = 0;
+        while (done < n && !ended_) {
+            if (zs_.avail_in == 0 && unread_ > 0) refill();
+            const std::uint64_t room = std::min<std::uint64_t>(n - done, kZChunk);
+            zs_.next_out = out + done;
+            zs_.avail_out = static_cast<uInt>(room);
+            const int ret = inflate(&zs_, Z_NO_FLUSH);
+            done += room - zs_.avail_out;
+            produced_ += room - zs_.avail_out;
+            if (ret == Z_STREAM_END) {
+                ended_ = zs_.avail_in == 0 && unread_ == 0;
+                // Concatenated gzip members form one valid stream; anything else after the end is corruption.
+                if (!ended_ && inflateReset(&zs_) != Z_OK) fail(file_, field_, "gzip stream corrupted");
+                continue;
+            }
+            if (ret == Z_DATA_ERROR || ret == Z_NEED_DICT || ret == Z_STREAM_ERROR)
+                fail(file_, field_, std::string("gzip stream corrupted (") + (zs_.msg ? zs_.msg : "invalid data") + ")");
+            if (ret == Z_MEM_ERROR) fail(file_, field_, "out of memory while decompressing");
+            if (ret == Z_BUF_ERROR && zs_.avail_in == 0 && unread_ == 0)
+                fail(file_, field_, "gzip stream truncated after " + std::to_string(produced_) + " of " +
+                                        std::to_string(expected_) + " bytes");
+        }
+        return done;
+    }
+
+    void refill() {
+        const std::uint64_t chunk = std::min<std::uint64_t>(unread_, input_.size());
+        readExactly(in_, input_.data(), chunk, dataPath_);
+        unread_ -= chunk;
+        zs_.next_in = input_.data();
+        zs_.avail_in = static_cast<uInt>(chunk);
+    }
+
+    std::ifstream in_;
+    fs::path dataPath_, file_;
+    std::string field_;
+    std::uint64_t unread_;  // compressed bytes not yet read from the file
+    std::uint64_t expected_, produced_ = 0;
+    bool ended_ = false;
+    z_stream zs_{};
+    Bytes input_ = Bytes(std::size_t{1} << 18);
+};
+
+// Uncompressed samples at a known offset, so each run of a box is read where it lies.
+struct SeekableSamples {
+    std::ifstream in;
+    fs::path path;
+    std::uint64_t offset = 0;  // of the first sample
+};
+
+// Samples read in file order, z slice after z slice.
+struct StreamedSamples {
+    std::unique_ptr<SampleStream> stream;
+    std::uint64_t skip = 0;  // stream bytes before the first sample (a gzip NRRD's byte skip)
+};
+
+// A volume file whose header has been read and checked, ready to give its samples.
+struct OpenVolume {
+    VolumeHeader header;
+    SampleCoding coding;
+    std::variant<SeekableSamples, StreamedSamples> samples;
+};
 
 // ---- writing -----------------------------------------------------------------------------------
 
@@ -355,7 +425,7 @@ std::string formatDouble(double v) {
 
 // ---- raw ---------------------------------------------------------------------------------------
 
-Volume readRaw(const fs::path& file, const RawLayout& layout) {
+OpenVolume openRaw(const fs::path& file, const RawLayout& layout) {
     for (const int d : layout.dims)
         if (d < 1) fail(file, "raw layout", "dims must all be at least 1");
     const std::uint64_t needed = voxelBytes(layout.dims, layout.type);
@@ -365,15 +435,9 @@ Volume readRaw(const fs::path& file, const RawLayout& layout) {
         fail(file, "size", "expected " + std::to_string(expected) + " bytes (" + std::to_string(layout.headerBytes) +
                                " header bytes + " + describeData(layout.dims, layout.type) + "), actual size " +
                                std::to_string(actual) + " bytes");
-    std::ifstream in = openInput(file);
-    in.seekg(static_cast<std::streamoff>(layout.headerBytes));
-    Bytes data(needed);
-    readExactly(in, data.data(), needed, file);
-
-    Volume volume(layout.dims, layout.spacing);
-    volume.sourceType = layout.type;
-    volume.values = decodeSamples(data.data(), volume.voxelCount(), layout.type, layout.bigEndian);
-    return volume;
+    return {{layout.dims, layout.spacing, layout.type},
+            {layout.bigEndian, std::nullopt},
+            SeekableSamples{openInput(file), file, layout.headerBytes}};
 }
 
 // ---- NRRD --------------------------------------------------------------------------------------
@@ -522,7 +586,7 @@ std::uint64_t parseNrrdSkip(const NrrdHeader& header, const fs::path& file, std:
     return static_cast<std::uint64_t>(n);
 }
 
-Volume readNrrd(const fs::path& file) {
+OpenVolume openNrrd(const fs::path& file) {
     const NrrdHeader header = parseNrrdHeader(file);
 
     const VoxelType type = parseNrrdType(file, requireField(header, file, "type"));
@@ -585,29 +649,18 @@ Volume readNrrd(const fs::path& file) {
     const std::uint64_t dataBegin = static_cast<std::uint64_t>(in.tellg());
     const std::uint64_t available = sizeOfFile(dataPath, dataField) - dataBegin;
     const std::uint64_t needed = voxelBytes(dims, type);
+    const VolumeHeader volumeHeader{dims, spacing, type};
 
-    Bytes payload;
-    std::uint64_t payloadSkip = 0;
     if (!gzip) {
         if (available != byteSkip + needed)
             fail(file, dataField, dataPath.string() + " holds " + std::to_string(available) +
                                       " data bytes, expected " + std::to_string(byteSkip + needed) + " (" +
                                       std::to_string(byteSkip) + " byte skip + " + describeData(dims, type) + ")");
-        in.seekg(static_cast<std::streamoff>(byteSkip), std::ios::cur);
-        payload.resize(needed);
-        readExactly(in, payload.data(), needed, dataPath);
-    } else {
-        Bytes compressed(available);
-        readExactly(in, compressed.data(), available, dataPath);
-        // With a compressed encoding the byte skip counts decompressed bytes (as teem does).
-        payload = gunzip(compressed.data(), compressed.size(), byteSkip + needed, file, dataField);
-        payloadSkip = byteSkip;
+        return {volumeHeader, {bigEndian, std::nullopt}, SeekableSamples{std::move(in), dataPath, dataBegin + byteSkip}};
     }
-
-    Volume volume(dims, spacing);
-    volume.sourceType = type;
-    volume.values = decodeSamples(payload.data() + payloadSkip, volume.voxelCount(), type, bigEndian);
-    return volume;
+    // With a compressed encoding the byte skip counts decompressed bytes (as teem does).
+    auto stream = std::make_unique<InflateStream>(std::move(in), dataPath, available, byteSkip + needed, file, dataField);
+    return {volumeHeader, {bigEndian, std::nullopt}, StreamedSamples{std::move(stream), byteSkip}};
 }
 
 fs::path detachedHeaderPath(const fs::path& file) {
@@ -673,7 +726,39 @@ void swapNiftiHeader(Nifti1Header& h) {
     h.scl_inter = byteSwapped(h.scl_inter);
 }
 
-Volume readNifti(const fs::path& file) {
+// A NIfTI file's samples through gzread, which reads plain .nii files byte for byte too.
+class NiftiStream final : public SampleStream {
+public:
+    NiftiStream(GzHandle gz, fs::path file, std::uint64_t voxOffset, std::uint64_t needed, std::string described)
+        : gz_(std::move(gz)), file_(std::move(file)), voxOffset_(voxOffset), needed_(needed), described_(std::move(described)) {}
+
+    void read(unsigned char* out, std::uint64_t n) override {
+        const std::uint64_t got = gzReadUpTo(gz_.get(), out, n, file_, "data");
+        got_ += got;
+        if (got != n) failSize(got_);
+    }
+
+    void finish() override {
+        std::array<unsigned char, 4096> extra;
+        std::uint64_t excess = 0;
+        while (std::uint64_t n = gzReadUpTo(gz_.get(), extra.data(), extra.size(), file_, "data")) excess += n;
+        if (excess != 0) failSize(got_ + excess);
+    }
+
+private:
+    [[noreturn]] void failSize(std::uint64_t got) const {
+        fail(file_, "data", "expected " + std::to_string(needed_) + " bytes after vox_offset " + std::to_string(voxOffset_) +
+                                " (" + described_ + "), got " + std::to_string(got));
+    }
+
+    GzHandle gz_;
+    fs::path file_;
+    std::uint64_t voxOffset_, needed_, got_ = 0;
+    std::string described_;
+};
+
+// Reads the header and skips the extensions, so the stream stands at the first sample.
+OpenVolume openNifti(const fs::path& file) {
     const std::uint64_t fileSize = sizeOfFile(file);
     errno = 0;
     GzHandle gz(gzopen(file.c_str(), "rb"));  // reads plain .nii files too, byte for byte
@@ -739,30 +824,110 @@ Volume readNifti(const fs::path& file) {
         fail(file, "data", std::to_string(fileSize) + " compressed bytes cannot hold the " + std::to_string(needed) +
                                " bytes the header describes");
 
-    Bytes skip(voxOffset - sizeof h);  // extensions, which the volume does not need
-    if (gzReadUpTo(gz.get(), skip.data(), skip.size(), file, "vox_offset") != skip.size())
-        fail(file, "vox_offset", "the file ends before vox_offset " + std::to_string(voxOffset));
-    Bytes data(needed);
-    const std::uint64_t got = gzReadUpTo(gz.get(), data.data(), needed, file, "data");
-    std::array<unsigned char, 4096> extra;
-    std::uint64_t excess = 0;
-    while (std::uint64_t n = gzReadUpTo(gz.get(), extra.data(), extra.size(), file, "data")) excess += n;
-    if (got != needed || excess != 0)
-        fail(file, "data", "expected " + std::to_string(needed) + " bytes after vox_offset " + std::to_string(voxOffset) +
-                               " (" + describeData(dims, nt->type) + "), got " + std::to_string(got + excess));
-
-    Volume volume(dims, spacing);
-    volume.sourceType = nt->type;
-    volume.values = decodeSamples(data.data(), volume.voxelCount(), nt->type, bigEndian);
-    // NIfTI: a zero (or unusable) slope means the stored values are the values.
-    if (h.scl_slope != 0 && std::isfinite(h.scl_slope)) {
-        const float inter = std::isfinite(h.scl_inter) ? h.scl_inter : 0.0f;
-        for (float& v : volume.values) v = v * h.scl_slope + inter;
+    // Extensions, which the volume does not need, fill the bytes up to vox_offset.
+    std::array<unsigned char, 4096> skip;
+    for (std::uint64_t left = voxOffset - sizeof h; left > 0;) {
+        const std::uint64_t chunk = std::min<std::uint64_t>(left, skip.size());
+        if (gzReadUpTo(gz.get(), skip.data(), chunk, file, "vox_offset") != chunk)
+            fail(file, "vox_offset", "the file ends before vox_offset " + std::to_string(voxOffset));
+        left -= chunk;
     }
-    return volume;
+
+    SampleCoding coding{bigEndian, std::nullopt};
+    // NIfTI: a zero (or unusable) slope means the stored values are the values.
+    if (h.scl_slope != 0 && std::isfinite(h.scl_slope))
+        coding.rescale = std::array<float, 2>{h.scl_slope, std::isfinite(h.scl_inter) ? h.scl_inter : 0.0f};
+    auto stream = std::make_unique<NiftiStream>(std::move(gz), file, voxOffset, needed, describeData(dims, nt->type));
+    return {{dims, spacing, nt->type}, coding, StreamedSamples{std::move(stream), 0}};
 }
 
 bool isGzipName(const fs::path& file) { return endsWith(lowercase(file.filename().string()), ".gz"); }
+
+// ---- regions -----------------------------------------------------------------------------------
+
+OpenVolume openVolume(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw) {
+    if (format == VolumeFormat::Auto) format = detectVolumeFormat(file);
+    switch (format) {
+        case VolumeFormat::Raw:
+            if (!raw) fail(file, "raw layout", "a raw file needs its layout (dims, type, endianness, header bytes)");
+            return openRaw(file, *raw);
+        case VolumeFormat::Nrrd: return openNrrd(file);
+        case VolumeFormat::Nifti: return openNifti(file);
+        case VolumeFormat::Auto: break;
+    }
+    fail(file, "format", "no format detected");
+}
+
+// Offset in samples of voxel (i, j, k) from the first sample.
+std::uint64_t sampleIndex(const std::array<int, 3>& dims, int i, int j, int k) {
+    return (static_cast<std::uint64_t>(k) * static_cast<std::uint64_t>(dims[1]) + static_cast<std::uint64_t>(j)) *
+               static_cast<std::uint64_t>(dims[0]) +
+           static_cast<std::uint64_t>(i);
+}
+
+// Reads each box run by run where it lies: one row of the box at a time, or all its rows of a slice
+// at once when the box spans whole rows, since those rows are contiguous in the file and in the box.
+void readRuns(SeekableSamples& samples, const OpenVolume& volume, const std::vector<VoxelBox>& boxes,
+              std::vector<Volume>& regions) {
+    const auto& dims = volume.header.dims;
+    const std::size_t sampleBytes = voxelSize(volume.header.type);
+    Bytes run;
+    for (std::size_t b = 0; b < boxes.size(); ++b) {
+        const VoxelBox& box = boxes[b];
+        const int rowsPerRun = box.lo[0] == 0 && box.hi[0] == dims[0] ? box.hi[1] - box.lo[1] : 1;
+        const auto runSamples = static_cast<std::size_t>(box.hi[0] - box.lo[0]) * static_cast<std::size_t>(rowsPerRun);
+        run.resize(runSamples * sampleBytes);
+        for (int k = box.lo[2]; k < box.hi[2]; ++k)
+            for (int j = box.lo[1]; j < box.hi[1]; j += rowsPerRun) {
+                samples.in.seekg(static_cast<std::streamoff>(samples.offset + sampleIndex(dims, box.lo[0], j, k) * sampleBytes));
+                readExactly(samples.in, run.data(), run.size(), samples.path);
+                decodeSamples(run.data(), runSamples, volume.header.type, volume.coding,
+                              &regions[b].at(0, j - box.lo[1], k - box.lo[2]));
+            }
+    }
+}
+
+// Reads the whole stream z slice by z slice, so its size is checked as readVolume checks it, and copies
+// each slice's rows into every box that covers the slice.
+void readSlices(StreamedSamples& samples, const OpenVolume& volume, const std::vector<VoxelBox>& boxes,
+                std::vector<Volume>& regions) {
+    const auto& dims = volume.header.dims;
+    const std::size_t sampleBytes = voxelSize(volume.header.type);
+    Bytes slice(static_cast<std::size_t>(dims[0]) * static_cast<std::size_t>(dims[1]) * sampleBytes);
+    for (std::uint64_t left = samples.skip; left > 0;) {
+        const std::uint64_t chunk = std::min<std::uint64_t>(left, slice.size());
+        samples.stream->read(slice.data(), chunk);
+        left -= chunk;
+    }
+    for (int k = 0; k < dims[2]; ++k) {
+        samples.stream->read(slice.data(), slice.size());
+        for (std::size_t b = 0; b < boxes.size(); ++b) {
+            const VoxelBox& box = boxes[b];
+            if (k < box.lo[2] || k >= box.hi[2]) continue;
+            for (int j = box.lo[1]; j < box.hi[1]; ++j)
+                decodeSamples(slice.data() + sampleIndex(dims, box.lo[0], j, 0) * sampleBytes,
+                              static_cast<std::size_t>(box.hi[0] - box.lo[0]), volume.header.type, volume.coding,
+                              &regions[b].at(0, j - box.lo[1], k - box.lo[2]));
+        }
+    }
+    samples.stream->finish();
+}
+
+std::vector<Volume> readRegions(OpenVolume& volume, const fs::path& file, const std::vector<VoxelBox>& boxes) {
+    std::vector<Volume> regions;
+    regions.reserve(boxes.size());
+    for (const VoxelBox& box : boxes) {
+        if (const std::string problem = boxProblem(box, volume.header.dims); !problem.empty())
+            fail(file, "box " + toString(box), problem);
+        regions.emplace_back(box.dims(), volume.header.spacing);
+        regions.back().sourceType = volume.header.type;
+    }
+    if (auto* seekable = std::get_if<SeekableSamples>(&volume.samples))
+        readRuns(*seekable, volume, boxes, regions);
+    else
+        readSlices(std::get<StreamedSamples>(volume.samples), volume, boxes, regions);
+    return regions;
+}
 
 }  // namespace
 
@@ -798,16 +963,19 @@ VolumeFormat detectVolumeFormat(const fs::path& file) {
 }
 
 Volume readVolume(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw) {
-    if (format == VolumeFormat::Auto) format = detectVolumeFormat(file);
-    switch (format) {
-        case VolumeFormat::Raw:
-            if (!raw) fail(file, "raw layout", "a raw file needs its layout (dims, type, endianness, header bytes)");
-            return readRaw(file, *raw);
-        case VolumeFormat::Nrrd: return readNrrd(file);
-        case VolumeFormat::Nifti: return readNifti(file);
-        case VolumeFormat::Auto: break;
-    }
-    fail(file, "format", "no format detected");
+    OpenVolume volume = openVolume(file, format, raw);
+    const VoxelBox whole{{0, 0, 0}, volume.header.dims};
+    return std::move(readRegions(volume, file, {whole}).front());
+}
+
+VolumeHeader readVolumeHeader(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw) {
+    return openVolume(file, format, raw).header;
+}
+
+std::vector<Volume> readVolumeRegions(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                                      const std::vector<VoxelBox>& boxes) {
+    OpenVolume volume = openVolume(file, format, raw);
+    return readRegions(volume, file, boxes);
 }
 
 void writeNrrd(const Volume& volume, const fs::path& file, const NrrdWriteOptions& options) {

@@ -13,6 +13,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace ertvr {
 
@@ -39,6 +40,27 @@ VolumeFormat detectVolumeFormat(const std::filesystem::path& file);
 // Reads a volume. `raw` is required for VolumeFormat::Raw and ignored otherwise.
 Volume readVolume(const std::filesystem::path& file, VolumeFormat format = VolumeFormat::Auto,
                   const std::optional<RawLayout>& raw = std::nullopt);
+
+// What a volume file's header says about its voxels.
+struct VolumeHeader {
+    std::array<int, 3> dims{};
+    std::array<double, 3> spacing{1, 1, 1};
+    VoxelType type = VoxelType::Float32;
+};
+
+// Reads only the header (for raw: takes the layout) and checks the data size against it as readVolume
+// would, without reading the data; a gzip stream's decompressed size is checked only when it is read.
+VolumeHeader readVolumeHeader(const std::filesystem::path& file, VolumeFormat format = VolumeFormat::Auto,
+                              const std::optional<RawLayout>& raw = std::nullopt);
+
+// Reads the voxels of each box (boxes may overlap): result[i] has dims boxes[i].dims(), the file's
+// spacing and exactly the values readVolume gives for those voxels. Holds the boxes plus about one z
+// slice, never the whole volume: uncompressed raw and NRRD data are read run by run where the boxes
+// lie; gzip NRRD and NIfTI are streamed once, slice by slice into every box that covers the slice, with
+// readVolume's size and corruption checks. A box that is empty or reaches outside the volume is an
+// error naming it.
+std::vector<Volume> readVolumeRegions(const std::filesystem::path& file, VolumeFormat format,
+                                      const std::optional<RawLayout>& raw, const std::vector<VoxelBox>& boxes);
 
 struct NrrdWriteOptions {
     VoxelType type = VoxelType::Float32;

@@ -4,9 +4,19 @@
 
 #include "scene.hpp"
 #include "volume.hpp"
+#include "volume_io.hpp"
+
+#include <vector>
 
 namespace ertvr {
 
 Volume loadVolume(const VolumeSpec& spec);
+
+// Dims and spacing (after the spacing override) of the scene's volume, without reading its data.
+VolumeHeader describeVolume(const VolumeSpec& spec);
+
+// The voxels of each box as loadVolume would give them, holding only the boxes (see readVolumeRegions
+// and generateVolumeRegion).
+std::vector<Volume> loadVolumeRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes);
 
 }  // namespace ertvr

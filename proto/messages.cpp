@@ -21,6 +21,7 @@ namespace {
 constexpr std::size_t kHeaderBytes = 8;
 // Scene JSON and paths are tiny; the limit keeps a forged length from reserving a large buffer.
 constexpr std::size_t kMaxStringBytes = std::size_t(16) << 20;
+constexpr std::size_t kTrafficEntryBytes = sizeof(std::uint16_t) + 2 * sizeof(std::uint64_t);
 // Images never come close; bounding coordinates keeps rect areas and pixel counts far from overflow.
 constexpr int kMaxCoordinate = 65536;
 constexpr int kRgbaChannels = 4;
@@ -87,6 +88,15 @@ public:
         for (std::int32_t value : values) i32(value);
     }
 
+    void traffic(std::string_view field, const std::vector<TrafficEntry>& entries) {
+        count(field, entries.size(), kTrafficEntryBytes);
+        for (const TrafficEntry& e : entries) {
+            u16(static_cast<std::uint16_t>(e.type));
+            u64(e.messages);
+            u64(e.bytes);
+        }
+    }
+
     // The pixel vectors are the bulk of the traffic: one copy on little-endian hosts.
     void floats(std::string_view field, const std::vector<float>& values) {
         count(field, values.size(), sizeof(float));
@@ -133,6 +143,7 @@ public:
         : type_(type), data_(data), size_(size), pos_(offset) {}
 
     std::uint8_t u8(std::string_view field) { return *take(field, 1); }
+    std::uint16_t u16(std::string_view field) { return little<std::uint16_t>(field); }
     std::uint32_t u32(std::string_view field) { return little<std::uint32_t>(field); }
     std::uint64_t u64(std::string_view field) { return little<std::uint64_t>(field); }
     std::int32_t i32(std::string_view field) { return static_cast<std::int32_t>(u32(field)); }
@@ -174,6 +185,16 @@ public:
         std::vector<std::int32_t> values(count(field, sizeof(std::int32_t)));
         for (std::int32_t& value : values) value = i32(field);
         return values;
+    }
+
+    std::vector<TrafficEntry> traffic(std::string_view field) {
+        std::vector<TrafficEntry> entries(count(field, kTrafficEntryBytes));
+        for (TrafficEntry& e : entries) {
+            e.type = static_cast<MessageType>(u16(field));
+            e.messages = u64(field);
+            e.bytes = u64(field);
+        }
+        return entries;
     }
 
     // The pixel vectors are the bulk of the traffic: one copy on little-endian hosts.
@@ -353,8 +374,14 @@ void check(const TileResult& m) {
 }
 
 // Statistics, free text and the bare shutdown have no rules beyond their field types.
-void check(const RendererFinish&) {}
-void check(const CompositorFinish&) {}
+void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffic) {
+    for (const TrafficEntry& e : traffic)
+        if (static_cast<std::uint16_t>(e.type) < static_cast<std::uint16_t>(MessageType::Setup) ||
+            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Shutdown))
+            fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
+}
+void check(const RendererFinish& m) { checkTraffic("renderer_finish", m.traffic); }
+void check(const CompositorFinish& m) { checkTraffic("compositor_finish", m.traffic); }
 void check(const Error&) {}
 void check(const Shutdown&) {}
 
@@ -520,6 +547,7 @@ void write(Writer& w, const RendererFinish& m) {
     w.u64(m.messagesSent);
     w.u64(m.bytesSent);
     w.u64(m.peakRssBytes);
+    w.traffic("traffic", m.traffic);
 }
 
 void read(Reader& r, RendererFinish& m) {
@@ -533,6 +561,7 @@ void read(Reader& r, RendererFinish& m) {
     m.messagesSent = r.u64("messagesSent");
     m.bytesSent = r.u64("bytesSent");
     m.peakRssBytes = r.u64("peakRssBytes");
+    m.traffic = r.traffic("traffic");
 }
 
 void write(Writer& w, const TileResult& m) {
@@ -558,6 +587,7 @@ void write(Writer& w, const CompositorFinish& m) {
     w.u64(m.messagesReceived);
     w.u64(m.bytesReceived);
     w.u64(m.peakRssBytes);
+    w.traffic("traffic", m.traffic);
 }
 
 void read(Reader& r, CompositorFinish& m) {
@@ -569,6 +599,7 @@ void read(Reader& r, CompositorFinish& m) {
     m.messagesReceived = r.u64("messagesReceived");
     m.bytesReceived = r.u64("bytesReceived");
     m.peakRssBytes = r.u64("peakRssBytes");
+    m.traffic = r.traffic("traffic");
 }
 
 void write(Writer& w, const Error& m) {

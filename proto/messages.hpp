@@ -97,12 +97,20 @@ struct Subimage {
 };
 
 // RP -> every CP and the launcher.
+// Messages and bytes of one message type, in the reporting process's sending (renderer) or
+// receiving (compositor) direction.
+struct TrafficEntry {
+    MessageType type = MessageType::Setup;
+    std::uint64_t messages = 0, bytes = 0;
+};
+
 struct RendererFinish {
     std::uint32_t frameId = 0, rank = 0;
     RenderCounters counters;
     double renderMs = 0;
     std::uint32_t blocksRendered = 0, blocksCulled = 0;
     std::uint64_t transparencyRequests = 0, messagesSent = 0, bytesSent = 0, peakRssBytes = 0;
+    std::vector<TrafficEntry> traffic;  // sent, per message type
 };
 
 // CP -> launcher: 4 floats per pixel (r, g, b, T), row by row.
@@ -117,6 +125,7 @@ struct CompositorFinish {
     std::uint32_t frameId = 0, rank = 0;
     std::uint64_t subimagesComposited = 0, subimagesBufferedEarly = 0, transparencyRequestsServed = 0,
                   messagesReceived = 0, bytesReceived = 0, peakRssBytes = 0;
+    std::vector<TrafficEntry> traffic;  // received, per message type
 };
 
 struct Error {

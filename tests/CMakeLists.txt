@@ -16,4 +16,7 @@ endfunction()
 
 ertvr_add_test_dir(common)
 ertvr_add_test_dir(proto ertvr_proto)
+ertvr_add_test_dir(services)
+add_dependencies(test_render_cli ertvr)
+add_dependencies(test_distributed ertvr)
 add_subdirectory(services)

@@ -66,6 +66,7 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
     frame_ = start.frameId;
     renderersFinished_ = 0;
     requestsServed_ = 0;
+    receivedBefore_ = transport_.received();
     log_.debug("frame %u: %zu tiles", start.frameId, tiles_.size());
     // The launcher starts the renderers only after every compositor has acknowledged the frame, so
     // no request or subimage of this frame can arrive before the frame's lists exist.
@@ -133,10 +134,11 @@ void CompositorService::finishFrame() {
     }
     for (const auto& [id, t] : tiles_)
         transport_.sendTo(router_, launcher_, proto::TileResult{*frame_, static_cast<std::uint32_t>(id), t.rect(), t.pixels()});
-    const Traffic in = transport_.received().total();
+    const TrafficByType received = transport_.received().since(receivedBefore_);
     transport_.sendTo(router_, launcher_,
                       proto::CompositorFinish{*frame_, session_->setup.rank, composited, early, requestsServed_,
-                                              in.messages, in.bytes, peakRssBytes()});
+                                              received.total().messages, received.total().bytes, peakRssBytes(),
+                                              received.entries()});
     frame_.reset();
 }
 

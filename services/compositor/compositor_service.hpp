@@ -49,6 +49,7 @@ private:
     std::map<int, TileCompositor> tiles_;  // this compositor's tiles in the current frame
     std::uint32_t renderersFinished_ = 0;
     std::uint64_t requestsServed_ = 0;
+    TrafficByType receivedBefore_;  // at the frame's start
 };
 
 }  // namespace ertvr::service

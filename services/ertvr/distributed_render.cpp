@@ -37,6 +37,14 @@ ClusterEndpoints readClusterFile(const std::string& file) {
     return endpoints;
 }
 
+namespace {
+nlohmann::json trafficJson(const std::vector<proto::TrafficEntry>& traffic) {
+    nlohmann::json out = nlohmann::json::object();
+    for (const auto& e : traffic) out[std::string(proto::typeName(e.type))] = {{"messages", e.messages}, {"bytes", e.bytes}};
+    return out;
+}
+}  // namespace
+
 DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
                                          const DistributedOptions& options, service::Logger& log)
     : scene_(scene), options_(options), log_(log), transport_(log), tileCounts_(options.tiles) {
@@ -155,6 +163,7 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
             entry["messages_sent"] = f->messagesSent;
             entry["bytes_sent"] = f->bytesSent;
             entry["peak_rss_bytes"] = f->peakRssBytes;
+            entry["sent"] = trafficJson(f->traffic);
             perRenderer.push_back(entry);
             ++renderersDone;
         } else if (const auto* d = std::get_if<proto::CompositorFinish>(&in.message)) {
@@ -164,7 +173,8 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
                                      {"transparency_requests_served", d->transparencyRequestsServed},
                                      {"messages_received", d->messagesReceived},
                                      {"bytes_received", d->bytesReceived},
-                                     {"peak_rss_bytes", d->peakRssBytes}});
+                                     {"peak_rss_bytes", d->peakRssBytes},
+                                     {"received", trafficJson(d->traffic)}});
             ++compositorsDone;
         }
     }

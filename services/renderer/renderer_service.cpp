@@ -86,6 +86,7 @@ void RendererService::loadBlocks() {
 void RendererService::renderFrame(const proto::FrameStart& start) {
     if (!caster_) throw std::runtime_error("frame start before setup");
     const auto begin = std::chrono::steady_clock::now();
+    const TrafficByType sentBefore = transport_.sent();
     const FramePlan plan = session_->plan(start.view);
     const proto::ErtMode ert = session_->setup.ert;
     const int threads = static_cast<int>(std::max(1u, session_->setup.threads));
@@ -130,9 +131,11 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
     finish.blocksRendered = totals.blocksRendered;
     finish.blocksCulled = totals.blocksCulled;
     finish.transparencyRequests = totals.transparencyRequests;
-    const Traffic out = transport_.sent().total();
-    finish.messagesSent = out.messages;
-    finish.bytesSent = out.bytes;
+    // This frame's traffic; the finish messages themselves are not in it.
+    const TrafficByType sent = transport_.sent().since(sentBefore);
+    finish.messagesSent = sent.total().messages;
+    finish.bytesSent = sent.total().bytes;
+    finish.traffic = sent.entries();
     finish.peakRssBytes = peakRssBytes();
     for (int socket : compositorSockets_) transport_.send(socket, finish);
     transport_.sendTo(router_, launcher_, finish);

@@ -19,6 +19,23 @@ Traffic TrafficByType::total() const {
     return sum;
 }
 
+TrafficByType TrafficByType::since(const TrafficByType& before) const {
+    TrafficByType d;
+    for (std::size_t i = 0; i < byType.size(); ++i) {
+        d.byType[i].messages = byType[i].messages - before.byType[i].messages;
+        d.byType[i].bytes = byType[i].bytes - before.byType[i].bytes;
+    }
+    return d;
+}
+
+std::vector<proto::TrafficEntry> TrafficByType::entries() const {
+    std::vector<proto::TrafficEntry> out;
+    for (std::size_t i = 0; i < byType.size(); ++i)
+        if (byType[i].messages > 0)
+            out.push_back({static_cast<proto::MessageType>(i), byType[i].messages, byType[i].bytes});
+    return out;
+}
+
 ZmqTransport::ZmqTransport(const Logger& log) : log_(log), context_(1) {}
 
 namespace {

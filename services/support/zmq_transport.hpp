@@ -29,6 +29,10 @@ struct TrafficByType {
     std::array<Traffic, 16> byType{};
     void add(proto::MessageType type, std::size_t bytes);
     Traffic total() const;
+    // What was counted since `before` (an earlier copy of this counter).
+    TrafficByType since(const TrafficByType& before) const;
+    // The non-zero types, for a finish message.
+    std::vector<proto::TrafficEntry> entries() const;
 };
 
 struct Incoming {

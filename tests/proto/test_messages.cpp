@@ -67,12 +67,18 @@ bool same(const Subimage& a, const Subimage& b) {
     return std::tie(a.frameId, a.blockId, a.tileId, a.culled) == std::tie(b.frameId, b.blockId, b.tileId, b.culled) &&
            same(a.rect, b.rect) && same(a.pixels, b.pixels);
 }
+bool same(const std::vector<TrafficEntry>& a, const std::vector<TrafficEntry>& b) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t i = 0; i < a.size(); ++i)
+        if (std::tie(a[i].type, a[i].messages, a[i].bytes) != std::tie(b[i].type, b[i].messages, b[i].bytes)) return false;
+    return true;
+}
 bool same(const RendererFinish& a, const RendererFinish& b) {
     const auto fields = [](const RendererFinish& m) {
         return std::tie(m.frameId, m.rank, m.renderMs, m.blocksRendered, m.blocksCulled, m.transparencyRequests,
                         m.messagesSent, m.bytesSent, m.peakRssBytes);
     };
-    return fields(a) == fields(b) && same(a.counters, b.counters);
+    return fields(a) == fields(b) && same(a.counters, b.counters) && same(a.traffic, b.traffic);
 }
 bool same(const TileResult& a, const TileResult& b) {
     return std::tie(a.frameId, a.tileId) == std::tie(b.frameId, b.tileId) && same(a.rect, b.rect) &&
@@ -83,7 +89,7 @@ bool same(const CompositorFinish& a, const CompositorFinish& b) {
         return std::tie(m.frameId, m.rank, m.subimagesComposited, m.subimagesBufferedEarly,
                         m.transparencyRequestsServed, m.messagesReceived, m.bytesReceived, m.peakRssBytes);
     };
-    return fields(a) == fields(b);
+    return fields(a) == fields(b) && same(a.traffic, b.traffic);
 }
 bool same(const Error& a, const Error& b) { return a.code == b.code && a.text == b.text; }
 bool same(const Shutdown&, const Shutdown&) { return true; }
@@ -225,6 +231,7 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         r.messagesSent = 200;
         r.bytesSent = 1ULL << 40;
         r.peakRssBytes = 123456789;
+        r.traffic = {{MessageType::Subimage, 40, 1 << 20}, {MessageType::TransparencyRequest, 41, 1100}};
         CHECK(same(r, roundTrip(r)));
     }
     SECTION("tile_result") {
@@ -233,8 +240,11 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK(same(t, roundTrip(t)));
     }
     SECTION("compositor_finish") {
-        const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8};
+        const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8, {{MessageType::RendererFinish, 3, 300}}};
         CHECK(same(c, roundTrip(c)));
+        CompositorFinish bad = c;
+        bad.traffic[0].type = static_cast<MessageType>(99);
+        CHECK_THROWS_WITH(encode(bad), Catch::Contains("traffic"));
     }
     SECTION("error") {
         const Error e{17, "renderer 3: out of memory\nwhile loading block 12"};

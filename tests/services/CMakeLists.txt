@@ -1,6 +1,4 @@
 # End-to-end tests of the `ertvr` executable: real processes, real files.
-ertvr_add_test_dir(services)
-add_dependencies(test_render_cli ertvr)
 
 # Bad input through the command line: each case must fail with a message naming what is wrong,
 # exit non-zero and leave no output behind (expect_failure.sh checks all three).

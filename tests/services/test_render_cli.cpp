@@ -34,7 +34,7 @@ const std::string kSlab = std::string(ERTVR_SOURCE_DIR) + "/deploy/scenes/slab.j
 
 TEST_CASE("ertvr render writes the image the renderer computes, and the stats that go with it", "[cli]") {
     const fs::path dir = tempDir();
-    REQUIRE(runErtvr("render " + kSlab + " --out " + (dir / "slab.exr").string() + " --stats " +
+    REQUIRE(runErtvr("render " + kSlab + " --sequential --out " + (dir / "slab.exr").string() + " --stats " +
                      (dir / "slab.json").string() + " --threads 2") == 0);
 
     const Scene scene = loadScene(kSlab);

@@ -1,0 +1,228 @@
+// The distributed pipeline as users run it: `ertvr render` starting real renderer and compositor
+// processes that talk ZeroMQ over TCP on 127.0.0.1. Its image must equal the sequential renderer's
+// (NOTES.md 1 bounds) over a grid of decompositions, views and effects; global ERT must render no
+// more than local ERT and no less than the sequential floor.
+#include "image.hpp"
+#include "scene.hpp"
+#include "sequential_renderer.hpp"
+#include "volume_source.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <dirent.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+using namespace ertvr;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path tempDir() {
+    auto dir = fs::temp_directory_path() / ("ertvr-dist-" + std::to_string(std::random_device{}()));
+    fs::create_directories(dir);
+    return dir;
+}
+
+const std::string kErtvr = std::string(ERTVR_BINARY_DIR) + "/bin/ertvr";
+
+struct Config {
+    int r, c;
+    std::string blocks, tiles;
+    double azimuth, elevation;
+    bool perspective, shading;
+    std::string volume;  // generator JSON
+};
+
+std::string describe(const Config& k) {
+    std::ostringstream s;
+    s << "r=" << k.r << " c=" << k.c << " blocks=" << k.blocks << " tiles=" << k.tiles << " view=(" << k.azimuth << ","
+      << k.elevation << ")" << (k.perspective ? " perspective" : " orthographic") << (k.shading ? " shaded" : "")
+      << " volume=" << k.volume;
+    return s.str();
+}
+
+nlohmann::json sceneJson(const Config& k, double threshold) {
+    nlohmann::json camera = {{"projection", k.perspective ? "perspective" : "orthographic"},
+                             {"orbit", {{"azimuth", k.azimuth}, {"elevation", k.elevation}}}};
+    return {{"volume", nlohmann::json::parse(k.volume)},
+            {"transfer_function",
+             {{"points",
+               {{{"value", 0.0}, {"color", {0, 0, 0}}, {"opacity", 0.0}},
+                {{"value", 0.15}, {"color", {0.2, 0.4, 1.0}}, {"opacity", 0.0}},
+                {{"value", 0.4}, {"color", {0.2, 0.9, 0.6}}, {"opacity", 0.25}},
+                {{"value", 1.0}, {"color", {1.0, 0.9, 0.8}}, {"opacity", 0.9}}}}}},
+            {"camera", camera},
+            {"image", {{"width", 48}, {"height", 40}}},
+            {"render", {{"ert_threshold", threshold}, {"macrocell", 4}, {"effects", {{"shading", k.shading}}}}}};
+}
+
+struct Run {
+    Image image;
+    std::uint64_t samples = 0;
+};
+
+Run runDistributed(const fs::path& dir, const fs::path& scene, const Config& k, const std::string& ert) {
+    const fs::path out = dir / ("d-" + ert + ".exr"), stats = dir / ("d-" + ert + ".json");
+    const std::string command = kErtvr + " render " + scene.string() + " --renderers " + std::to_string(k.r) +
+                                " --compositors " + std::to_string(k.c) + " --blocks " + k.blocks + " --tiles " + k.tiles +
+                                " --ert " + ert + " --timeout 30 --out " + out.string() + " --stats " + stats.string() +
+                                " > " + (dir / "log.txt").string() + " 2>&1";
+    const int rc = std::system(command.c_str());
+    if (rc != 0) {
+        std::ifstream log(dir / "log.txt");
+        FAIL("ertvr render failed (" << rc << "): " << std::string(std::istreambuf_iterator<char>(log), {}));
+    }
+    std::ifstream in(stats);
+    const auto json = nlohmann::json::parse(in);
+    return {readImage(out), json.at("frames")[0].at("samples").get<std::uint64_t>()};
+}
+
+Run runSequential(const fs::path& scene) {
+    const Scene s = loadScene(scene);
+    SequentialRenderer renderer(s, loadVolume(s.volume), 2);
+    FrameResult f = renderer.render(0);
+    return {std::move(f.image), f.counters.samples};
+}
+
+double maxDifference(const Image& a, const Image& b) {
+    double d = 0;
+    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
+    return d;
+}
+
+const std::string kBall = R"({"generator": "sphere", "size": [20, 17, 14], "radius": 0.9, "spacing": [1, 1.2, 1.5]})";
+const std::string kNoise = R"({"generator": "noise", "size": [24, 20, 18], "feature": 5, "seed": 3})";
+const std::string kHydrogen = R"({"generator": "hydrogen", "size": 28, "extent": 20})";
+
+const std::vector<Config> kGrid{
+    {1, 1, "1x1x1", "1x1", 0, 0, false, false, kNoise},
+    {2, 1, "2x2x2", "8x8", 90, 0, false, false, kNoise},
+    {3, 1, "1x1x1", "2x3", 30, 20, false, false, kHydrogen},  // v < r
+    {3, 2, "4x4x4", "8x8", 45, 35.264389682754654, false, false, kNoise},  // exactly along the diagonal
+    {5, 3, "3x2x2", "32x32", 200, -40, true, false, kNoise},  // v not a multiple of r
+    {2, 3, "5x4x4", "64x1", 0, 90, false, false, kBall},      // more tiles than pixels in a row
+    {3, 1, "6x5x4", "16x16", 120, 60, true, true, kHydrogen},
+    {5, 2, "2x1x1", "4x4", 270, 0, false, true, kNoise},      // v < r
+    {2, 2, "5x4x3", "7x5", 315, -20, true, false, kBall},
+    {3, 3, "3x3x3", "3x3", 180, 10, false, true, kBall},
+    {1, 2, "4x2x3", "5x8", 60, -70, true, true, kNoise},
+    {5, 1, "6x5x4", "12x10", 10, 5, true, false, kHydrogen},
+};
+
+}  // namespace
+
+TEST_CASE("the distributed image equals the sequential one; global ERT renders between N_s and N_local",
+          "[distributed]") {
+    for (const Config& k : kGrid) {
+        INFO(describe(k));
+        const fs::path dir = tempDir();
+        // Without ERT both sides accumulate exactly the same samples: equal to rounding.
+        std::ofstream(dir / "off.json") << sceneJson(k, 1.0).dump();
+        const Run seqOff = runSequential(dir / "off.json");
+        const Run none = runDistributed(dir, dir / "off.json", k, "none");
+        CHECK(maxDifference(none.image, seqOff.image) <= 1e-4);
+        CHECK(none.samples == seqOff.samples);
+
+        // With ERT, what a terminated ray leaves out is at most its remaining transparency (0.01).
+        std::ofstream(dir / "on.json") << sceneJson(k, 0.99).dump();
+        const Run seqOn = runSequential(dir / "on.json");
+        const Run global = runDistributed(dir, dir / "on.json", k, "global");
+        const Run local = runDistributed(dir, dir / "on.json", k, "local");
+        CHECK(maxDifference(global.image, seqOn.image) <= 0.01 + 1e-5);
+        CHECK(maxDifference(local.image, seqOn.image) <= 0.01 + 1e-5);
+        CHECK(global.samples <= local.samples);
+        // The sequential count is the floor, up to rounding in where a ray crosses the threshold.
+        CHECK(static_cast<double>(global.samples) >= 0.999 * static_cast<double>(seqOn.samples));
+        fs::remove_all(dir);
+    }
+}
+
+TEST_CASE("global ERT renders strictly fewer samples than local ERT on the hydrogen scene", "[distributed]") {
+    const fs::path dir = tempDir();
+    const Config k{3, 1, "4x4x4", "8x8", 30, 20, false, false,
+                   R"({"generator": "hydrogen", "size": 48, "extent": 20})"};
+    std::ofstream(dir / "on.json") << sceneJson(k, 0.99).dump();
+    const Run global = runDistributed(dir, dir / "on.json", k, "global");
+    const Run local = runDistributed(dir, dir / "on.json", k, "local");
+    CHECK(global.samples < local.samples);
+    fs::remove_all(dir);
+}
+
+namespace {
+// Processes whose environment carries `tag` (children inherit the launcher's environment).
+int processesTagged(const std::string& tag) {
+    int count = 0;
+    DIR* proc = opendir("/proc");
+    if (!proc) return 0;
+    while (dirent* e = readdir(proc)) {
+        const std::string name = e->d_name;
+        if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == getpid()) continue;
+        std::ifstream env("/proc/" + name + "/environ", std::ios::binary);
+        const std::string text((std::istreambuf_iterator<char>(env)), {});
+        if (text.find(tag) != std::string::npos) ++count;
+    }
+    closedir(proc);
+    return count;
+}
+}  // namespace
+
+TEST_CASE("killing the launcher takes its renderers and compositors with it: no orphans", "[distributed]") {
+    const fs::path dir = tempDir();
+    const Config k{3, 2, "4x4x4", "8x8", 30, 20, false, true, R"({"generator": "hydrogen", "size": 96})"};
+    nlohmann::json scene = sceneJson(k, 0.99);
+    scene["camera"].erase("orbit");
+    scene["camera"]["ring"] = {{"count", 200}};
+    std::ofstream(dir / "long.json") << scene.dump();
+    const std::string tag = "ERTVR_TEST_TAG=orphans" + std::to_string(std::random_device{}());
+    const std::string command = "bash -c '" + tag + " " + kErtvr + " render " + (dir / "long.json").string() +
+                                " --renderers 3 --compositors 2 --out " + (dir / "x.png").string() +
+                                " > /dev/null 2>&1 & pid=$!; sleep 3; kill -9 $pid; wait $pid'";
+    (void)std::system(command.c_str());
+    // Children get SIGTERM when the launcher dies; give them a moment to exit.
+    int left = 0;
+    for (int i = 0; i < 50; ++i) {
+        left = processesTagged(tag);
+        if (left == 0) break;
+        usleep(100000);
+    }
+    CHECK(left == 0);
+    CHECK_FALSE(fs::exists(dir / "x.png"));
+    fs::remove_all(dir);
+}
+
+TEST_CASE("with a cluster file the launcher uses services that are already running, and Shutdown ends them", "[distributed]") {
+    const fs::path dir = tempDir();
+    const std::string bin = std::string(ERTVR_BINARY_DIR) + "/bin/";
+    // Start two renderers and a compositor by hand, as an operator would, each on a free port.
+    std::vector<FILE*> services;
+    std::vector<std::string> endpoints;
+    for (const char* name : {"ertvr-composite", "ertvr-render", "ertvr-render"}) {
+        FILE* p = popen((bin + name + " --bind 'tcp://127.0.0.1:*' --idle-timeout 60 --log-level warn").c_str(), "r");
+        REQUIRE(p);
+        char line[256] = {};
+        REQUIRE(std::fgets(line, sizeof line, p));
+        std::string text(line);
+        REQUIRE(text.rfind("ENDPOINT ", 0) == 0);
+        endpoints.push_back(text.substr(9, text.find('\n') - 9));
+        services.push_back(p);
+    }
+    nlohmann::json cluster = {{"compositors", {endpoints[0]}}, {"renderers", {endpoints[1], endpoints[2]}}};
+    std::ofstream(dir / "cluster.json") << cluster.dump();
+    const Config k{2, 1, "3x3x3", "4x4", 40, 25, true, false, kNoise};
+    std::ofstream(dir / "on.json") << sceneJson(k, 0.99).dump();
+    const std::string command = kErtvr + " render " + (dir / "on.json").string() + " --cluster " +
+                                (dir / "cluster.json").string() + " --blocks 3x3x3 --tiles 4x4 --out " +
+                                (dir / "c.exr").string() + " > /dev/null 2>&1";
+    REQUIRE(std::system(command.c_str()) == 0);
+    const Run seq = runSequential(dir / "on.json");
+    CHECK(maxDifference(readImage(dir / "c.exr"), seq.image) <= 0.01 + 1e-5);
+    for (FILE* p : services) CHECK(pclose(p) == 0);  // each exited cleanly on the launcher's Shutdown
+    fs::remove_all(dir);
+}
