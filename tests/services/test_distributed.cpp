@@ -130,13 +130,16 @@ TEST_CASE("the distributed image equals the sequential one; global ERT renders b
         CHECK(maxDifference(none.image, seqOff.image) <= 1e-4);
         CHECK(none.samples == seqOff.samples);
 
-        // With ERT, what a terminated ray leaves out is at most its remaining transparency (0.01).
+        // With ERT, what a terminated ray leaves out is at most its remaining transparency (0.01)
+        // times the brightest radiance a sample can emit per unit opacity: 1 for colours in [0, 1],
+        // ambient + diffuse + specular (1.2 by default) with shading.
         std::ofstream(dir / "on.json") << sceneJson(k, 0.99).dump();
+        const double bound = 0.01 * (k.shading ? 1.2 : 1.0) + 1e-5;
         const Run seqOn = runSequential(dir / "on.json");
         const Run global = runDistributed(dir, dir / "on.json", k, "global");
         const Run local = runDistributed(dir, dir / "on.json", k, "local");
-        CHECK(maxDifference(global.image, seqOn.image) <= 0.01 + 1e-5);
-        CHECK(maxDifference(local.image, seqOn.image) <= 0.01 + 1e-5);
+        CHECK(maxDifference(global.image, seqOn.image) <= bound);
+        CHECK(maxDifference(local.image, seqOn.image) <= bound);
         CHECK(global.samples <= local.samples);
         // The sequential count is the floor, up to rounding in where a ray crosses the threshold.
         CHECK(static_cast<double>(global.samples) >= 0.999 * static_cast<double>(seqOn.samples));
