@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Global vs local vs no ERT with the distributed pipeline, side by side in one run:
+# Global ERT (with and without --prefetch) vs local vs no ERT with the distributed pipeline, side
+# by side in one run:
 #   bench/ert-modes.sh SCENE [ertvr render options...]   (e.g. --renderers 3 --blocks 4x4x4 --tiles 16x16)
 # Writes bench/results/<date>/ert-modes-<scene>.{json,md}: per mode the mean over the scene's views of
 # N / N_sequential, the launcher's wall time per frame, and each renderer's peak RSS against volume / r.
@@ -13,16 +14,17 @@ out=$root/bench/results/$day
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 mkdir -p "$out"
-for mode in global local none; do
-  compare=()
-  [ "$mode" = global ] && compare=(--compare-sequential)  # N_sequential per view, once
-  "$root/build/bin/ertvr" render "$scene" --ert "$mode" "${compare[@]}" "$@" \
+for mode in global global-prefetch local none; do
+  extra=()
+  [ "$mode" = global ] && extra=(--compare-sequential)  # N_sequential per view, once
+  [ "$mode" = global-prefetch ] && extra=(--prefetch)
+  "$root/build/bin/ertvr" render "$scene" --ert "${mode%-prefetch}" "${extra[@]}" "$@" \
     --out "$work/$mode.png" --stats "$work/$mode.json" > "$work/$mode.log"
 done
 python3 - "$work" "$out/ert-modes-$name" "$scene" "$*" <<'PY'
 import json, os, platform, statistics, sys, datetime
 work, stem, scene, args = sys.argv[1:5]
-runs = {m: json.load(open(os.path.join(work, m + ".json"))) for m in ("global", "local", "none")}
+runs = {m: json.load(open(os.path.join(work, m + ".json"))) for m in ("global", "global-prefetch", "local", "none")}
 seq = [f["sequential"]["samples"] for f in runs["global"]["frames"]]
 cluster = runs["global"]["cluster"]
 volume_bytes = cluster["volume_bytes"]

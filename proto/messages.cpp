@@ -443,6 +443,7 @@ void write(Writer& w, const Setup& s) {
     w.strs("compositorEndpoints", s.compositorEndpoints);
     w.u8(static_cast<std::uint8_t>(s.ert));
     w.u32(s.threads);
+    w.boolean(s.prefetch);
 }
 
 void read(Reader& r, Setup& s) {
@@ -464,6 +465,7 @@ void read(Reader& r, Setup& s) {
     s.compositorEndpoints = r.strs("compositorEndpoints");
     s.ert = static_cast<ErtMode>(r.u8("ert"));
     s.threads = r.u32("threads");
+    s.prefetch = r.boolean("prefetch");
 }
 
 void write(Writer& w, const Ready& m) {

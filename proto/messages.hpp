@@ -59,6 +59,9 @@ struct Setup {
     std::vector<std::string> compositorEndpoints;
     ErtMode ert = ErtMode::Global;
     std::uint32_t threads = 1;
+    // Renderers ask for the next block's transparency before rendering the current one: the request
+    // overlaps the rendering, at the price of transparency that misses the current block.
+    bool prefetch = false;
 };
 
 // Service -> launcher, after Setup.

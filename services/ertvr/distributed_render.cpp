@@ -75,6 +75,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     setup.compositorEndpoints = endpoints.compositors;
     setup.ert = options.ert;
     setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
+    setup.prefetch = options.prefetch;
 
     for (const auto& e : endpoints.compositors) compositors_.push_back(transport_.connectDealer(e));
     for (const auto& e : endpoints.renderers) renderers_.push_back(transport_.connectDealer(e));
@@ -97,7 +98,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes}});
     }
-    setupStats_ = {{"renderers", r}, {"compositors", c}, {"blocks", options.blocks}, {"tiles", options.tiles},
+    setupStats_ = {{"renderers", r}, {"compositors", c}, {"blocks", options.blocks}, {"tiles", options.tiles}, {"prefetch", options.prefetch},
                    {"block_owner", setup.blockOwner}, {"tile_owner", setup.tileOwner}, {"ready", ready},
                    {"volume_bytes", header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * 4u}};
 }

@@ -30,6 +30,7 @@ struct DistributedOptions {
     std::array<int, 2> tiles{8, 8};
     proto::ErtMode ert = proto::ErtMode::Global;
     int serviceThreads = 1;
+    bool prefetch = false;  // renderers request the next block's transparency before rendering this one
     std::chrono::seconds timeout{60};  // for every answer the launcher waits for
 };
 

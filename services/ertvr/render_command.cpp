@@ -38,6 +38,7 @@ struct RenderOptions {
     bool local = false;  // the default unless --cluster is given
     int timeout = 60;
     bool compareSequential = false;
+    bool prefetch = false;
     std::string logLevel = "warn";
 };
 
@@ -124,6 +125,7 @@ void run(const RenderOptions& o) {
         d.tiles = parseTiles(o.tiles);
         d.ert = ert;
         d.serviceThreads = o.threads > 0 ? o.threads : 1;
+        d.prefetch = o.prefetch;
         d.timeout = std::chrono::seconds(o.timeout);
         ClusterEndpoints endpoints;
         if (o.local && !o.cluster.empty()) throw std::invalid_argument("--local and --cluster exclude each other");
@@ -231,6 +233,9 @@ void addRenderCommand(CLI::App& app) {
                     "Use services already running at the endpoints of this file (deploy/cluster.example.json)");
     cmd->add_option("--timeout", options->timeout, "Seconds to wait for any answer from a service (default 60)")
         ->check(CLI::PositiveNumber);
+    cmd->add_flag("--prefetch", options->prefetch,
+                  "Renderers request the next block's transparency before rendering the current one (overlaps "
+                  "communication with rendering; the transparency then misses the current block)");
     cmd->add_flag("--compare-sequential", options->compareSequential,
                   "Also render each view sequentially here and report N / N_sequential and the largest difference");
     cmd->add_option("--log-level", options->logLevel, "Services' log level: error, warn (default), info, debug")

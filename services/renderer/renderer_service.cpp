@@ -75,10 +75,11 @@ void RendererService::loadBlocks() {
             ids.push_back(b.id);
             boxes.push_back(Brick::sourceBox(dims, b.voxelLo, b.voxelHi, ghost));
         }
-    const std::vector<Volume> regions = loadVolumeRegions(session_->scene.volume, boxes);
+    std::vector<Volume> regions = loadVolumeRegions(session_->scene.volume, boxes);
     for (std::size_t i = 0; i < ids.size(); ++i) {
         const Block& b = session_->blocks.block(ids[i]);
         owned_.push_back({b.id, Brick::fromRegion(regions[i], boxes[i].lo, dims, b.voxelLo, b.voxelHi, ghost)});
+        regions[i] = Volume();  // freed as soon as its brick exists: the peak stays near one copy
         grid_->computeRanges(owned_.back().brick, b.cells);
     }
 }
@@ -97,30 +98,42 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
         for (const OwnedBlock& b : owned_)
             if (b.id == id) list.push_back(&b);
 
-    FrameTotals totals;
-    std::vector<float> tIn;
-    SubImage sub;
+    // Blocks off screen are in no tile's list M: nothing to render or send.
+    struct Work {
+        const OwnedBlock* block;
+        PixelRect footprint;
+        std::vector<int> tiles;
+    };
+    std::vector<Work> work;
     for (const OwnedBlock* block : list) {
-        const PixelRect footprint = plan.footprints[static_cast<std::size_t>(block->id)];
-        const std::vector<int> tiles = plan.tilesOf(session_->tiles, block->id);
-        if (tiles.empty()) continue;  // off screen: no tile lists this block
-        const float* transparency = nullptr;
+        std::vector<int> tiles = plan.tilesOf(session_->tiles, block->id);
+        if (!tiles.empty()) work.push_back({block, plan.footprints[static_cast<std::size_t>(block->id)], std::move(tiles)});
+    }
+
+    FrameTotals totals;
+    SubImage sub;
+    fetches_.clear();
+    for (std::size_t i = 0; i < work.size(); ++i) {
+        const Work& w = work[i];
+        std::vector<float> tIn;
         if (ert == proto::ErtMode::Global) {
-            fetchTransparency(start.frameId, block->id, footprint, tiles, tIn, totals);
+            if (!fetches_.count(w.block->id)) requestTransparency(start.frameId, w.block->id, w.footprint, w.tiles, totals);
+            tIn = awaitTransparency(start.frameId, w.block->id);
+            if (session_->setup.prefetch && i + 1 < work.size())
+                requestTransparency(start.frameId, work[i + 1].block->id, work[i + 1].footprint, work[i + 1].tiles, totals);
             const float eps = caster_->epsilon();
             if (std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; })) {
                 // Everything in front is already opaque: the block is culled whole.
                 ++totals.blocksCulled;
-                totals.counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(footprint.area());
-                sendPieces(start.frameId, block->id, footprint, tiles, nullptr);
+                totals.counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(w.footprint.area());
+                sendPieces(start.frameId, w.block->id, w.footprint, w.tiles, nullptr);
                 continue;
             }
-            transparency = tIn.data();
         }
-        totals.counters += caster_->render(block->brick, session_->blocks.block(block->id).cells, plan.camera, footprint,
-                                           transparency, sub, threads);
+        totals.counters += caster_->render(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera,
+                                           w.footprint, tIn.empty() ? nullptr : tIn.data(), sub, threads);
         ++totals.blocksRendered;
-        sendPieces(start.frameId, block->id, footprint, tiles, &sub);
+        sendPieces(start.frameId, w.block->id, w.footprint, w.tiles, &sub);
     }
 
     proto::RendererFinish finish;
@@ -141,17 +154,22 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
     transport_.sendTo(router_, launcher_, finish);
 }
 
-void RendererService::fetchTransparency(std::uint32_t frameId, int block, const PixelRect& footprint,
-                                        const std::vector<int>& tiles, std::vector<float>& tIn, FrameTotals& totals) {
-    tIn.assign(static_cast<std::size_t>(footprint.area()), 1.0f);
+void RendererService::requestTransparency(std::uint32_t frameId, int block, const PixelRect& footprint,
+                                          const std::vector<int>& tiles, FrameTotals& totals) {
+    TransparencyFetch& fetch = fetches_[block];
+    fetch.footprint = footprint;
+    fetch.transparency.assign(static_cast<std::size_t>(footprint.area()), 1.0f);
+    fetch.pending = tiles.size();
     for (int t : tiles) {
         const PixelRect piece = TileGrid::intersect(footprint, session_->tiles.rect(t));
         transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))],
                         proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(block), static_cast<std::uint32_t>(t), piece});
         ++totals.transparencyRequests;
     }
-    std::size_t pending = tiles.size();
-    while (pending > 0) {
+}
+
+std::vector<float> RendererService::awaitTransparency(std::uint32_t frameId, int block) {
+    while (fetches_.at(block).pending > 0) {
         auto in = transport_.receive(options_.replyTimeout);
         if (!in)
             throw std::runtime_error("frame " + std::to_string(frameId) + ": no transparency reply for block " +
@@ -164,17 +182,23 @@ void RendererService::fetchTransparency(std::uint32_t frameId, int block, const 
                       std::string(proto::typeName(proto::typeOf(in->message))).c_str());
             continue;
         }
+        const auto found = fetches_.find(static_cast<int>(reply->blockId));
         const PixelRect& r = reply->rect;
-        const PixelRect inside = TileGrid::intersect(r, footprint);
-        if (reply->frameId != frameId || reply->blockId != static_cast<std::uint32_t>(block) || inside.area() != r.area()) {
+        if (reply->frameId != frameId || found == fetches_.end() || found->second.pending == 0 ||
+            TileGrid::intersect(r, found->second.footprint).area() != r.area()) {
             log_.warn("ignored a stale or foreign transparency reply (frame %u block %u)", reply->frameId, reply->blockId);
             continue;
         }
+        TransparencyFetch& fetch = found->second;
         for (int y = r.y0; y < r.y1; ++y)
             std::copy_n(&reply->transparency[static_cast<std::size_t>(y - r.y0) * r.width()], r.width(),
-                        &tIn[static_cast<std::size_t>(y - footprint.y0) * footprint.width() + (r.x0 - footprint.x0)]);
-        --pending;
+                        &fetch.transparency[static_cast<std::size_t>(y - fetch.footprint.y0) * fetch.footprint.width() +
+                                            (r.x0 - fetch.footprint.x0)]);
+        --fetch.pending;
     }
+    std::vector<float> transparency = std::move(fetches_.at(block).transparency);
+    fetches_.erase(block);
+    return transparency;
 }
 
 void RendererService::sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint,

@@ -14,6 +14,7 @@
 #include "zmq_transport.hpp"
 
 #include <chrono>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -47,9 +48,12 @@ private:
     void onSetup(const std::string& peer, const proto::Setup& setup);
     void loadBlocks();
     void renderFrame(const proto::FrameStart& start);
-    // Fills `tIn` (one value per pixel of `footprint`) from the compositors' replies.
-    void fetchTransparency(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
-                           std::vector<float>& tIn, FrameTotals& totals);
+    // Asks the owners of `tiles` for the transparency in front of `block` over its footprint.
+    void requestTransparency(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
+                             FrameTotals& totals);
+    // Waits for every reply to `block`'s requests (replies to other blocks' requests are kept for
+    // them) and returns the transparency, one value per pixel of its footprint.
+    std::vector<float> awaitTransparency(std::uint32_t frameId, int block);
     void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
                     const SubImage* sub);
 
@@ -61,6 +65,12 @@ private:
     std::unique_ptr<Session> session_;
     std::vector<int> compositorSockets_;  // DEALER per compositor rank
     std::vector<OwnedBlock> owned_;
+    struct TransparencyFetch {
+        PixelRect footprint;
+        std::vector<float> transparency;
+        std::size_t pending = 0;
+    };
+    std::map<int, TransparencyFetch> fetches_;  // by block id, in the current frame
     std::unique_ptr<TransferFunction> function_;
     std::unique_ptr<TransferTable> table_;
     std::unique_ptr<MacrocellGrid> grid_;

@@ -77,10 +77,13 @@ int ZmqTransport::connectDealer(const std::string& endpoint) {
 }
 
 void ZmqTransport::sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message) {
-    std::vector<std::uint8_t> bytes = proto::encode(message);
-    sent_.add(proto::typeOf(message), bytes.size());
+    // The encoded bytes are handed to ZeroMQ without a copy; it frees them once sent.
+    auto* bytes = new std::vector<std::uint8_t>(proto::encode(message));
+    sent_.add(proto::typeOf(message), bytes->size());
+    zmq::message_t body(
+        bytes->data(), bytes->size(), [](void*, void* hint) { delete static_cast<std::vector<std::uint8_t>*>(hint); },
+        bytes);
     if (peer) socket.send(zmq::buffer(*peer), zmq::send_flags::sndmore);
-    zmq::message_t body(bytes.data(), bytes.size());
     socket.send(body, zmq::send_flags::none);
 }
 

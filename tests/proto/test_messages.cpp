@@ -48,7 +48,7 @@ bool same(const Setup& a, const Setup& b) {
     const auto fields = [](const Setup& s) {
         return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
                         s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
-                        s.tileOwner, s.compositorEndpoints, s.ert, s.threads);
+                        s.tileOwner, s.compositorEndpoints, s.ert, s.threads, s.prefetch);
     };
     return fields(a) == fields(b);
 }
@@ -136,6 +136,7 @@ Setup sampleSetup() {
     s.compositorEndpoints = {"tcp://10.0.0.1:5555", "tcp://10.0.0.2:5555", "ipc:///tmp/ertvr-cp2"};
     s.ert = ErtMode::Local;
     s.threads = 2;
+    s.prefetch = true;
     return s;
 }
 
@@ -411,8 +412,13 @@ TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
     }
     SECTION("ert mode 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 5] = 3;  // ert, before threads
+        bytes[bytes.size() - 6] = 3;  // ert, before threads and prefetch
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: ert"));
+    }
+    SECTION("prefetch byte 2") {
+        Bytes bytes = encode(sampleSetup());
+        bytes[bytes.size() - 1] = 2;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: prefetch: invalid bool byte 2"));
     }
     SECTION("view kind 2") {
         Bytes bytes = encode(sampleFrameStart());
