@@ -7,6 +7,7 @@ set(expect ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.sh)
 set(ertvr $<TARGET_FILE:ertvr>)
 function(ertvr_bad_input name regex)
   add_test(NAME cli/bad-input/${name} COMMAND ${expect} "${regex}" ${ARGN})
+  set_tests_properties(cli/bad-input/${name} PROPERTIES FIXTURES_REQUIRED ertvr_services)
 endfunction()
 ertvr_bad_input(missing-scene-file "no-such-scene.json" ${ertvr} render ${bad}/no-such-scene.json --out @OUT@/a.png)
 ertvr_bad_input(invalid-json "not-json.json: invalid JSON" ${ertvr} render ${bad}/not-json.json --out @OUT@/a.png)
@@ -21,3 +22,7 @@ ertvr_bad_input(bad-out-extension "--out: expected a file name ending in .png or
 ertvr_bad_input(zero-views "--views" ${ertvr} render ${CMAKE_SOURCE_DIR}/deploy/scenes/slab.json --views 0 --out @OUT@/a.png)
 ertvr_bad_input(info-missing-file "no-such-volume.nrrd" ${ertvr} info ${bad}/no-such-volume.nrrd)
 ertvr_bad_input(info-bad-dims "--dims" ${ertvr} info ${bad}/ten-bytes.raw --dims 4x4)
+
+# After every test that may start services: none may be left running, whether the tests passed or not.
+add_test(NAME services/no-orphans COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/no_orphans.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(services/no-orphans PROPERTIES FIXTURES_CLEANUP ertvr_services)

@@ -3,11 +3,13 @@
 // (NOTES.md 1 bounds) over a grid of decompositions, views and effects; global ERT must render no
 // more than local ERT and no less than the sequential floor.
 #include "image.hpp"
+#include "messages.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
 #include "volume_source.hpp"
 
 #include <catch2/catch.hpp>
+#include <zmq.hpp>
 
 #include <dirent.h>
 #include <unistd.h>
@@ -200,32 +202,97 @@ TEST_CASE("killing the launcher takes its renderers and compositors with it: no 
     fs::remove_all(dir);
 }
 
-TEST_CASE("with a cluster file the launcher uses services that are already running, and Shutdown ends them", "[distributed]") {
-    const fs::path dir = tempDir();
-    const std::string bin = std::string(ERTVR_BINARY_DIR) + "/bin/";
-    // Start two renderers and a compositor by hand, as an operator would, each on a free port.
-    std::vector<FILE*> services;
-    std::vector<std::string> endpoints;
-    for (const char* name : {"ertvr-composite", "ertvr-render", "ertvr-render"}) {
-        FILE* p = popen((bin + name + " --bind 'tcp://127.0.0.1:*' --idle-timeout 60 --log-level warn").c_str(), "r");
-        REQUIRE(p);
-        char line[256] = {};
-        REQUIRE(std::fgets(line, sizeof line, p));
-        std::string text(line);
-        REQUIRE(text.rfind("ENDPOINT ", 0) == 0);
-        endpoints.push_back(text.substr(9, text.find('\n') - 9));
-        services.push_back(p);
+namespace {
+
+// Services started by hand, as an operator would, each on a free port; closing waits for each to exit.
+struct RunningServices {
+    std::vector<FILE*> pipes;
+    std::vector<std::string> endpoints;  // compositor first, then the renderers
+
+    explicit RunningServices(int renderers) {
+        const std::string bin = std::string(ERTVR_BINARY_DIR) + "/bin/";
+        std::vector<std::string> names{"ertvr-composite"};
+        for (int i = 0; i < renderers; ++i) names.push_back("ertvr-render");
+        for (const std::string& name : names) {
+            FILE* p = popen((bin + name + " --bind 'tcp://127.0.0.1:*' --idle-timeout 60 --log-level error").c_str(), "r");
+            REQUIRE(p);
+            char line[256] = {};
+            REQUIRE(std::fgets(line, sizeof line, p));
+            const std::string text(line);
+            REQUIRE(text.rfind("ENDPOINT ", 0) == 0);
+            endpoints.push_back(text.substr(9, text.find('\n') - 9));
+            pipes.push_back(p);
+        }
     }
-    nlohmann::json cluster = {{"compositors", {endpoints[0]}}, {"renderers", {endpoints[1], endpoints[2]}}};
-    std::ofstream(dir / "cluster.json") << cluster.dump();
-    const Config k{2, 1, "3x3x3", "4x4", 40, 25, true, false, kNoise};
+    fs::path clusterFile(const fs::path& dir) const {
+        nlohmann::json cluster = {{"compositors", {endpoints[0]}},
+                                  {"renderers", std::vector<std::string>(endpoints.begin() + 1, endpoints.end())}};
+        std::ofstream(dir / "cluster.json") << cluster.dump();
+        return dir / "cluster.json";
+    }
+    // Exit status of each service.
+    std::vector<int> close() {
+        std::vector<int> status;
+        for (FILE* p : pipes) status.push_back(pclose(p));
+        pipes.clear();
+        return status;
+    }
+};
+
+bool renderThroughCluster(const fs::path& dir, const fs::path& cluster, const Config& k) {
     std::ofstream(dir / "on.json") << sceneJson(k, 0.99).dump();
-    const std::string command = kErtvr + " render " + (dir / "on.json").string() + " --cluster " +
-                                (dir / "cluster.json").string() + " --blocks 3x3x3 --tiles 4x4 --out " +
-                                (dir / "c.exr").string() + " > /dev/null 2>&1";
-    REQUIRE(std::system(command.c_str()) == 0);
+    const std::string command = kErtvr + " render " + (dir / "on.json").string() + " --cluster " + cluster.string() +
+                                " --blocks " + k.blocks + " --tiles " + k.tiles + " --out " + (dir / "c.exr").string() +
+                                " > /dev/null 2>&1";
+    return std::system(command.c_str()) == 0;
+}
+
+}  // namespace
+
+TEST_CASE("with a cluster file the launcher uses services that are already running, and Shutdown ends them",
+          "[distributed]") {
+    const fs::path dir = tempDir();
+    RunningServices services(2);
+    const Config k{2, 1, "3x3x3", "4x4", 40, 25, true, false, kNoise};
+    REQUIRE(renderThroughCluster(dir, services.clusterFile(dir), k));
     const Run seq = runSequential(dir / "on.json");
     CHECK(maxDifference(readImage(dir / "c.exr"), seq.image) <= 0.01 + 1e-5);
-    for (FILE* p : services) CHECK(pclose(p) == 0);  // each exited cleanly on the launcher's Shutdown
+    for (int status : services.close()) CHECK(status == 0);  // each exited cleanly on the launcher's Shutdown
+    fs::remove_all(dir);
+}
+
+TEST_CASE("malformed messages on a service's socket are dropped: the service lives on and renders correctly",
+          "[distributed]") {
+    const fs::path dir = tempDir();
+    RunningServices services(2);
+    {
+        zmq::context_t context;
+        std::mt19937 rng(11);
+        for (const std::string& endpoint : services.endpoints) {
+            zmq::socket_t attacker(context, zmq::socket_type::dealer);
+            attacker.set(zmq::sockopt::linger, 1000);
+            attacker.connect(endpoint);
+            for (int i = 0; i < 50; ++i) {  // random bytes, some with a valid header in front
+                std::vector<std::uint8_t> junk(rng() % 300);
+                for (auto& b : junk) b = static_cast<std::uint8_t>(rng());
+                if (i % 2 == 0 && junk.size() > 8) {  // longer than a Shutdown: never a valid one
+                    const auto header = proto::encode(proto::Shutdown{});
+                    std::copy(header.begin(), header.end(), junk.begin());
+                    junk[6] = static_cast<std::uint8_t>(1 + rng() % 11);  // a real message type, garbage fields
+                }
+                attacker.send(zmq::buffer(junk), zmq::send_flags::none);
+            }
+            auto wrongVersion = proto::encode(proto::Shutdown{});
+            wrongVersion[4] = 2;  // protocol version 2: must not shut the service down
+            attacker.send(zmq::buffer(wrongVersion), zmq::send_flags::none);
+            attacker.send(zmq::str_buffer("two"), zmq::send_flags::sndmore);  // an unexpected multi-frame message
+            attacker.send(zmq::str_buffer("frames"), zmq::send_flags::none);
+        }
+    }
+    const Config k{2, 1, "3x3x3", "4x4", 40, 25, false, false, kNoise};
+    REQUIRE(renderThroughCluster(dir, services.clusterFile(dir), k));
+    const Run seq = runSequential(dir / "on.json");
+    CHECK(maxDifference(readImage(dir / "c.exr"), seq.image) <= 0.01 + 1e-5);
+    for (int status : services.close()) CHECK(status == 0);
     fs::remove_all(dir);
 }
