@@ -40,13 +40,14 @@ struct Config {
     double azimuth, elevation;
     bool perspective, shading;
     std::string volume;  // generator JSON
+    int macrocell = 4;
 };
 
 std::string describe(const Config& k) {
     std::ostringstream s;
     s << "r=" << k.r << " c=" << k.c << " blocks=" << k.blocks << " tiles=" << k.tiles << " view=(" << k.azimuth << ","
       << k.elevation << ")" << (k.perspective ? " perspective" : " orthographic") << (k.shading ? " shaded" : "")
-      << " volume=" << k.volume;
+      << " macrocell=" << k.macrocell << " volume=" << k.volume;
     return s.str();
 }
 
@@ -62,7 +63,7 @@ nlohmann::json sceneJson(const Config& k, double threshold) {
                 {{"value", 1.0}, {"color", {1.0, 0.9, 0.8}}, {"opacity", 0.9}}}}}},
             {"camera", camera},
             {"image", {{"width", 48}, {"height", 40}}},
-            {"render", {{"ert_threshold", threshold}, {"macrocell", 4}, {"effects", {{"shading", k.shading}}}}}};
+            {"render", {{"ert_threshold", threshold}, {"macrocell", k.macrocell}, {"effects", {{"shading", k.shading}}}}}};
 }
 
 struct Run {
@@ -116,6 +117,10 @@ const std::vector<Config> kGrid{
     {3, 3, "3x3x3", "3x3", 180, 10, false, true, kBall},
     {1, 2, "4x2x3", "5x8", 60, -70, true, true, kNoise},
     {5, 1, "6x5x4", "12x10", 10, 5, true, false, kHydrogen},
+    {3, 2, "8x8x8", "10x10", 75, 30, false, false, R"({"generator": "noise", "size": 33, "feature": 4})"},
+    {2, 1, "8x8x8", "6x6", 135, -35.264389682754654, true, true, R"({"generator": "sphere", "size": 32})"},
+    // Blocks of one voxel: macrocells of one voxel, as many blocks as voxels.
+    {3, 2, "5x4x3", "9x7", 25, 15, false, false, R"({"generator": "noise", "size": [5, 4, 3], "feature": 2})", 1},
 };
 
 }  // namespace
