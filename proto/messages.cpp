@@ -341,14 +341,26 @@ void check(const Setup& s) {
     const std::uint32_t peers = s.role == Role::Renderer ? s.renderers : s.compositors;
     if (s.rank >= peers)
         fail(type, "rank", std::to_string(s.rank) + " out of range [0, " + std::to_string(peers) + ")");
-    checkOwners("blockOwner", s.blockOwner, gridSize(s.blockCounts), s.renderers);
-    checkOwners("tileOwner", s.tileOwner, gridSize(s.tileCounts), s.compositors);
-    // Renderers send to every compositor; a compositor only binds its own endpoint.
-    const bool endpointsOptional = s.role == Role::Compositor && s.compositorEndpoints.empty();
-    if (!endpointsOptional && s.compositorEndpoints.size() != s.compositors)
-        fail(type, "compositorEndpoints",
-             "expected " + std::to_string(s.compositors) + " endpoints, got " +
-                 std::to_string(s.compositorEndpoints.size()));
+    checkEnum(type, "method", s.method, Method::Srclb);
+    if (s.marginCells < 0) fail(type, "marginCells", "must be >= 0, got " + std::to_string(s.marginCells));
+    if (s.method == Method::Cyclic) {
+        checkOwners("blockOwner", s.blockOwner, gridSize(s.blockCounts), s.renderers);
+        checkOwners("tileOwner", s.tileOwner, gridSize(s.tileCounts), s.compositors);
+        // Renderers send to every compositor; a compositor only binds its own endpoint.
+        const bool endpointsOptional = s.role == Role::Compositor && s.compositorEndpoints.empty();
+        if (!endpointsOptional && s.compositorEndpoints.size() != s.compositors)
+            fail(type, "compositorEndpoints",
+                 "expected " + std::to_string(s.compositors) + " endpoints, got " +
+                     std::to_string(s.compositorEndpoints.size()));
+    } else {
+        // SRC and SRCLB: renderers only, which composite among themselves.
+        if (s.role != Role::Renderer) fail(type, "role", "SRC and SRCLB have no compositors");
+        if (s.compositors != 0 || !s.tileOwner.empty() || !s.blockOwner.empty() || !s.compositorEndpoints.empty())
+            fail(type, "method", "SRC and SRCLB take no compositors, tile or block owners");
+        if (s.peerEndpoints.size() != s.renderers)
+            fail(type, "peerEndpoints",
+                 "expected " + std::to_string(s.renderers) + " endpoints, got " + std::to_string(s.peerEndpoints.size()));
+    }
     checkAtLeastOne(type, "threads", s.threads);
 }
 
@@ -377,13 +389,18 @@ void check(const TileResult& m) {
 void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffic) {
     for (const TrafficEntry& e : traffic)
         if (static_cast<std::uint16_t>(e.type) < static_cast<std::uint16_t>(MessageType::Setup) ||
-            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Shutdown))
+            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::SwapPiece))
             fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
 }
 void check(const RendererFinish& m) { checkTraffic("renderer_finish", m.traffic); }
 void check(const CompositorFinish& m) { checkTraffic("compositor_finish", m.traffic); }
 void check(const Error&) {}
 void check(const Shutdown&) {}
+void check(const SwapPiece& m) {
+    if (m.round < -1) fail("swap_piece", "round", "must be >= -1, got " + std::to_string(m.round));
+    checkRect("swap_piece", m.rect);
+    checkPixelCount("swap_piece", "pixels", m.pixels, m.rect, kRgbaChannels);
+}
 
 // ---- Field order on the wire: write and read list the same fields in struct order.
 
@@ -444,6 +461,9 @@ void write(Writer& w, const Setup& s) {
     w.u8(static_cast<std::uint8_t>(s.ert));
     w.u32(s.threads);
     w.boolean(s.prefetch);
+    w.u8(static_cast<std::uint8_t>(s.method));
+    w.strs("peerEndpoints", s.peerEndpoints);
+    w.i32(s.marginCells);
 }
 
 void read(Reader& r, Setup& s) {
@@ -466,6 +486,9 @@ void read(Reader& r, Setup& s) {
     s.ert = static_cast<ErtMode>(r.u8("ert"));
     s.threads = r.u32("threads");
     s.prefetch = r.boolean("prefetch");
+    s.method = static_cast<Method>(r.u8("method"));
+    s.peerEndpoints = r.strs("peerEndpoints");
+    s.marginCells = r.i32("marginCells");
 }
 
 void write(Writer& w, const Ready& m) {
@@ -483,11 +506,27 @@ void read(Reader& r, Ready& m) {
 void write(Writer& w, const FrameStart& m) {
     w.u32(m.frameId);
     writeView(w, m.view);
+    w.i32s("splits", m.splits);
 }
 
 void read(Reader& r, FrameStart& m) {
     m.frameId = r.u32("frameId");
     m.view = readView(r);
+    m.splits = r.i32s("splits");
+}
+
+void write(Writer& w, const SwapPiece& m) {
+    w.u32(m.frameId);
+    w.i32(m.round);
+    w.rect(m.rect);
+    w.floats("pixels", m.pixels);
+}
+
+void read(Reader& r, SwapPiece& m) {
+    m.frameId = r.u32("frameId");
+    m.round = r.i32("round");
+    m.rect = r.rect("rect");
+    m.pixels = r.floats("pixels");
 }
 
 void write(Writer& w, const TransparencyRequest& m) {
@@ -637,6 +676,7 @@ Message readBody(MessageType type, Reader& r) {
         case MessageType::CompositorFinish: return readAs<CompositorFinish>(r);
         case MessageType::Error: return readAs<Error>(r);
         case MessageType::Shutdown: return readAs<Shutdown>(r);
+        case MessageType::SwapPiece: return readAs<SwapPiece>(r);
     }
     throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
 }
@@ -644,13 +684,13 @@ Message readBody(MessageType type, Reader& r) {
 // typeOf maps the variant index to the enum; these keep the two lists in the same order.
 template <MessageType type, typename T>
 constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Shutdown));
+static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::SwapPiece));
 static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
               kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
               kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
               kAt<MessageType::RendererFinish, RendererFinish> && kAt<MessageType::TileResult, TileResult> &&
               kAt<MessageType::CompositorFinish, CompositorFinish> && kAt<MessageType::Error, Error> &&
-              kAt<MessageType::Shutdown, Shutdown>);
+              kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece>);
 
 }  // namespace
 
@@ -701,6 +741,7 @@ std::string_view typeName(MessageType type) {
         case MessageType::CompositorFinish: return "compositor_finish";
         case MessageType::Error: return "error";
         case MessageType::Shutdown: return "shutdown";
+        case MessageType::SwapPiece: return "swap_piece";
     }
     return "unknown";
 }

@@ -37,9 +37,14 @@ enum class MessageType : std::uint16_t {
     TileResult,
     CompositorFinish,
     Error,
-    Shutdown
+    Shutdown,
+    SwapPiece
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
+// Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
+// or the baselines SRC (block-block decomposition, binary-swap compositing among the renderers) and
+// SRCLB (SRC whose block boundaries move within a margin to balance the render times).
+enum class Method : std::uint8_t { Cyclic = 0, Src = 1, Srclb = 2 };
 enum class ErtMode : std::uint8_t { Global = 0, Local = 1, None = 2 };
 
 // Launcher -> every RP and CP, once before the first frame.
@@ -62,6 +67,11 @@ struct Setup {
     // Renderers ask for the next block's transparency before rendering the current one: the request
     // overlaps the rendering, at the price of transparency that misses the current block.
     bool prefetch = false;
+    Method method = Method::Cyclic;
+    // SRC and SRCLB (then compositors is 0 and the tile and block owner lists are empty): every
+    // renderer's endpoint, for binary swap, and SRCLB's margin in macrocells.
+    std::vector<std::string> peerEndpoints;
+    std::int32_t marginCells = 0;
 };
 
 // Service -> launcher, after Setup.
@@ -75,6 +85,8 @@ struct Ready {
 struct FrameStart {
     std::uint32_t frameId = 0;
     ViewSpec view;
+    // SRCLB: the split planes of the block-block decomposition for this frame (empty: nominal).
+    std::vector<std::int32_t> splits;
 };
 
 // RP -> CP.
@@ -137,10 +149,18 @@ struct Error {
 };
 
 struct Shutdown {};
+// SRC/SRCLB, renderer -> renderer during binary swap: the pixels (r, g, b, T) of `rect` for the
+// partner of exchange `round` (-1: the fold of an extra process into its partner).
+struct SwapPiece {
+    std::uint32_t frameId = 0;
+    std::int32_t round = 0;
+    PixelRect rect;
+    std::vector<float> pixels;
+};
 
 // The alternatives are in MessageType order (typeOf relies on it).
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
-                             RendererFinish, TileResult, CompositorFinish, Error, Shutdown>;
+                             RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece>;
 
 class ProtocolError : public std::runtime_error {
 public:

@@ -120,7 +120,7 @@ service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waiting
 
 DistributedFrame DistributedRenderer::render(int viewIndex) {
     const std::uint32_t frameId = nextFrame_++;
-    const proto::FrameStart start{frameId, scene_.camera.views.at(static_cast<std::size_t>(viewIndex))};
+    const proto::FrameStart start{frameId, scene_.camera.views.at(static_cast<std::size_t>(viewIndex)), {}};
     const auto begin = std::chrono::steady_clock::now();
 
     for (int s : compositors_) transport_.send(s, start);

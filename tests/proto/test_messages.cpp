@@ -48,14 +48,20 @@ bool same(const Setup& a, const Setup& b) {
     const auto fields = [](const Setup& s) {
         return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
                         s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
-                        s.tileOwner, s.compositorEndpoints, s.ert, s.threads, s.prefetch);
+                        s.tileOwner, s.compositorEndpoints, s.ert, s.threads, s.prefetch, s.method, s.peerEndpoints,
+                        s.marginCells);
     };
     return fields(a) == fields(b);
 }
 bool same(const Ready& a, const Ready& b) {
     return std::tie(a.role, a.rank, a.peakRssBytes) == std::tie(b.role, b.rank, b.peakRssBytes);
 }
-bool same(const FrameStart& a, const FrameStart& b) { return a.frameId == b.frameId && same(a.view, b.view); }
+bool same(const FrameStart& a, const FrameStart& b) {
+    return a.frameId == b.frameId && same(a.view, b.view) && a.splits == b.splits;
+}
+bool same(const SwapPiece& a, const SwapPiece& b) {
+    return a.frameId == b.frameId && a.round == b.round && same(a.rect, b.rect) && same(a.pixels, b.pixels);
+}
 bool same(const TransparencyRequest& a, const TransparencyRequest& b) {
     return std::tie(a.frameId, a.blockId, a.tileId) == std::tie(b.frameId, b.blockId, b.tileId) && same(a.rect, b.rect);
 }
@@ -188,6 +194,38 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         s.compositorEndpoints.clear();
         s.ert = ErtMode::None;
         CHECK(same(s, roundTrip(s)));
+    }
+    SECTION("setup for SRCLB: renderers only, peers and a margin") {
+        Setup s = sampleSetup();
+        s.method = Method::Srclb;
+        s.compositors = 0;
+        s.tileOwner.clear();
+        s.blockOwner.clear();
+        s.compositorEndpoints.clear();
+        s.peerEndpoints.assign(s.renderers, "tcp://10.0.0.1:7000");
+        s.marginCells = 5;
+        CHECK(same(s, roundTrip(s)));
+        Setup withCompositors = s;
+        withCompositors.compositors = 1;
+        CHECK_THROWS_WITH(encode(withCompositors), Contains("setup: method"));
+        Setup missingPeer = s;
+        missingPeer.peerEndpoints.pop_back();
+        CHECK_THROWS_WITH(encode(missingPeer), Contains("setup: peerEndpoints"));
+        Setup negativeMargin = s;
+        negativeMargin.marginCells = -1;
+        CHECK_THROWS_WITH(encode(negativeMargin), Contains("setup: marginCells"));
+    }
+    SECTION("swap_piece") {
+        SwapPiece piece{8, -1, {2, 3, 4, 4}, {}};
+        for (int i = 0; i < 8; ++i) piece.pixels.push_back(0.125f * i);
+        CHECK(same(piece, roundTrip(piece)));
+        piece.pixels.pop_back();
+        CHECK_THROWS_WITH(encode(piece), Contains("swap_piece: pixels"));
+    }
+    SECTION("frame_start with SRCLB splits") {
+        FrameStart f = sampleFrameStart();
+        f.splits = {4, 9, 2};
+        CHECK(same(f, roundTrip(f)));
     }
     SECTION("ready") {
         const Ready r{Role::Compositor, 3, 0x0123456789abcdefULL};
@@ -412,13 +450,18 @@ TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
     }
     SECTION("ert mode 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 6] = 3;  // ert, before threads and prefetch
+        bytes[bytes.size() - 15] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: ert"));
     }
     SECTION("prefetch byte 2") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 1] = 2;
+        bytes[bytes.size() - 10] = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: prefetch: invalid bool byte 2"));
+    }
+    SECTION("method 3") {
+        Bytes bytes = encode(sampleSetup());
+        bytes[bytes.size() - 9] = 3;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: method"));
     }
     SECTION("view kind 2") {
         Bytes bytes = encode(sampleFrameStart());
