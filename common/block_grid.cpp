@@ -118,42 +118,6 @@ std::vector<int> BlockGrid::frontToBack(const Camera& camera) const {
     return order;
 }
 
-PixelRect BlockGrid::footprint(int blockId, const Camera& camera) const {
-    const Box& box = block(blockId).world;
-    const PixelRect whole{0, 0, camera.width(), camera.height()};
-    const Vec3 eye = camera.eye(), forward = camera.forward();
-
-    // Rays start on the eye plane (t >= 0) and every point of a ray beyond it lies in front of it:
-    // a block entirely at or behind the plane takes no sample.
-    std::array<Vec3, 8> corners;
-    bool anyInFront = false, anyBehind = false;
-    for (int c = 0; c < 8; ++c) {
-        corners[c] = {(c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y, (c & 4) ? box.hi.z : box.lo.z};
-        const double depth = dot(corners[c] - eye, forward);
-        (depth > 0.0 ? anyInFront : anyBehind) = true;
-    }
-    if (!anyInFront) return {};
-    // Under perspective a box reaching the eye plane projects without bound.
-    if (anyBehind && camera.projection() == Projection::Perspective) return whole;
-
-    // The projection is linear (orthographic) or a perspective map of a box wholly in front, so
-    // the box's image lies in the hull of its corners' images.
-    constexpr double kInf = std::numeric_limits<double>::infinity();
-    double minX = kInf, minY = kInf, maxX = -kInf, maxY = -kInf;
-    for (const Vec3& corner : corners) {
-        double px = 0, py = 0;
-        camera.project(corner, px, py);
-        minX = std::min(minX, px);
-        maxX = std::max(maxX, px);
-        minY = std::min(minY, py);
-        maxY = std::max(maxY, py);
-    }
-    // Pixel x casts through x + 0.5; one pixel of margin each side absorbs rounding. Clamping in
-    // double first keeps huge coordinates of near-plane corners from overflowing int.
-    const auto clampTo = [](double v, int hi) { return static_cast<int>(std::clamp(v, 0.0, static_cast<double>(hi))); };
-    const PixelRect r{clampTo(std::floor(minX) - 1.0, whole.x1), clampTo(std::floor(minY) - 1.0, whole.y1),
-                      clampTo(std::ceil(maxX) + 1.0, whole.x1), clampTo(std::ceil(maxY) + 1.0, whole.y1)};
-    return r.isEmpty() ? PixelRect{} : r;
-}
+PixelRect BlockGrid::footprint(int blockId, const Camera& camera) const { return camera.footprint(block(blockId).world); }
 
 }  // namespace ertvr

@@ -5,6 +5,7 @@
 // what lies in front of it.
 #pragma once
 
+#include "pixel_rect.hpp"
 #include "scene.hpp"
 #include "vec3.hpp"
 
@@ -43,6 +44,11 @@ public:
     // Pixel coordinates (continuous) of a world point; for perspective the point must be in front.
     // Returns false when it is behind the eye plane.
     bool project(Vec3 point, double& px, double& py) const;
+
+    // The pixels whose rays can take samples in `box`: a rectangle clamped to the image that holds
+    // every such pixel (conservative, one pixel of margin); empty when the box lies wholly behind the
+    // eye plane, the whole image when a perspective eye plane cuts it.
+    PixelRect footprint(const Box& box) const;
 
     Vec3 eye() const { return eye_; }
     Vec3 forward() const { return forward_; }

@@ -9,6 +9,7 @@
 #pragma once
 
 #include "brick.hpp"
+#include "camera.hpp"
 #include "transfer_function.hpp"
 
 #include <algorithm>
@@ -47,6 +48,25 @@ public:
                static_cast<std::size_t>(cells_[0]) * (static_cast<std::size_t>(cy) + static_cast<std::size_t>(cells_[1]) * cz);
     }
     std::size_t cellCount() const { return static_cast<std::size_t>(cells_[0]) * cells_[1] * cells_[2]; }
+
+    // The world box of a box of cells: its planes times the spacing.
+    Box worldBox(const CellBox& box, const std::array<double, 3>& spacing) const {
+        Box world;
+        for (int a = 0; a < 3; ++a) {
+            world.lo[a] = plane(a, box.lo[a]) * spacing[a];
+            world.hi[a] = plane(a, box.hi[a]) * spacing[a];
+        }
+        return world;
+    }
+    // The voxels of a box of cells: [firstVoxel(lo), firstVoxel(hi)) per axis.
+    VoxelBox voxels(const CellBox& box) const {
+        VoxelBox v;
+        for (int a = 0; a < 3; ++a) {
+            v.lo[a] = firstVoxel(a, box.lo[a]);
+            v.hi[a] = firstVoxel(a, box.hi[a]);
+        }
+        return v;
+    }
 
 private:
     std::array<int, 3> dims_;

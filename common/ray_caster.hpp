@@ -15,6 +15,7 @@
 #include "brick.hpp"
 #include "camera.hpp"
 #include "macrocell_grid.hpp"
+#include "pixel_rect.hpp"
 #include "scene.hpp"
 #include "transfer_function.hpp"
 
@@ -23,15 +24,6 @@
 #include <vector>
 
 namespace ertvr {
-
-// Pixels [x0, x1) x [y0, y1).
-struct PixelRect {
-    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
-    int width() const { return x1 - x0; }
-    int height() const { return y1 - y0; }
-    long long area() const { return static_cast<long long>(width()) * height(); }
-    bool isEmpty() const { return x1 <= x0 || y1 <= y0; }
-};
 
 // What one region contributes to a rectangle of pixels: premultiplied colour (r, g, b) and the
 // transparency T of the samples rendered, 4 floats per pixel, row by row. A pixel with no sample

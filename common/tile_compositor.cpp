@@ -1,5 +1,7 @@
 #include "tile_compositor.hpp"
 
+#include "compositing.hpp"
+
 #include <string>
 
 namespace ertvr {
@@ -45,13 +47,7 @@ void TileCompositor::composite(const PixelRect& rect, const float* pixels) {
     for (int y = rect.y0; y < rect.y1; ++y) {
         float* acc = &pixels_[4 * (static_cast<std::size_t>(y - rect_.y0) * rect_.width() + (rect.x0 - rect_.x0))];
         const float* in = pixels + 4 * static_cast<std::size_t>(y - rect.y0) * rect.width();
-        for (int x = rect.x0; x < rect.x1; ++x, acc += 4, in += 4) {
-            // C = C_front + T_front C_back, T = T_front T_back
-            acc[0] += acc[3] * in[0];
-            acc[1] += acc[3] * in[1];
-            acc[2] += acc[3] * in[2];
-            acc[3] *= in[3];
-        }
+        compositeUnder(acc, in, static_cast<std::size_t>(rect.width()));
     }
 }
 

@@ -6,7 +6,8 @@ add_executable(ertvr
   local_cluster.cpp
   info_command.cpp
   resample_command.cpp
-  bench_kernel_command.cpp)
+  bench_kernel_command.cpp
+  tune_command.cpp)
 target_link_libraries(ertvr PRIVATE ertvr_service CLI11::CLI11)
 # A --local run starts these from the folder of ertvr.
 add_dependencies(ertvr ertvr-render ertvr-composite)

@@ -13,6 +13,7 @@ void addRenderCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 void addResampleCommand(CLI::App& app);
 void addBenchKernelCommand(CLI::App& app);
+void addTuneCommand(CLI::App& app);
 
 // Parses "AxBxC" (each a positive integer) or throws std::invalid_argument naming `option`.
 std::array<int, 3> parseDims(const std::string& text, const std::string& option);

@@ -47,16 +47,13 @@ nlohmann::json trafficJson(const std::vector<proto::TrafficEntry>& traffic) {
 
 DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
                                          const DistributedOptions& options, service::Logger& log)
-    : scene_(scene), options_(options), log_(log), transport_(log), tileCounts_(options.tiles) {
+    : scene_(scene), options_(options), log_(log), transport_(log) {
     const int r = static_cast<int>(endpoints.renderers.size()), c = static_cast<int>(endpoints.compositors.size());
     const VolumeHeader header = describeVolume(scene.volume);
     volumeDims_ = header.dims;
     const CellGeometry geometry(header.dims, scene.render.macrocellSize);
-    const BlockGrid blocks(geometry, header.spacing, options.blocks);
-    const BlockAssignment assignment(options.blocks, r);
-    const TileGrid tiles(scene.image.width, scene.image.height, options.tiles);
-    const TileAssignment tileAssignment(tiles, c);
-    assignmentText_ = assignment.describe();
+    const bool cyclic = options.method == proto::Method::Cyclic;
+    if (!cyclic && c != 0) throw std::invalid_argument("SRC and SRCLB take no compositors");
 
     proto::Setup setup;
     setup.sceneJson = scene.echo.dump();
@@ -64,18 +61,41 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     setup.volumeDims = header.dims;
     setup.spacing = header.spacing;
     setup.cellSize = scene.render.macrocellSize;
-    setup.blockCounts = options.blocks;
-    setup.tileCounts = options.tiles;
     setup.imageWidth = scene.image.width;
     setup.imageHeight = scene.image.height;
     setup.renderers = static_cast<std::uint32_t>(r);
     setup.compositors = static_cast<std::uint32_t>(c);
-    setup.blockOwner = assignment.owners();
-    setup.tileOwner = tileAssignment.owners();
-    setup.compositorEndpoints = endpoints.compositors;
     setup.ert = options.ert;
     setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
     setup.prefetch = options.prefetch;
+    setup.method = options.method;
+    if (cyclic) {
+        const BlockGrid blocks(geometry, header.spacing, options.blocks);
+        const BlockAssignment assignment(options.blocks, r);
+        const TileGrid tiles(scene.image.width, scene.image.height, options.tiles);
+        const TileAssignment tileAssignment(tiles, c);
+        assignmentText_ = assignment.describe();
+        setup.blockCounts = options.blocks;
+        setup.tileCounts = options.tiles;
+        setup.blockOwner = assignment.owners();
+        setup.tileOwner = tileAssignment.owners();
+        setup.compositorEndpoints = endpoints.compositors;
+        expectedTiles_ = static_cast<std::size_t>(tiles.count());
+    } else {
+        tree_ = std::make_unique<KdDecomposition>(geometry, r);
+        // The margin in whole macrocells, since boxes move on cell planes.
+        marginCells_ = options.method == proto::Method::Srclb
+                           ? (options.marginVoxels + scene.render.macrocellSize - 1) / scene.render.macrocellSize
+                           : 0;
+        setup.blockCounts = {1, 1, 1};
+        setup.tileCounts = {1, 1};
+        setup.peerEndpoints = endpoints.renderers;
+        setup.marginCells = marginCells_;
+        expectedTiles_ = static_cast<std::size_t>(r);  // every renderer's final binary-swap piece
+        assignmentText_ = std::string(options.method == proto::Method::Src ? "SRC" : "SRCLB") + ": " +
+                          std::to_string(r) + " boxes by recursive bisection, binary-swap compositing" +
+                          (marginCells_ > 0 ? ", margin " + std::to_string(marginCells_) + " macrocells" : "") + "\n";
+    }
 
     for (const auto& e : endpoints.compositors) compositors_.push_back(transport_.connectDealer(e));
     for (const auto& e : endpoints.renderers) renderers_.push_back(transport_.connectDealer(e));
@@ -98,7 +118,9 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes}});
     }
-    setupStats_ = {{"renderers", r}, {"compositors", c}, {"blocks", options.blocks}, {"tiles", options.tiles}, {"prefetch", options.prefetch},
+    setupStats_ = {{"method", cyclic ? "cyclic" : (options.method == proto::Method::Src ? "src" : "srclb")},
+                   {"renderers", r}, {"compositors", c}, {"blocks", options.blocks}, {"tiles", options.tiles},
+                   {"margin_cells", marginCells_}, {"prefetch", options.prefetch},
                    {"block_owner", setup.blockOwner}, {"tile_owner", setup.tileOwner}, {"ready", ready},
                    {"volume_bytes", header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * 4u}};
 }
@@ -120,7 +142,8 @@ service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waiting
 
 DistributedFrame DistributedRenderer::render(int viewIndex) {
     const std::uint32_t frameId = nextFrame_++;
-    const proto::FrameStart start{frameId, scene_.camera.views.at(static_cast<std::size_t>(viewIndex)), {}};
+    const proto::FrameStart start{frameId, scene_.camera.views.at(static_cast<std::size_t>(viewIndex)),
+                                  std::vector<std::int32_t>(splits_.begin(), splits_.end())};
     const auto begin = std::chrono::steady_clock::now();
 
     for (int s : compositors_) transport_.send(s, start);
@@ -132,7 +155,7 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
 
     DistributedFrame frame;
     frame.image = Image(scene_.image.width, scene_.image.height);
-    const std::size_t tiles = static_cast<std::size_t>(tileCounts_[0]) * tileCounts_[1];
+    const std::size_t tiles = expectedTiles_;
     std::size_t tilesReceived = 0, renderersDone = 0, compositorsDone = 0;
     nlohmann::json perRenderer = nlohmann::json::array(), perCompositor = nlohmann::json::array();
     RenderCounters total;
@@ -180,6 +203,14 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
         }
     }
     frame.wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+    if (tree_ && marginCells_ > 0) {
+        // SRCLB: balance the next viewpoint on the render times measured at this one.
+        std::vector<double> renderMs(renderers_.size(), 0.0);
+        for (const auto& e : perRenderer) renderMs.at(e["rank"].get<std::size_t>()) = e["render_ms"].get<double>();
+        const KdDecomposition current = splits_.empty() ? *tree_ : tree_->withSplits(splits_);
+        splits_ = current.balancedSplits(renderMs, marginCells_);
+        frame.stats["next_splits"] = splits_;
+    }
     frame.samples = total.samples;
     frame.stats = countersJson(total);
     frame.stats["view"] = viewIndex;

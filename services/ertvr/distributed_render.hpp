@@ -1,9 +1,13 @@
-// The launcher's side of a distributed frame: cuts the volume into blocks and deals them to the
-// renderers (BlockAssignment), deals the tiles to the compositors, sends every service its Setup,
-// then per frame starts the compositors, then the renderers, and gathers the final tiles.
+// The launcher's side of a distributed frame. The paper's method: cuts the volume into blocks and
+// deals them to the renderers (BlockAssignment), deals the tiles to the compositors, sends every
+// service its Setup, then per frame starts the compositors, then the renderers, and gathers the final
+// tiles. SRC and SRCLB: renderers only, one box each of a block-block decomposition; they composite
+// by binary swap and send their final pieces; for SRCLB the launcher moves the split planes after
+// every frame to balance the render times it was told.
 #pragma once
 
 #include "image.hpp"
+#include "kd_decomposition.hpp"
 #include "log.hpp"
 #include "messages.hpp"
 #include "scene.hpp"
@@ -13,6 +17,7 @@
 
 #include <array>
 #include <chrono>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -26,6 +31,8 @@ struct ClusterEndpoints {
 ClusterEndpoints readClusterFile(const std::string& file);
 
 struct DistributedOptions {
+    proto::Method method = proto::Method::Cyclic;
+    int marginVoxels = 0;  // SRCLB
     std::array<int, 3> blocks{4, 4, 4};
     std::array<int, 2> tiles{8, 8};
     proto::ErtMode ert = proto::ErtMode::Global;
@@ -62,7 +69,10 @@ private:
     service::ZmqTransport transport_;
     std::vector<int> renderers_, compositors_;  // DEALER sockets
     std::array<int, 3> volumeDims_{};
-    std::array<int, 2> tileCounts_{};
+    std::size_t expectedTiles_ = 0;              // tile results per frame
+    std::unique_ptr<KdDecomposition> tree_;      // SRC and SRCLB
+    std::vector<int> splits_;                    // SRCLB: the planes of the next frame
+    int marginCells_ = 0;
     std::uint32_t nextFrame_ = 0;
     nlohmann::json setupStats_;
     std::string assignmentText_;

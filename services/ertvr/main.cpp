@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
     ertvr::cli::addInfoCommand(app);
     ertvr::cli::addResampleCommand(app);
     ertvr::cli::addBenchKernelCommand(app);
+    ertvr::cli::addTuneCommand(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

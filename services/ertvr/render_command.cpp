@@ -29,6 +29,9 @@ struct RenderOptions {
     int views = 0;  // 0: all
     int threads = 0;
     bool sequential = false;
+    std::string method = "cyclic";
+    int processes = 0;   // 0: --renderers/--compositors decide
+    int marginVoxels = 16;
     std::string pngEncoding = "srgb";
     // distributed
     int renderers = 3, compositors = 1;
@@ -92,7 +95,10 @@ void run(const RenderOptions& o) {
         o.stats.empty() ? out.parent_path() / (out.stem().string() + ".stats.json") : std::filesystem::path(o.stats);
     const PngEncoding encoding = o.pngEncoding == "linear" ? PngEncoding::Linear : PngEncoding::Srgb;
     const int threads = o.threads > 0 ? o.threads : defaultThreads();
-    const bool distributed = !o.sequential;
+    const bool distributed = !o.sequential && o.method != "sequential";
+    const proto::Method method = o.method == "src" ? proto::Method::Src
+                                 : o.method == "srclb" ? proto::Method::Srclb
+                                                       : proto::Method::Cyclic;
     const proto::ErtMode ert = parseErt(o.ert);
 
     nlohmann::json stats;
@@ -126,22 +132,35 @@ void run(const RenderOptions& o) {
         d.ert = ert;
         d.serviceThreads = o.threads > 0 ? o.threads : 1;
         d.prefetch = o.prefetch;
+        d.method = method;
+        d.marginVoxels = o.marginVoxels;
         d.timeout = std::chrono::seconds(o.timeout);
         ClusterEndpoints endpoints;
         if (o.local && !o.cluster.empty()) throw std::invalid_argument("--local and --cluster exclude each other");
         if (!o.cluster.empty()) {
             endpoints = readClusterFile(o.cluster);
         } else {
-            if (o.renderers < 1) throw std::invalid_argument("--renderers: expected at least 1");
-            if (o.compositors < 1) throw std::invalid_argument("--compositors: expected at least 1");
-            cluster = std::make_unique<LocalCluster>(o.renderers, o.compositors, o.logLevel, std::chrono::seconds(o.timeout * 5));
+            int renderers = o.renderers, compositors = o.compositors;
+            if (method != proto::Method::Cyclic) {
+                // SRC and SRCLB: p renderers that composite among themselves.
+                renderers = o.processes > 0 ? o.processes : o.renderers;
+                compositors = 0;
+            } else if (o.processes > 0) {
+                if (o.processes < 2) throw std::invalid_argument("--processes: the paper's method needs at least 2 (r + c)");
+                compositors = std::max(1, o.processes / 4);
+                renderers = o.processes - compositors;
+            }
+            if (renderers < 1) throw std::invalid_argument("--renderers: expected at least 1");
+            if (method == proto::Method::Cyclic && compositors < 1)
+                throw std::invalid_argument("--compositors: expected at least 1");
+            cluster = std::make_unique<LocalCluster>(renderers, compositors, o.logLevel, std::chrono::seconds(o.timeout * 5));
             for (const auto& p : cluster->renderers()) endpoints.renderers.push_back(p.endpoint);
             for (const auto& p : cluster->compositors()) endpoints.compositors.push_back(p.endpoint);
         }
         log = std::make_unique<service::Logger>("ertvr", service::parseLogLevel(o.logLevel));
         pipeline = std::make_unique<DistributedRenderer>(scene, endpoints, d, *log);
         std::printf("%s", pipeline->assignmentText().c_str());
-        stats["method"] = "cyclic";
+        stats["method"] = o.method == "sequential" ? "cyclic" : o.method;
         stats["ert"] = o.ert;
         stats["cluster"] = pipeline->setupStats();
         stats["cluster"]["mode"] = o.cluster.empty() ? "local" : "cluster";
@@ -216,7 +235,19 @@ void addRenderCommand(CLI::App& app) {
                     "Rendering threads: of the sequential renderer (default all cores), or of each renderer process "
                     "(default 1)")
         ->check(CLI::PositiveNumber);
-    cmd->add_flag("--sequential", options->sequential, "Use the sequential ray caster in this process (the reference)");
+    cmd->add_flag("--sequential", options->sequential,
+                  "Use the sequential ray caster in this process (the reference; same as --method sequential)");
+    cmd->add_option("--method", options->method,
+                    "cyclic (the paper: block-cyclic decomposition, compositors, global ERT; the default), src "
+                    "(block-block decomposition, local ERT, binary-swap compositing), srclb (src with marginal "
+                    "regions that move per viewpoint to balance the render times), sequential")
+        ->check(CLI::IsMember({"cyclic", "src", "srclb", "sequential"}));
+    cmd->add_option("--processes", options->processes,
+                    "Processes p: for src and srclb p renderers; for cyclic r + c = p (c = p / 4 unless "
+                    "--renderers/--compositors are given)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--margin", options->marginVoxels, "srclb: the marginal region in voxels (default 16)")
+        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--png-encoding", options->pngEncoding,
                     "How PNG stores linear colour: srgb (default) or linear (as VTK and ParaView write it)")
         ->check(CLI::IsMember({"srgb", "linear"}));

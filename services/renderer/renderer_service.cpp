@@ -27,7 +27,12 @@ int RendererService::run() {
         }
         try {
             if (auto* s = std::get_if<proto::Setup>(&in->message)) onSetup(in->peer, *s);
-            else if (auto* f = std::get_if<proto::FrameStart>(&in->message)) renderFrame(*f);
+            else if (auto* f = std::get_if<proto::FrameStart>(&in->message)) {
+                if (session_ && session_->setup.method != proto::Method::Cyclic) renderSrcFrame(*f);
+                else renderFrame(*f);
+            } else if (auto* piece = std::get_if<proto::SwapPiece>(&in->message)) {
+                swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);  // a partner ahead of us
+            }
             else if (std::holds_alternative<proto::Shutdown>(in->message)) {
                 log_.info("shutdown");
                 return 0;
@@ -53,10 +58,17 @@ void RendererService::onSetup(const std::string& peer, const proto::Setup& setup
     function_ = std::make_unique<TransferFunction>(session_->scene.transfer);
     table_ = std::make_unique<TransferTable>(*function_, render.step);
     grid_ = std::make_unique<MacrocellGrid>(setup.volumeDims, setup.cellSize);
-    loadBlocks();
+    if (setup.method == proto::Method::Cyclic) {
+        loadBlocks();
+        for (const std::string& endpoint : setup.compositorEndpoints)
+            compositorSockets_.push_back(transport_.connectDealer(endpoint));
+    } else {
+        loadSrcBox();
+        for (std::size_t i = 0; i < setup.peerEndpoints.size(); ++i)
+            peerSockets_.push_back(i == setup.rank ? -1 : transport_.connectDealer(setup.peerEndpoints[i]));
+    }
     grid_->classify(*table_, render.emptySpaceSkipping);
     caster_ = std::make_unique<RayCaster>(*grid_, *table_, render, setup.spacing);
-    for (const std::string& endpoint : setup.compositorEndpoints) compositorSockets_.push_back(transport_.connectDealer(endpoint));
     std::size_t bytes = 0;
     for (const auto& b : owned_) bytes += b.brick.bytes();
     log_.info("setup: %zu blocks, %.1f MiB of voxels (ghost included)", owned_.size(), bytes / 1048576.0);

@@ -1,11 +1,15 @@
-// The rendering process (RP), paper 3.3 phases 1-6: holds only its own blocks (plus a ghost layer);
-// per frame it orders them front to back (list L) and for each block fetches the transparency of the
-// block's footprint from the compositors that own those tiles, casts the pixels not yet opaque from
-// that transparency on (global ERT), sends the subimage pieces to the tiles' owners, and finally
-// reports that it has finished.
+// The rendering process (RP). With the paper's method (renderer_service.cpp), phases 1-6 of 3.3: it
+// holds only its own blocks (plus a ghost layer); per frame it orders them front to back (list L) and
+// for each block fetches the transparency of the block's footprint from the compositors that own
+// those tiles, casts the pixels not yet opaque from that transparency on (global ERT), sends the
+// subimage pieces to the tiles' owners, and finally reports that it has finished.
+// With the baselines SRC and SRCLB (renderer_src.cpp): it holds one box of a block-block
+// decomposition (plus SRCLB's margin), renders it with local ERT, and composites with the other
+// renderers by binary swap.
 #pragma once
 
 #include "brick.hpp"
+#include "kd_decomposition.hpp"
 #include "log.hpp"
 #include "macrocell_grid.hpp"
 #include "ray_caster.hpp"
@@ -54,6 +58,10 @@ private:
     // Waits for every reply to `block`'s requests (replies to other blocks' requests are kept for
     // them) and returns the transparency, one value per pixel of its footprint.
     std::vector<float> awaitTransparency(std::uint32_t frameId, int block);
+    // SRC and SRCLB.
+    void loadSrcBox();
+    void renderSrcFrame(const proto::FrameStart& start);
+    proto::SwapPiece awaitSwapPiece(std::uint32_t frameId, int round);
     void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
                     const SubImage* sub);
 
@@ -71,6 +79,10 @@ private:
         std::size_t pending = 0;
     };
     std::map<int, TransparencyFetch> fetches_;  // by block id, in the current frame
+    std::unique_ptr<KdDecomposition> tree_;     // SRC and SRCLB: the nominal decomposition
+    CellBox holdings_;                          // SRC and SRCLB: the cells this renderer holds
+    std::vector<int> peerSockets_;              // SRC and SRCLB: DEALER per renderer rank (-1: itself)
+    std::map<std::pair<std::uint32_t, int>, proto::SwapPiece> swapInbox_;  // by (frame, round): pieces that came early
     std::unique_ptr<TransferFunction> function_;
     std::unique_ptr<TransferTable> table_;
     std::unique_ptr<MacrocellGrid> grid_;

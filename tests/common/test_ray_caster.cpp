@@ -1,5 +1,6 @@
 // The ray caster against analytic integrals and against itself under changes that must not change
 // the image (empty-space skipping, step size, splitting the volume into regions).
+#include "compositing.hpp"
 #include "sequential_renderer.hpp"
 #include "test_support.hpp"
 
@@ -214,12 +215,7 @@ TEST_CASE("rendering the volume as separate regions composited front to back giv
         const Brick brick = Brick::extract(ball, lo, hi, caster.requiredGhost());
         SubImage part;
         samples += caster.render(brick, region, camera, rect, nullptr, part, 1).samples;
-        for (std::size_t i = 0; i < accumulated.pixels.size(); i += 4) {
-            float* acc = &accumulated.pixels[i];
-            const float* p = &part.pixels[i];
-            for (int c = 0; c < 3; ++c) acc[c] += acc[3] * p[c];
-            acc[3] *= p[3];
-        }
+        compositeUnder(accumulated.pixels.data(), part.pixels.data(), static_cast<std::size_t>(rect.area()));
     }
     const Image composited = imageFromSubImage(accumulated, scene.image.width, scene.image.height);
     CHECK(maxDifference(composited, reference.image) <= 1e-5);
