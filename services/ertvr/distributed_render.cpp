@@ -203,14 +203,6 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
         }
     }
     frame.wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
-    if (tree_ && marginCells_ > 0) {
-        // SRCLB: balance the next viewpoint on the render times measured at this one.
-        std::vector<double> renderMs(renderers_.size(), 0.0);
-        for (const auto& e : perRenderer) renderMs.at(e["rank"].get<std::size_t>()) = e["render_ms"].get<double>();
-        const KdDecomposition current = splits_.empty() ? *tree_ : tree_->withSplits(splits_);
-        splits_ = current.balancedSplits(renderMs, marginCells_);
-        frame.stats["next_splits"] = splits_;
-    }
     frame.samples = total.samples;
     frame.stats = countersJson(total);
     frame.stats["view"] = viewIndex;
@@ -220,6 +212,14 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
     frame.stats["blocks_culled"] = culled;
     frame.stats["renderers"] = perRenderer;
     frame.stats["compositors"] = perCompositor;
+    if (tree_ && marginCells_ > 0) {
+        // SRCLB: balance the next viewpoint on the render times measured at this one.
+        std::vector<double> renderMs(renderers_.size(), 0.0);
+        for (const auto& e : perRenderer) renderMs.at(e["rank"].get<std::size_t>()) = e["render_ms"].get<double>();
+        const KdDecomposition current = splits_.empty() ? *tree_ : tree_->withSplits(splits_);
+        splits_ = current.balancedSplits(renderMs, marginCells_);
+        frame.stats["next_splits"] = splits_;
+    }
     return frame;
 }
 

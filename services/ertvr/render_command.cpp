@@ -3,6 +3,8 @@
 #include "commands.hpp"
 
 #include "distributed_render.hpp"
+#include "guideline.hpp"
+#include "tune.hpp"
 #include "image.hpp"
 #include "local_cluster.hpp"
 #include "render_stats.hpp"
@@ -11,6 +13,7 @@
 #include "volume_source.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -34,7 +37,8 @@ struct RenderOptions {
     int marginVoxels = 16;
     std::string pngEncoding = "srgb";
     // distributed
-    int renderers = 3, compositors = 1;
+    int renderers = 0, compositors = 0;  // 0: not given (3 and 1, or from --processes)
+    bool autoTune = false;
     std::string blocks = "4x4x4", tiles = "8x8";
     std::string ert = "global";
     std::string cluster;
@@ -131,24 +135,39 @@ void run(const RenderOptions& o) {
         d.tiles = parseTiles(o.tiles);
         d.ert = ert;
         d.serviceThreads = o.threads > 0 ? o.threads : 1;
+        d.timeout = std::chrono::seconds(o.timeout);
         d.prefetch = o.prefetch;
         d.method = method;
         d.marginVoxels = o.marginVoxels;
-        d.timeout = std::chrono::seconds(o.timeout);
         ClusterEndpoints endpoints;
         if (o.local && !o.cluster.empty()) throw std::invalid_argument("--local and --cluster exclude each other");
         if (!o.cluster.empty()) {
             endpoints = readClusterFile(o.cluster);
+            if (method != proto::Method::Cyclic) endpoints.compositors.clear();
         } else {
             int renderers = o.renderers, compositors = o.compositors;
             if (method != proto::Method::Cyclic) {
                 // SRC and SRCLB: p renderers that composite among themselves.
-                renderers = o.processes > 0 ? o.processes : o.renderers;
+                renderers = o.processes > 0 ? o.processes : (o.renderers > 0 ? o.renderers : 4);
                 compositors = 0;
-            } else if (o.processes > 0) {
-                if (o.processes < 2) throw std::invalid_argument("--processes: the paper's method needs at least 2 (r + c)");
-                compositors = std::max(1, o.processes / 4);
-                renderers = o.processes - compositors;
+            } else if (o.autoTune) {
+                const TunedParameters t = tuneParameters(scene, o.processes > 0 ? o.processes : 4, 2, true);
+                renderers = t.renderers;
+                compositors = t.compositors;
+                d.blocks = t.blocks;
+                d.tiles = t.tiles;
+            } else if (o.processes > 0 && renderers == 0 && compositors == 0) {
+                // The guideline's split (paper equations 1 and 2) from costs measured here.
+                const VolumeHeader header = describeVolume(scene.volume);
+                const double voxels = static_cast<double>(header.dims[0]) * header.dims[1] * header.dims[2];
+                const double pixels = static_cast<double>(scene.image.width) * scene.image.height;
+                const ProcessSplit split =
+                    splitProcesses(o.processes, measureCosts(), std::cbrt(voxels), std::sqrt(pixels));
+                renderers = split.renderers;
+                compositors = split.compositors;
+            } else {
+                if (renderers == 0) renderers = o.processes > 0 ? o.processes - std::max(compositors, 1) : 3;
+                if (compositors == 0) compositors = o.processes > 0 ? o.processes - renderers : 1;
             }
             if (renderers < 1) throw std::invalid_argument("--renderers: expected at least 1");
             if (method == proto::Method::Cyclic && compositors < 1)
@@ -243,16 +262,20 @@ void addRenderCommand(CLI::App& app) {
                     "regions that move per viewpoint to balance the render times), sequential")
         ->check(CLI::IsMember({"cyclic", "src", "srclb", "sequential"}));
     cmd->add_option("--processes", options->processes,
-                    "Processes p: for src and srclb p renderers; for cyclic r + c = p (c = p / 4 unless "
-                    "--renderers/--compositors are given)")
+                    "Processes p: for src and srclb p renderers; for cyclic r + c = p, split by the guideline "
+                    "(equations 1 and 2, w1 and w2 measured here) unless --renderers or --compositors are given")
         ->check(CLI::PositiveNumber);
     cmd->add_option("--margin", options->marginVoxels, "srclb: the marginal region in voxels (default 16)")
         ->check(CLI::NonNegativeNumber);
     cmd->add_option("--png-encoding", options->pngEncoding,
                     "How PNG stores linear colour: srgb (default) or linear (as VTK and ParaView write it)")
         ->check(CLI::IsMember({"srgb", "linear"}));
-    cmd->add_option("--renderers", options->renderers, "Renderer processes r (with --local; default 3)");
-    cmd->add_option("--compositors", options->compositors, "Compositor processes c (with --local; default 1)");
+    cmd->add_option("--renderers", options->renderers, "Renderer processes r (with --local; default 3)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--compositors", options->compositors, "Compositor processes c (with --local; default 1)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_flag("--auto", options->autoTune,
+                  "Choose r, c, v and s with the paper's guideline for --processes p (default 4), as ertvr tune does");
     cmd->add_option("--blocks", options->blocks, "Volume blocks VXxVYxVZ, dealt cyclically to the renderers (default 4x4x4)");
     cmd->add_option("--tiles", options->tiles, "Screen tiles SXxSY, dealt to the compositors (default 8x8)");
     cmd->add_option("--ert", options->ert,

@@ -301,3 +301,73 @@ TEST_CASE("malformed messages on a service's socket are dropped: the service liv
     for (int status : services.close()) CHECK(status == 0);
     fs::remove_all(dir);
 }
+
+namespace {
+
+// Renders every view of `scene` with the given ertvr options and checks each against the sequential
+// renderer: to 1e-4 (and the same N) without ERT, within the ERT bound with it.
+void checkEveryView(const fs::path& dir, const nlohmann::json& scene, const std::string& options, bool ert) {
+    std::ofstream(dir / "scene.json") << scene.dump();
+    const std::string command = kErtvr + " render " + (dir / "scene.json").string() + " " + options +
+                                " --timeout 30 --out " + (dir / "v.exr").string() + " --stats " +
+                                (dir / "v.json").string() + " > " + (dir / "log.txt").string() + " 2>&1";
+    if (std::system(command.c_str()) != 0) {
+        std::ifstream log(dir / "log.txt");
+        FAIL("ertvr render failed: " << std::string(std::istreambuf_iterator<char>(log), {}));
+    }
+    const Scene s = loadScene(dir / "scene.json");
+    SequentialRenderer sequential(s, loadVolume(s.volume), 2);
+    std::ifstream in(dir / "v.json");
+    const auto stats = nlohmann::json::parse(in);
+    const std::size_t views = s.camera.views.size();
+    REQUIRE(stats.at("frames").size() == views);
+    for (std::size_t v = 0; v < views; ++v) {
+        INFO("view " << v);
+        const FrameResult expected = sequential.render(static_cast<int>(v));
+        const fs::path image = views == 1 ? dir / "v.exr" : dir / ("v_0" + std::to_string(v) + ".exr");
+        const double diff = maxDifference(readImage(image), expected.image);
+        if (ert) {
+            CHECK(diff <= 0.01 + 1e-5);
+        } else {
+            CHECK(diff <= 1e-4);
+            CHECK(stats["frames"][v]["samples"].get<std::uint64_t>() == expected.counters.samples);
+        }
+    }
+}
+
+nlohmann::json ringScene(const Config& k, double threshold, int views) {
+    nlohmann::json scene = sceneJson(k, threshold);
+    scene["camera"].erase("orbit");
+    scene["camera"]["ring"] = {{"count", views}, {"elevation", k.elevation}, {"azimuth_start", k.azimuth}};
+    return scene;
+}
+
+}  // namespace
+
+TEST_CASE("SRC with binary swap over ZeroMQ gives the sequential image for p = 1 2 3 5 8", "[distributed][src]") {
+    for (int p : {1, 2, 3, 5, 8}) {
+        for (bool perspective : {false, true}) {
+            INFO("p = " << p << (perspective ? " perspective" : " orthographic"));
+            const fs::path dir = tempDir();
+            const Config k{p, 0, "", "", 35, 25, perspective, p == 3, kNoise};
+            checkEveryView(dir, ringScene(k, 1.0, 2), "--method src --processes " + std::to_string(p) + " --ert none", false);
+            checkEveryView(dir, ringScene(k, 0.99, 1), "--method src --processes " + std::to_string(p), true);
+            fs::remove_all(dir);
+        }
+    }
+}
+
+TEST_CASE("SRCLB moves its boxes between viewpoints and still gives the sequential image", "[distributed][src]") {
+    for (int p : {2, 5}) {
+        INFO("p = " << p);
+        const fs::path dir = tempDir();
+        const Config k{p, 0, "", "", 10, 30, false, false, kHydrogen};
+        checkEveryView(dir, ringScene(k, 1.0, 4), "--method srclb --margin 8 --processes " + std::to_string(p) + " --ert none",
+                       false);
+        std::ifstream in(dir / "v.json");
+        const auto stats = nlohmann::json::parse(in);
+        // The launcher rebalanced after every frame, within the margin.
+        CHECK(stats["frames"][0].contains("next_splits"));
+        fs::remove_all(dir);
+    }
+}
