@@ -392,8 +392,14 @@ void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffi
             static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::SwapPiece))
             fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
 }
-void check(const RendererFinish& m) { checkTraffic("renderer_finish", m.traffic); }
-void check(const CompositorFinish& m) { checkTraffic("compositor_finish", m.traffic); }
+void check(const RendererFinish& m) {
+    checkTraffic("renderer_finish", m.traffic);
+    checkFinite("renderer_finish", "cpuMs", m.cpuMs);
+}
+void check(const CompositorFinish& m) {
+    checkTraffic("compositor_finish", m.traffic);
+    checkFinite("compositor_finish", "cpuMs", m.cpuMs);
+}
 void check(const Error&) {}
 void check(const Shutdown&) {}
 void check(const SwapPiece& m) {
@@ -589,6 +595,7 @@ void write(Writer& w, const RendererFinish& m) {
     w.u64(m.bytesSent);
     w.u64(m.peakRssBytes);
     w.traffic("traffic", m.traffic);
+    w.f64(m.cpuMs);
 }
 
 void read(Reader& r, RendererFinish& m) {
@@ -603,6 +610,7 @@ void read(Reader& r, RendererFinish& m) {
     m.bytesSent = r.u64("bytesSent");
     m.peakRssBytes = r.u64("peakRssBytes");
     m.traffic = r.traffic("traffic");
+    m.cpuMs = r.f64("cpuMs");
 }
 
 void write(Writer& w, const TileResult& m) {
@@ -629,6 +637,7 @@ void write(Writer& w, const CompositorFinish& m) {
     w.u64(m.bytesReceived);
     w.u64(m.peakRssBytes);
     w.traffic("traffic", m.traffic);
+    w.f64(m.cpuMs);
 }
 
 void read(Reader& r, CompositorFinish& m) {
@@ -641,6 +650,7 @@ void read(Reader& r, CompositorFinish& m) {
     m.bytesReceived = r.u64("bytesReceived");
     m.peakRssBytes = r.u64("peakRssBytes");
     m.traffic = r.traffic("traffic");
+    m.cpuMs = r.f64("cpuMs");
 }
 
 void write(Writer& w, const Error& m) {

@@ -126,6 +126,7 @@ struct RendererFinish {
     std::uint32_t blocksRendered = 0, blocksCulled = 0;
     std::uint64_t transparencyRequests = 0, messagesSent = 0, bytesSent = 0, peakRssBytes = 0;
     std::vector<TrafficEntry> traffic;  // sent, per message type
+    double cpuMs = 0;                   // CPU time of the renderer process during the frame
 };
 
 // CP -> launcher: 4 floats per pixel (r, g, b, T), row by row.
@@ -141,6 +142,7 @@ struct CompositorFinish {
     std::uint64_t subimagesComposited = 0, subimagesBufferedEarly = 0, transparencyRequestsServed = 0,
                   messagesReceived = 0, bytesReceived = 0, peakRssBytes = 0;
     std::vector<TrafficEntry> traffic;  // received, per message type
+    double cpuMs = 0;                   // CPU time of the compositor process during the frame
 };
 
 struct Error {

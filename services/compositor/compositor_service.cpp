@@ -67,6 +67,7 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
     renderersFinished_ = 0;
     requestsServed_ = 0;
     receivedBefore_ = transport_.received();
+    cpuBefore_ = cpuMilliseconds();
     log_.debug("frame %u: %zu tiles", start.frameId, tiles_.size());
     // The launcher starts the renderers only after every compositor has acknowledged the frame, so
     // no request or subimage of this frame can arrive before the frame's lists exist.
@@ -138,7 +139,7 @@ void CompositorService::finishFrame() {
     transport_.sendTo(router_, launcher_,
                       proto::CompositorFinish{*frame_, session_->setup.rank, composited, early, requestsServed_,
                                               received.total().messages, received.total().bytes, peakRssBytes(),
-                                              received.entries()});
+                                              received.entries(), cpuMilliseconds() - cpuBefore_});
     frame_.reset();
 }
 

@@ -50,6 +50,7 @@ private:
     std::uint32_t renderersFinished_ = 0;
     std::uint64_t requestsServed_ = 0;
     TrafficByType receivedBefore_;  // at the frame's start
+    double cpuBefore_ = 0;          // CPU ms at the frame's start
 };
 
 }  // namespace ertvr::service

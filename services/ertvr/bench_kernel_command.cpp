@@ -2,17 +2,16 @@
 // scenes, with shading off and on, written as JSON, CSV and a Markdown table with the machine and date.
 #include "commands.hpp"
 
+#include "machine_info.hpp"
 #include "render_stats.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
 #include "volume_source.hpp"
 
-#include <sys/utsname.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 #include <fstream>
 #include <memory>
 #include <vector>
@@ -26,28 +25,6 @@ struct BenchKernelOptions {
     int frames = 5;
     std::string outDir;
 };
-
-std::string today() {
-    const std::time_t now = std::time(nullptr);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%d", std::gmtime(&now));
-    return buf;
-}
-
-std::string cpuModel() {
-    std::ifstream in("/proc/cpuinfo");
-    std::string line;
-    while (std::getline(in, line))
-        if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-    return "unknown";
-}
-
-nlohmann::json machineJson() {
-    utsname u{};
-    uname(&u);
-    return {{"cpu", cpuModel()}, {"hardware_threads", defaultThreads()}, {"kernel", std::string(u.release)},
-            {"host", std::string(u.nodename)}, {"date", today()}};
-}
 
 struct Row {
     std::string scene;
@@ -88,7 +65,9 @@ void run(const BenchKernelOptions& o) {
     }
     const std::filesystem::path dir = o.outDir.empty() ? std::filesystem::path("bench/results") / today() : std::filesystem::path(o.outDir);
     std::filesystem::create_directories(dir);
-    nlohmann::json json{{"machine", machineJson()}, {"threads", o.threads}, {"frames", o.frames}};
+    nlohmann::json machine = machineJson();
+    machine["date"] = today();
+    nlohmann::json json{{"machine", machine}, {"threads", o.threads}, {"frames", o.frames}, {"commit", sourceCommit()}};
     std::ofstream csv(dir / "kernel.csv");
     csv << "scene,shading,threads,median_ms,samples,gradient_evaluations,samples_per_second_per_thread\n";
     std::ofstream md(dir / "kernel.md");

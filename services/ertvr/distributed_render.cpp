@@ -188,6 +188,7 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
             entry["bytes_sent"] = f->bytesSent;
             entry["peak_rss_bytes"] = f->peakRssBytes;
             entry["sent"] = trafficJson(f->traffic);
+            entry["cpu_ms"] = f->cpuMs;
             perRenderer.push_back(entry);
             ++renderersDone;
         } else if (const auto* d = std::get_if<proto::CompositorFinish>(&in.message)) {
@@ -198,7 +199,8 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
                                      {"messages_received", d->messagesReceived},
                                      {"bytes_received", d->bytesReceived},
                                      {"peak_rss_bytes", d->peakRssBytes},
-                                     {"received", trafficJson(d->traffic)}});
+                                     {"received", trafficJson(d->traffic)},
+                                     {"cpu_ms", d->cpuMs}});
             ++compositorsDone;
         }
     }

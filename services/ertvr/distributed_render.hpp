@@ -8,6 +8,7 @@
 
 #include "image.hpp"
 #include "kd_decomposition.hpp"
+#include "local_cluster.hpp"
 #include "log.hpp"
 #include "messages.hpp"
 #include "scene.hpp"
@@ -22,10 +23,6 @@
 #include <vector>
 
 namespace ertvr::cli {
-
-struct ClusterEndpoints {
-    std::vector<std::string> renderers, compositors;
-};
 
 // Reads a cluster file: {"renderers": ["tcp://host:port", ...], "compositors": [...]}.
 ClusterEndpoints readClusterFile(const std::string& file);

@@ -82,6 +82,13 @@ LocalCluster::LocalCluster(int renderers, int compositors, const std::string& lo
 
 LocalCluster::~LocalCluster() { reap(std::chrono::milliseconds(3000)); }
 
+ClusterEndpoints LocalCluster::endpoints() const {
+    ClusterEndpoints e;
+    for (const auto& p : renderers_) e.renderers.push_back(p.endpoint);
+    for (const auto& p : compositors_) e.compositors.push_back(p.endpoint);
+    return e;
+}
+
 ServiceProcess LocalCluster::spawn(const std::string& binary, const std::vector<std::string>& args) {
     const std::string path = (binaryFolder() / binary).string();
     if (access(path.c_str(), X_OK) != 0) throw std::runtime_error(path + ": not found or not executable (build it first)");

@@ -11,6 +11,11 @@
 
 namespace ertvr::cli {
 
+// Where the services of a run listen: from a cluster file, or from a LocalCluster.
+struct ClusterEndpoints {
+    std::vector<std::string> renderers, compositors;
+};
+
 struct ServiceProcess {
     pid_t pid = -1;
     std::string endpoint;
@@ -27,6 +32,7 @@ public:
 
     const std::vector<ServiceProcess>& renderers() const { return renderers_; }
     const std::vector<ServiceProcess>& compositors() const { return compositors_; }
+    ClusterEndpoints endpoints() const;
     // Waits up to `grace` for every child to exit (after Shutdown), then kills the rest.
     void reap(std::chrono::milliseconds grace);
 

@@ -173,8 +173,7 @@ void run(const RenderOptions& o) {
             if (method == proto::Method::Cyclic && compositors < 1)
                 throw std::invalid_argument("--compositors: expected at least 1");
             cluster = std::make_unique<LocalCluster>(renderers, compositors, o.logLevel, std::chrono::seconds(o.timeout * 5));
-            for (const auto& p : cluster->renderers()) endpoints.renderers.push_back(p.endpoint);
-            for (const auto& p : cluster->compositors()) endpoints.compositors.push_back(p.endpoint);
+            endpoints = cluster->endpoints();
         }
         log = std::make_unique<service::Logger>("ertvr", service::parseLogLevel(o.logLevel));
         pipeline = std::make_unique<DistributedRenderer>(scene, endpoints, d, *log);

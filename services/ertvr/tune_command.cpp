@@ -4,6 +4,8 @@
 #include "commands.hpp"
 #include "tune.hpp"
 
+#include "machine_info.hpp"
+
 #include "distributed_render.hpp"
 #include "local_cluster.hpp"
 #include "log.hpp"
@@ -11,12 +13,10 @@
 #include "render_stats.hpp"
 #include "volume_source.hpp"
 
-#include <sys/utsname.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -70,9 +70,7 @@ std::string gridText(const std::array<int, 2>& s) { return std::to_string(s[0]) 
 Measurement measureFrames(const Scene& scene, const ProcessSplit& split, const std::array<int, 3>& blocks,
                           const std::array<int, 2>& tiles, int frames) {
     LocalCluster cluster(split.renderers, split.compositors, "warn", std::chrono::seconds(300));
-    ClusterEndpoints endpoints;
-    for (const auto& p : cluster.renderers()) endpoints.renderers.push_back(p.endpoint);
-    for (const auto& p : cluster.compositors()) endpoints.compositors.push_back(p.endpoint);
+    const ClusterEndpoints endpoints = cluster.endpoints();
     service::Logger log("ertvr-tune", service::LogLevel::Warn);
     DistributedOptions options;
     options.blocks = blocks;
@@ -160,28 +158,6 @@ TuneReport runTune(const Scene& scene, int processes, int views, bool verbose) {
     report.chosen = {split.renderers, split.compositors, blocks, tiles, costs};
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return report;
-}
-
-std::string cpuModel() {
-    std::ifstream in("/proc/cpuinfo");
-    std::string line;
-    while (std::getline(in, line))
-        if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-    return "unknown";
-}
-
-std::string utcNow() {
-    const std::time_t now = std::time(nullptr);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-    return buf;
-}
-
-nlohmann::json machineJson() {
-    utsname u{};
-    uname(&u);
-    return {{"cpu", cpuModel()}, {"hardware_threads", defaultThreads()}, {"kernel", std::string(u.release)},
-            {"host", std::string(u.nodename)}};
 }
 
 nlohmann::json searchJson(const std::vector<Measurement>& measured) {

@@ -100,6 +100,7 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
     if (!caster_) throw std::runtime_error("frame start before setup");
     const auto begin = std::chrono::steady_clock::now();
     const TrafficByType sentBefore = transport_.sent();
+    const double cpuBefore = cpuMilliseconds();
     const FramePlan plan = session_->plan(start.view);
     const proto::ErtMode ert = session_->setup.ert;
     const int threads = static_cast<int>(std::max(1u, session_->setup.threads));
@@ -162,6 +163,7 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
     finish.bytesSent = sent.total().bytes;
     finish.traffic = sent.entries();
     finish.peakRssBytes = peakRssBytes();
+    finish.cpuMs = cpuMilliseconds() - cpuBefore;
     for (int socket : compositorSockets_) transport_.send(socket, finish);
     transport_.sendTo(router_, launcher_, finish);
 }

@@ -75,6 +75,7 @@ void RendererService::renderSrcFrame(const proto::FrameStart& start) {
     if (!caster_) throw std::runtime_error("frame start before setup");
     const auto begin = std::chrono::steady_clock::now();
     const TrafficByType sentBefore = transport_.sent();
+    const double cpuBefore = cpuMilliseconds();
     const proto::Setup& setup = session_->setup;
     const int rank = static_cast<int>(setup.rank);
     const KdDecomposition tree = start.splits.empty() ? *tree_ : tree_->withSplits(start.splits);
@@ -125,6 +126,7 @@ void RendererService::renderSrcFrame(const proto::FrameStart& start) {
     finish.bytesSent = sent.total().bytes;
     finish.traffic = sent.entries();
     finish.peakRssBytes = peakRssBytes();
+    finish.cpuMs = cpuMilliseconds() - cpuBefore;
     transport_.sendTo(router_, launcher_, finish);
 }
 

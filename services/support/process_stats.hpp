@@ -1,6 +1,8 @@
 // What a process reports about itself in the stats.
 #pragma once
 
+#include <sys/resource.h>
+
 #include <cstdint>
 #include <fstream>
 #include <string>
@@ -16,6 +18,14 @@ inline std::uint64_t peakRssBytes() {
     while (std::getline(status, line))
         if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6)) * 1024u;  // reported in kB
     return 0;
+}
+
+// CPU time (user + system) this process has used so far, in milliseconds.
+inline double cpuMilliseconds() {
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    const auto ms = [](const timeval& t) { return t.tv_sec * 1000.0 + t.tv_usec / 1000.0; };
+    return ms(usage.ru_utime) + ms(usage.ru_stime);
 }
 
 }  // namespace ertvr::service

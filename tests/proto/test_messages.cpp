@@ -84,7 +84,7 @@ bool same(const RendererFinish& a, const RendererFinish& b) {
         return std::tie(m.frameId, m.rank, m.renderMs, m.blocksRendered, m.blocksCulled, m.transparencyRequests,
                         m.messagesSent, m.bytesSent, m.peakRssBytes);
     };
-    return fields(a) == fields(b) && same(a.counters, b.counters) && same(a.traffic, b.traffic);
+    return fields(a) == fields(b) && same(a.counters, b.counters) && same(a.traffic, b.traffic) && a.cpuMs == b.cpuMs;
 }
 bool same(const TileResult& a, const TileResult& b) {
     return std::tie(a.frameId, a.tileId) == std::tie(b.frameId, b.tileId) && same(a.rect, b.rect) &&
@@ -95,7 +95,7 @@ bool same(const CompositorFinish& a, const CompositorFinish& b) {
         return std::tie(m.frameId, m.rank, m.subimagesComposited, m.subimagesBufferedEarly,
                         m.transparencyRequestsServed, m.messagesReceived, m.bytesReceived, m.peakRssBytes);
     };
-    return fields(a) == fields(b) && same(a.traffic, b.traffic);
+    return fields(a) == fields(b) && same(a.traffic, b.traffic) && a.cpuMs == b.cpuMs;
 }
 bool same(const Error& a, const Error& b) { return a.code == b.code && a.text == b.text; }
 bool same(const Shutdown&, const Shutdown&) { return true; }
@@ -271,6 +271,7 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         r.bytesSent = 1ULL << 40;
         r.peakRssBytes = 123456789;
         r.traffic = {{MessageType::Subimage, 40, 1 << 20}, {MessageType::TransparencyRequest, 41, 1100}};
+        r.cpuMs = 12.5;
         CHECK(same(r, roundTrip(r)));
     }
     SECTION("tile_result") {
@@ -279,7 +280,7 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK(same(t, roundTrip(t)));
     }
     SECTION("compositor_finish") {
-        const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8, {{MessageType::RendererFinish, 3, 300}}};
+        const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8, {{MessageType::RendererFinish, 3, 300}}, 4.25};
         CHECK(same(c, roundTrip(c)));
         CompositorFinish bad = c;
         bad.traffic[0].type = static_cast<MessageType>(99);
