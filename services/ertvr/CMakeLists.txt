@@ -7,6 +7,7 @@ add_executable(ertvr
   info_command.cpp
   resample_command.cpp
   bench_kernel_command.cpp
+  bench_command.cpp
   machine_info.cpp
   tune_command.cpp)
 target_link_libraries(ertvr PRIVATE ertvr_service CLI11::CLI11)

@@ -13,10 +13,14 @@ void addRenderCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 void addResampleCommand(CLI::App& app);
 void addBenchKernelCommand(CLI::App& app);
+void addBenchCommand(CLI::App& app);
 void addTuneCommand(CLI::App& app);
 
 // Parses "AxBxC" (each a positive integer) or throws std::invalid_argument naming `option`.
 std::array<int, 3> parseDims(const std::string& text, const std::string& option);
+
+// Parses "AxB" (each a positive integer) or throws std::invalid_argument naming `option`.
+std::array<int, 2> parseDimsPair(const std::string& text, const std::string& option);
 
 // std::thread::hardware_concurrency(), at least 1.
 int defaultThreads();

@@ -17,6 +17,15 @@ std::array<int, 3> parseDims(const std::string& text, const std::string& option)
     return dims;
 }
 
+std::array<int, 2> parseDimsPair(const std::string& text, const std::string& option) {
+    std::array<int, 2> dims{};
+    int used = 0;
+    if (std::sscanf(text.c_str(), "%dx%d%n", &dims[0], &dims[1], &used) != 2 || used != static_cast<int>(text.size()) ||
+        dims[0] < 1 || dims[1] < 1)
+        throw std::invalid_argument(option + ": expected AxB with positive integers, got '" + text + "'");
+    return dims;
+}
+
 int defaultThreads() { return std::max(1u, std::thread::hardware_concurrency()); }
 
 }  // namespace ertvr::cli
@@ -28,6 +37,7 @@ int main(int argc, char** argv) {
     ertvr::cli::addInfoCommand(app);
     ertvr::cli::addResampleCommand(app);
     ertvr::cli::addBenchKernelCommand(app);
+    ertvr::cli::addBenchCommand(app);
     ertvr::cli::addTuneCommand(app);
     try {
         app.parse(argc, argv);

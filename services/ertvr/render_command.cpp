@@ -57,15 +57,6 @@ std::filesystem::path viewOutput(const std::filesystem::path& out, int view, int
     return out.parent_path() / (out.stem().string() + suffix + out.extension().string());
 }
 
-std::array<int, 2> parseTiles(const std::string& text) {
-    std::array<int, 2> t{};
-    int used = 0;
-    if (std::sscanf(text.c_str(), "%dx%d%n", &t[0], &t[1], &used) != 2 || used != static_cast<int>(text.size()) ||
-        t[0] < 1 || t[1] < 1)
-        throw std::invalid_argument("--tiles: expected SXxSY with positive integers, got '" + text + "'");
-    return t;
-}
-
 proto::ErtMode parseErt(const std::string& text) {
     if (text == "global") return proto::ErtMode::Global;
     if (text == "local") return proto::ErtMode::Local;
@@ -132,7 +123,7 @@ void run(const RenderOptions& o) {
     if (distributed) {
         DistributedOptions d;
         d.blocks = parseDims(o.blocks, "--blocks");
-        d.tiles = parseTiles(o.tiles);
+        d.tiles = parseDimsPair(o.tiles, "--tiles");
         d.ert = ert;
         d.serviceThreads = o.threads > 0 ? o.threads : 1;
         d.timeout = std::chrono::seconds(o.timeout);

@@ -1,0 +1,243 @@
+// `ertvr bench`: the paper's experiment (Table 1) on our data. For each data set and each p it runs
+// the sequential renderer, SRC, SRCLB and the block-cyclic method with local and with global ERT on
+// a ring of viewpoints, interleaved view by view so that machine noise hits all methods alike, and
+// writes every frame (frames.csv), every process's peak memory (processes.csv) and what was run
+// (meta.json); bench/report.py turns them into table1.md, table2.md and plots.
+#include "commands.hpp"
+
+#include "distributed_render.hpp"
+#include "guideline.hpp"
+#include "local_cluster.hpp"
+#include "machine_info.hpp"
+#include "process_stats.hpp"
+#include "render_stats.hpp"
+#include "sequential_renderer.hpp"
+#include "volume_source.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+namespace ertvr::cli {
+namespace {
+
+struct BenchOptions {
+    std::vector<std::string> datasets;
+    std::vector<int> processes;
+    int views = 24;
+    bool quick = false;
+    int marginVoxels = 16;
+    std::string outDir;
+    std::string tiles = "16x16";
+};
+
+struct Dataset {
+    std::string name, scene, paper;
+    int size = 0;  // generated volumes: overrides the scene's size
+};
+
+const std::vector<Dataset> kDatasets{
+    {"hydrogen-256", "deploy/scenes/hydrogen.json", "D3", 256},
+    {"hydrogen-512", "deploy/scenes/hydrogen.json", "D3", 512},
+    {"ct-head", "deploy/scenes/ct-head.json", "D1", 0},
+    {"chest-ct", "deploy/scenes/chest-ct.json", "D2", 0},
+    {"big-head", "deploy/scenes/big-head.json", "D4", 0},
+};
+
+// The scene with its camera replaced by a ring of `views` viewpoints at the first view's elevation,
+// as the paper rotates the viewpoint around the object.
+Scene ringScene(const Dataset& d, int views) {
+    const Scene original = loadScene(d.scene);
+    nlohmann::json json = original.echo;
+    const double elevation = original.camera.views.front().elevationDeg;
+    const double azimuth = original.camera.views.front().azimuthDeg;
+    for (const char* key : {"orbit", "look_at", "views", "ring"}) json["camera"].erase(key);
+    json["camera"]["ring"] = {{"count", views}, {"elevation", elevation}, {"azimuth_start", azimuth}};
+    if (d.size > 0) json["volume"]["size"] = d.size;
+    Scene scene = parseScene(json, original.source.parent_path(), original.source.string());
+    scene.source = original.source;
+    return scene;
+}
+
+std::string grid(const std::array<int, 3>& v) {
+    return std::to_string(v[0]) + "x" + std::to_string(v[1]) + "x" + std::to_string(v[2]);
+}
+std::string grid(const std::array<int, 2>& s) { return std::to_string(s[0]) + "x" + std::to_string(s[1]); }
+
+// v for the block-cyclic method: the smallest cube with at least 8 blocks per renderer (so that the
+// cyclic deal balances), clamped to the macrocells per axis.
+std::array<int, 3> cyclicBlocks(int renderers, const std::array<int, 3>& cells) {
+    int k = 1;
+    while (k * k * k < 8 * renderers) ++k;
+    return {std::min(k, cells[0]), std::min(k, cells[1]), std::min(k, cells[2])};
+}
+
+struct Pipeline {
+    std::string method;
+    int renderers = 0, compositors = 0;
+    std::string blocks = "-", tiles = "-";
+    std::unique_ptr<LocalCluster> cluster;
+    std::unique_ptr<DistributedRenderer> renderer;
+};
+
+double maxDifference(const Image& a, const Image& b) {
+    double d = 0;
+    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
+    return d;
+}
+
+void run(const BenchOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<std::string> names =
+        !o.datasets.empty() ? o.datasets
+                            : (o.quick ? std::vector<std::string>{"hydrogen-256", "ct-head"}
+                                       : std::vector<std::string>{"hydrogen-256", "hydrogen-512", "ct-head", "chest-ct", "big-head"});
+    const std::vector<int> ps = !o.processes.empty() ? o.processes : (o.quick ? std::vector<int>{2, 4} : std::vector<int>{2, 4, 8, 16});
+    const int views = o.quick && o.views == 24 ? 4 : o.views;
+    const std::filesystem::path out = o.outDir.empty() ? std::filesystem::path("bench/results") / today() : std::filesystem::path(o.outDir);
+    std::filesystem::create_directories(out / "images");
+
+    std::printf("measuring w1 and w2 for the guideline's r/c split...\n");
+    const GuidelineCosts costs = measureCosts();
+    std::printf("w1 = %.2f ns/sample, w2 = %.2f ns/pixel\n", costs.w1 * 1e9, costs.w2 * 1e9);
+
+    std::ofstream frames(out / "frames.csv");
+    frames << "dataset,p,method,view,wall_ms,samples,critical_path_ms,cpu_ms,renderers,compositors,blocks,tiles,"
+              "max_abs_diff,peak_rss_max_bytes\n";
+    std::ofstream processes(out / "processes.csv");
+    processes << "dataset,p,method,role,rank,peak_rss_bytes,volume_bytes\n";
+    nlohmann::json meta{{"machine", machineJson()}, {"date", today()}, {"started", utcNow()}, {"commit", sourceCommit()},
+                        {"views", views}, {"processes", ps}, {"quick", o.quick},
+                        {"costs", {{"w1_seconds", costs.w1}, {"w2_seconds", costs.w2}}},
+                        {"datasets", nlohmann::json::array()}, {"parameters", nlohmann::json::array()}};
+    service::Logger log("ertvr-bench", service::LogLevel::Warn);
+
+    for (const std::string& name : names) {
+        const auto found = std::find_if(kDatasets.begin(), kDatasets.end(), [&](const Dataset& d) { return d.name == name; });
+        if (found == kDatasets.end()) throw std::invalid_argument("--datasets: unknown data set '" + name + "'");
+        const Scene scene = ringScene(*found, views);
+        if (scene.volume.file && !std::filesystem::exists(*scene.volume.file)) {
+            std::printf("%s: %s is missing; run deploy/fetch-datasets.sh. Skipped.\n", name.c_str(),
+                        scene.volume.file->string().c_str());
+            continue;
+        }
+        const VolumeHeader header = describeVolume(scene.volume);
+        const double voxels = 1.0 * header.dims[0] * header.dims[1] * header.dims[2];
+        const std::uint64_t volumeBytes = static_cast<std::uint64_t>(voxels) * 4u;
+        meta["datasets"].push_back({{"name", name}, {"paper", found->paper}, {"dims", header.dims},
+                                    {"image", {scene.image.width, scene.image.height}}});
+        std::printf("%s: %d x %d x %d, %d x %d pixels, %d views\n", name.c_str(), header.dims[0], header.dims[1],
+                    header.dims[2], scene.image.width, scene.image.height, views);
+        const CellGeometry geometry(header.dims, scene.render.macrocellSize);
+        // The sequential reference, in this process on all cores.
+        SequentialRenderer sequential(scene, loadVolume(scene.volume), defaultThreads());
+
+        for (int p : ps) {
+            const ProcessSplit split = splitProcesses(std::max(p, 2), costs, std::cbrt(voxels),
+                                                      std::sqrt(1.0 * scene.image.width * scene.image.height));
+            std::vector<Pipeline> pipelines;
+            const auto add = [&](const std::string& method, proto::Method m, proto::ErtMode ert) {
+                Pipeline pipe;
+                pipe.method = method;
+                DistributedOptions d;
+                d.method = m;
+                d.ert = ert;
+                d.marginVoxels = o.marginVoxels;
+                if (m == proto::Method::Cyclic) {
+                    pipe.renderers = split.renderers;
+                    pipe.compositors = split.compositors;
+                    d.blocks = cyclicBlocks(split.renderers, geometry.cells());
+                    d.tiles = parseDimsPair(o.tiles, "--tiles");
+                    pipe.blocks = grid(d.blocks);
+                    pipe.tiles = grid(d.tiles);
+                } else {
+                    pipe.renderers = p;
+                }
+                pipe.cluster = std::make_unique<LocalCluster>(pipe.renderers, pipe.compositors, "warn", std::chrono::seconds(600));
+                pipe.renderer = std::make_unique<DistributedRenderer>(scene, pipe.cluster->endpoints(), d, log);
+                meta["parameters"].push_back({{"dataset", name}, {"p", p}, {"method", method}, {"renderers", pipe.renderers},
+                                              {"compositors", pipe.compositors}, {"blocks", pipe.blocks},
+                                              {"tiles", pipe.tiles}, {"margin_voxels", m == proto::Method::Srclb ? o.marginVoxels : 0}});
+                pipelines.push_back(std::move(pipe));
+            };
+            add("src", proto::Method::Src, proto::ErtMode::Local);
+            add("srclb", proto::Method::Srclb, proto::ErtMode::Local);
+            add("cyclic-local", proto::Method::Cyclic, proto::ErtMode::Local);
+            add("cyclic-global", proto::Method::Cyclic, proto::ErtMode::Global);
+            std::map<std::pair<std::string, std::string>, std::uint64_t> peak;  // (method, role#rank) -> bytes
+
+            for (int view = 0; view < views; ++view) {
+                const double cpu0 = service::cpuMilliseconds();
+                const FrameResult s = sequential.render(view);
+                frames << name << ',' << p << ",sequential," << view << ',' << s.wallMs << ',' << s.counters.samples << ','
+                       << s.wallMs << ',' << service::cpuMilliseconds() - cpu0 << ",1,0,-,-,0," << service::peakRssBytes()
+                       << '\n';
+                const bool keepImage = view == 0 && p == ps.back();
+                if (keepImage) writeImage(s.image, out / "images" / (name + "_sequential.png"), scene.image.background);
+                std::printf("  p %2d view %2d: sequential %.0f ms N %.2fM", p, view, s.wallMs, s.counters.samples / 1e6);
+                for (Pipeline& pipe : pipelines) {
+                    const double launcherCpu0 = service::cpuMilliseconds();
+                    const DistributedFrame f = pipe.renderer->render(view);
+                    double cpu = service::cpuMilliseconds() - launcherCpu0, critical = 0;
+                    std::uint64_t rss = 0;
+                    for (const auto& r : f.stats["renderers"]) {
+                        cpu += r["cpu_ms"].get<double>();
+                        critical = std::max(critical, r["render_ms"].get<double>());
+                        rss = std::max(rss, r["peak_rss_bytes"].get<std::uint64_t>());
+                        auto& slot = peak[{pipe.method, "renderer#" + std::to_string(r["rank"].get<int>())}];
+                        slot = std::max(slot, r["peak_rss_bytes"].get<std::uint64_t>());
+                    }
+                    for (const auto& c : f.stats["compositors"]) {
+                        cpu += c["cpu_ms"].get<double>();
+                        auto& slot = peak[{pipe.method, "compositor#" + std::to_string(c["rank"].get<int>())}];
+                        slot = std::max(slot, c["peak_rss_bytes"].get<std::uint64_t>());
+                    }
+                    frames << name << ',' << p << ',' << pipe.method << ',' << view << ',' << f.wallMs << ',' << f.samples
+                           << ',' << critical << ',' << cpu << ',' << pipe.renderers << ',' << pipe.compositors << ','
+                           << pipe.blocks << ',' << pipe.tiles << ',' << maxDifference(f.image, s.image) << ',' << rss << '\n';
+                    if (keepImage) writeImage(f.image, out / "images" / (name + "_" + pipe.method + ".png"), scene.image.background);
+                    std::printf(" | %s %.0f ms N %.2fM", pipe.method.c_str(), f.wallMs, f.samples / 1e6);
+                }
+                std::printf("\n");
+                frames.flush();
+            }
+            for (const auto& [key, bytes] : peak) {
+                const std::string& who = key.second;
+                const auto hash = who.find('#');
+                processes << name << ',' << p << ',' << key.first << ',' << who.substr(0, hash) << ',' << who.substr(hash + 1)
+                          << ',' << bytes << ',' << volumeBytes << '\n';
+            }
+        }
+    }
+    meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    writeJsonFile(out / "meta.json", meta);
+    std::printf("frames -> %s/frames.csv (%.0f s)\n", out.string().c_str(), meta["duration_s"].get<double>());
+    const std::string report = "python3 bench/report.py " + out.string();
+    if (std::system(report.c_str()) != 0)
+        std::fprintf(stderr, "ertvr bench: the report (%s) failed; the CSV files are complete\n", report.c_str());
+}
+
+}  // namespace
+
+void addBenchCommand(CLI::App& app) {
+    auto options = std::make_shared<BenchOptions>();
+    CLI::App* cmd = app.add_subcommand(
+        "bench", "The paper's Table 1 on our data: sequential, SRC, SRCLB, block-cyclic with local and global ERT");
+    cmd->add_option("--datasets", options->datasets,
+                    "Data sets: hydrogen-256 hydrogen-512 ct-head chest-ct big-head (default all; --quick: "
+                    "hydrogen-256 ct-head). Missing data files are skipped with a message")
+        ->delimiter(',');
+    cmd->add_option("--processes", options->processes, "Values of p (default 2,4,8,16; --quick: 2,4)")->delimiter(',');
+    cmd->add_option("--views", options->views, "Viewpoints on the ring (default 24; --quick: 4)")->check(CLI::PositiveNumber);
+    cmd->add_flag("--quick", options->quick, "A short run: two data sets, p = 2 and 4, 4 views (a few minutes)");
+    cmd->add_option("--margin", options->marginVoxels, "SRCLB's marginal region in voxels (default 16)");
+    cmd->add_option("--tiles", options->tiles, "Screen tiles of the block-cyclic method (default 16x16)");
+    cmd->add_option("--out-dir", options->outDir, "Where to write (default bench/results/<date>)");
+    cmd->callback([options] { run(*options); });
+}
+
+}  // namespace ertvr::cli
