@@ -1,2 +1,2 @@
 add_executable(ertvr-composite main.cpp compositor_service.cpp)
-target_link_libraries(ertvr-composite PRIVATE ertvr_service CLI11::CLI11)
+target_link_libraries(ertvr-composite PRIVATE ertvr_service)

@@ -2,49 +2,18 @@
 
 #include "process_stats.hpp"
 
-#include <cstdio>
 
 namespace ertvr::service {
 
-CompositorService::CompositorService(const CompositorOptions& options, Logger& log)
-    : options_(options), log_(log), transport_(log) {}
-
-int CompositorService::run() {
-    std::string bound;
-    router_ = transport_.bindRouter(options_.bind, bound);
-    std::printf("ENDPOINT %s\n", bound.c_str());
-    std::fflush(stdout);
-    log_.info("listening on %s", bound.c_str());
-    for (;;) {
-        auto in = transport_.receive(options_.idleTimeout);
-        if (!in) {
-            log_.error("no message for %lld s: the launcher is gone; exiting",
-                       static_cast<long long>(options_.idleTimeout.count() / 1000));
-            return 1;
-        }
-        try {
-            if (auto* m = std::get_if<proto::Setup>(&in->message)) onSetup(in->peer, *m);
-            else if (auto* f = std::get_if<proto::FrameStart>(&in->message)) onFrameStart(*f);
-            else if (auto* r = std::get_if<proto::TransparencyRequest>(&in->message)) onTransparencyRequest(in->peer, *r);
-            else if (auto* s = std::get_if<proto::Subimage>(&in->message)) onSubimage(*s);
-            else if (auto* d = std::get_if<proto::RendererFinish>(&in->message)) onRendererFinish(*d);
-            else if (std::holds_alternative<proto::Shutdown>(in->message)) {
-                log_.info("shutdown");
-                return 0;
-            } else {
-                log_.warn("ignored an unexpected %s message",
-                          std::string(proto::typeName(proto::typeOf(in->message))).c_str());
-            }
-        } catch (const std::exception& e) {
-            fail(e.what());
-            if (!session_) return 1;  // a setup that cannot be used: nothing more to do
-        }
-    }
-}
-
-void CompositorService::fail(const std::string& text) {
-    log_.error("%s", text.c_str());
-    if (!launcher_.empty()) transport_.sendTo(router_, launcher_, proto::Error{1, text});
+bool CompositorService::handle(Incoming& in) {
+    if (auto* m = std::get_if<proto::Setup>(&in.message)) onSetup(in.peer, *m);
+    else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) onFrameStart(*f);
+    else if (auto* r = std::get_if<proto::TransparencyRequest>(&in.message)) onTransparencyRequest(in.peer, *r);
+    else if (auto* sub = std::get_if<proto::Subimage>(&in.message)) onSubimage(*sub);
+    else if (auto* d = std::get_if<proto::RendererFinish>(&in.message)) onRendererFinish(*d);
+    else if (std::holds_alternative<proto::Shutdown>(in.message)) return false;
+    else ignore(in, "");
+    return true;
 }
 
 void CompositorService::onSetup(const std::string& peer, const proto::Setup& setup) {

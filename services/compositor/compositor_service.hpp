@@ -5,6 +5,7 @@
 #pragma once
 
 #include "log.hpp"
+#include "service.hpp"
 #include "session.hpp"
 #include "tile_compositor.hpp"
 #include "zmq_transport.hpp"
@@ -17,33 +18,21 @@
 
 namespace ertvr::service {
 
-struct CompositorOptions {
-    std::string bind = "tcp://127.0.0.1:*";
-    std::chrono::milliseconds idleTimeout{std::chrono::seconds(300)};
-};
-
-class CompositorService {
+class CompositorService : public Service {
 public:
-    CompositorService(const CompositorOptions& options, Logger& log);
-    // Prints "ENDPOINT <endpoint>" on stdout once bound (the launcher reads it), then serves until
-    // Shutdown (returns 0) or a fatal error / idle timeout (returns 1).
-    int run();
+    CompositorService(const ServiceOptions& options, Logger& log) : Service(options, log) {}
 
 private:
+    bool handle(Incoming& in) override;
+    bool hasSetup() const override { return session_ != nullptr; }
     void onSetup(const std::string& peer, const proto::Setup& setup);
     void onFrameStart(const proto::FrameStart& start);
     void onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request);
     void onSubimage(const proto::Subimage& sub);
     void onRendererFinish(const proto::RendererFinish& finish);
     void finishFrame();
-    void fail(const std::string& text);
     TileCompositor* tile(std::uint32_t frameId, std::uint32_t tileId, const char* what);
 
-    CompositorOptions options_;
-    Logger& log_;
-    ZmqTransport transport_;
-    int router_ = -1;
-    std::string launcher_;  // routing id of the launcher
     std::unique_ptr<Session> session_;
     std::optional<std::uint32_t> frame_;
     std::map<int, TileCompositor> tiles_;  // this compositor's tiles in the current frame

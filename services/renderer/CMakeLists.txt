@@ -1,2 +1,2 @@
 add_executable(ertvr-render main.cpp renderer_service.cpp renderer_src.cpp)
-target_link_libraries(ertvr-render PRIVATE ertvr_service CLI11::CLI11)
+target_link_libraries(ertvr-render PRIVATE ertvr_service)

@@ -4,48 +4,24 @@
 #include "volume_source.hpp"
 
 #include <algorithm>
-#include <cstdio>
 #include <stdexcept>
 
 namespace ertvr::service {
 
-RendererService::RendererService(const RendererOptions& options, Logger& log)
-    : options_(options), log_(log), transport_(log) {}
-
-int RendererService::run() {
-    std::string bound;
-    router_ = transport_.bindRouter(options_.bind, bound);
-    std::printf("ENDPOINT %s\n", bound.c_str());
-    std::fflush(stdout);
-    log_.info("listening on %s", bound.c_str());
-    for (;;) {
-        auto in = transport_.receive(options_.idleTimeout);
-        if (!in) {
-            log_.error("no message for %lld s: the launcher is gone; exiting",
-                       static_cast<long long>(options_.idleTimeout.count() / 1000));
-            return 1;
-        }
-        try {
-            if (auto* s = std::get_if<proto::Setup>(&in->message)) onSetup(in->peer, *s);
-            else if (auto* f = std::get_if<proto::FrameStart>(&in->message)) {
-                if (session_ && session_->setup.method != proto::Method::Cyclic) renderSrcFrame(*f);
-                else renderFrame(*f);
-            } else if (auto* piece = std::get_if<proto::SwapPiece>(&in->message)) {
-                swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);  // a partner ahead of us
-            }
-            else if (std::holds_alternative<proto::Shutdown>(in->message)) {
-                log_.info("shutdown");
-                return 0;
-            } else {
-                log_.warn("ignored an unexpected %s message",
-                          std::string(proto::typeName(proto::typeOf(in->message))).c_str());
-            }
-        } catch (const std::exception& e) {
-            log_.error("%s", e.what());
-            if (!launcher_.empty()) transport_.sendTo(router_, launcher_, proto::Error{1, e.what()});
-            if (!caster_) return 1;  // a setup that cannot be used
-        }
+bool RendererService::handle(Incoming& in) {
+    if (auto* s = std::get_if<proto::Setup>(&in.message)) {
+        onSetup(in.peer, *s);
+    } else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) {
+        if (session_ && session_->setup.method != proto::Method::Cyclic) renderSrcFrame(*f);
+        else renderFrame(*f);
+    } else if (auto* piece = std::get_if<proto::SwapPiece>(&in.message)) {
+        swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);  // a partner ahead of us
+    } else if (std::holds_alternative<proto::Shutdown>(in.message)) {
+        return false;
+    } else {
+        ignore(in, "");
     }
+    return true;
 }
 
 void RendererService::onSetup(const std::string& peer, const proto::Setup& setup) {
@@ -149,11 +125,20 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
         sendPieces(start.frameId, w.block->id, w.footprint, w.tiles, &sub);
     }
 
+    const proto::RendererFinish finish = finishMessage(
+        start.frameId, totals, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count(),
+        sentBefore, cpuBefore);
+    for (int socket : compositorSockets_) transport_.send(socket, finish);
+    transport_.sendTo(router_, launcher_, finish);
+}
+
+proto::RendererFinish RendererService::finishMessage(std::uint32_t frameId, const FrameTotals& totals, double renderMs,
+                                                    const TrafficByType& sentBefore, double cpuBefore) const {
     proto::RendererFinish finish;
-    finish.frameId = start.frameId;
+    finish.frameId = frameId;
     finish.rank = session_->setup.rank;
     finish.counters = totals.counters;
-    finish.renderMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+    finish.renderMs = renderMs;
     finish.blocksRendered = totals.blocksRendered;
     finish.blocksCulled = totals.blocksCulled;
     finish.transparencyRequests = totals.transparencyRequests;
@@ -164,8 +149,7 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
     finish.traffic = sent.entries();
     finish.peakRssBytes = peakRssBytes();
     finish.cpuMs = cpuMilliseconds() - cpuBefore;
-    for (int socket : compositorSockets_) transport_.send(socket, finish);
-    transport_.sendTo(router_, launcher_, finish);
+    return finish;
 }
 
 void RendererService::requestTransparency(std::uint32_t frameId, int block, const PixelRect& footprint,
@@ -192,8 +176,7 @@ std::vector<float> RendererService::awaitTransparency(std::uint32_t frameId, int
         const auto* reply = std::get_if<proto::TransparencyReply>(&in->message);
         if (!reply) {
             if (std::holds_alternative<proto::Shutdown>(in->message)) throw std::runtime_error("shutdown during a frame");
-            log_.warn("ignored a %s message while waiting for transparency",
-                      std::string(proto::typeName(proto::typeOf(in->message))).c_str());
+            ignore(*in, " while waiting for transparency");
             continue;
         }
         const auto found = fetches_.find(static_cast<int>(reply->blockId));

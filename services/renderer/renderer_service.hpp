@@ -13,6 +13,7 @@
 #include "log.hpp"
 #include "macrocell_grid.hpp"
 #include "ray_caster.hpp"
+#include "service.hpp"
 #include "session.hpp"
 #include "transfer_function.hpp"
 #include "zmq_transport.hpp"
@@ -25,20 +26,13 @@
 
 namespace ertvr::service {
 
-struct RendererOptions {
-    std::string bind = "tcp://127.0.0.1:*";
-    std::chrono::milliseconds idleTimeout{std::chrono::seconds(300)};
-    std::chrono::milliseconds replyTimeout{std::chrono::seconds(60)};  // for each transparency reply
-};
-
-class RendererService {
+class RendererService : public Service {
 public:
-    RendererService(const RendererOptions& options, Logger& log);
-    // Prints "ENDPOINT <endpoint>" on stdout once bound, then serves until Shutdown (0) or a fatal
-    // error / idle timeout (1).
-    int run();
+    RendererService(const ServiceOptions& options, Logger& log) : Service(options, log) {}
 
 private:
+    bool handle(Incoming& in) override;
+    bool hasSetup() const override { return caster_ != nullptr; }
     struct OwnedBlock {
         int id;
         Brick brick;
@@ -65,11 +59,10 @@ private:
     void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
                     const SubImage* sub);
 
-    RendererOptions options_;
-    Logger& log_;
-    ZmqTransport transport_;
-    int router_ = -1;
-    std::string launcher_;
+    // The finish of a frame: its counters, its traffic since `sentBefore`, its CPU time since `cpuBefore`.
+    proto::RendererFinish finishMessage(std::uint32_t frameId, const FrameTotals& totals, double renderMs,
+                                        const TrafficByType& sentBefore, double cpuBefore) const;
+
     std::unique_ptr<Session> session_;
     std::vector<int> compositorSockets_;  // DEALER per compositor rank
     std::vector<OwnedBlock> owned_;

@@ -44,8 +44,7 @@ proto::SwapPiece RendererService::awaitSwapPiece(std::uint32_t frameId, int roun
         } else if (std::holds_alternative<proto::Shutdown>(in->message)) {
             throw std::runtime_error("shutdown during a frame");
         } else {
-            log_.warn("ignored a %s message during binary swap",
-                      std::string(proto::typeName(proto::typeOf(in->message))).c_str());
+            ignore(*in, " during binary swap");
         }
     }
 }
@@ -115,18 +114,10 @@ void RendererService::renderSrcFrame(const proto::FrameStart& start) {
     transport_.sendTo(router_, launcher_,
                       proto::TileResult{start.frameId, setup.rank, schedule.finalPiece, copyRect(full, schedule.finalPiece)});
 
-    proto::RendererFinish finish;
-    finish.frameId = start.frameId;
-    finish.rank = setup.rank;
-    finish.counters = counters;
-    finish.renderMs = renderMs;
-    finish.blocksRendered = 1;
-    const TrafficByType sent = transport_.sent().since(sentBefore);
-    finish.messagesSent = sent.total().messages;
-    finish.bytesSent = sent.total().bytes;
-    finish.traffic = sent.entries();
-    finish.peakRssBytes = peakRssBytes();
-    finish.cpuMs = cpuMilliseconds() - cpuBefore;
+    FrameTotals totals;
+    totals.counters = counters;
+    totals.blocksRendered = 1;
+    const proto::RendererFinish finish = finishMessage(start.frameId, totals, renderMs, sentBefore, cpuBefore);
     transport_.sendTo(router_, launcher_, finish);
 }
 

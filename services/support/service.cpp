@@ -1,0 +1,71 @@
+#include "service.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <sys/prctl.h>
+
+#include <csignal>
+#include <cstdio>
+
+namespace ertvr::service {
+
+int Service::run() {
+    std::string bound;
+    router_ = transport_.bindRouter(options_.bind, bound);
+    std::printf("ENDPOINT %s\n", bound.c_str());
+    std::fflush(stdout);
+    log_.info("listening on %s", bound.c_str());
+    for (;;) {
+        auto in = transport_.receive(options_.idleTimeout);
+        if (!in) {
+            log_.error("no message for %lld s: the launcher is gone; exiting",
+                       static_cast<long long>(options_.idleTimeout.count() / 1000));
+            return 1;
+        }
+        try {
+            if (!handle(*in)) {
+                log_.info("shutdown");
+                return 0;
+            }
+        } catch (const std::exception& e) {
+            log_.error("%s", e.what());
+            if (!launcher_.empty()) transport_.sendTo(router_, launcher_, proto::Error{1, e.what()});
+            if (!hasSetup()) return 1;  // nothing more this process can do
+        }
+    }
+}
+
+void Service::ignore(const Incoming& in, const char* when) const {
+    log_.warn("ignored a %s message%s", std::string(proto::typeName(proto::typeOf(in.message))).c_str(), when);
+}
+
+int serviceMain(int argc, char** argv, const std::string& name, const std::string& description,
+                const std::function<int(const ServiceOptions&, Logger&)>& serve) {
+    CLI::App app{name + ": " + description};
+    ServiceOptions options;
+    std::string level = "info";
+    int idleSeconds = 300, replySeconds = 60;
+    bool dieWithParent = false;
+    app.add_option("--bind", options.bind, "ZeroMQ endpoint to bind (port * picks a free one)")->envname("ERTVR_BIND");
+    app.add_option("--idle-timeout", idleSeconds, "Exit after this many seconds without a message")
+        ->envname("ERTVR_IDLE_TIMEOUT")
+        ->check(CLI::PositiveNumber);
+    app.add_option("--reply-timeout", replySeconds, "Seconds to wait for an answer from a peer during a frame")
+        ->envname("ERTVR_REPLY_TIMEOUT")
+        ->check(CLI::PositiveNumber);
+    app.add_option("--log-level", level, "error, warn, info or debug")->envname("ERTVR_LOG_LEVEL");
+    app.add_flag("--die-with-parent", dieWithParent, "Exit when the launcher that started this process dies");
+    CLI11_PARSE(app, argc, argv);
+    if (dieWithParent) prctl(PR_SET_PDEATHSIG, SIGTERM);
+    try {
+        Logger log(name, parseLogLevel(level));
+        options.idleTimeout = std::chrono::seconds(idleSeconds);
+        options.replyTimeout = std::chrono::seconds(replySeconds);
+        return serve(options, log);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "[%s] error: %s\n", name.c_str(), e.what());
+        return 1;
+    }
+}
+
+}  // namespace ertvr::service

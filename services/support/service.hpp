@@ -1,0 +1,48 @@
+// What every service (renderer, compositor) shares: its options, its ROUTER socket announced on
+// stdout, and the loop that delivers messages until Shutdown, a fatal error or the idle timeout.
+#pragma once
+
+#include "log.hpp"
+#include "zmq_transport.hpp"
+
+#include <chrono>
+#include <functional>
+#include <string>
+
+namespace ertvr::service {
+
+struct ServiceOptions {
+    std::string bind = "tcp://127.0.0.1:*";
+    std::chrono::milliseconds idleTimeout{std::chrono::seconds(300)};
+    std::chrono::milliseconds replyTimeout{std::chrono::seconds(60)};  // for any answer from a peer
+};
+
+class Service {
+public:
+    // Prints "ENDPOINT <endpoint>" on stdout once bound (the launcher reads it), then serves until
+    // Shutdown (returns 0) or an unusable setup / idle timeout (returns 1).
+    int run();
+
+protected:
+    Service(const ServiceOptions& options, Logger& log) : options_(options), log_(log), transport_(log) {}
+    virtual ~Service() = default;
+
+    // Acts on one message; returns false on Shutdown. Errors are thrown: they are logged and sent to
+    // the launcher, and the service goes on if it has a usable setup.
+    virtual bool handle(Incoming& in) = 0;
+    virtual bool hasSetup() const = 0;
+    void ignore(const Incoming& in, const char* when) const;
+
+    ServiceOptions options_;
+    Logger& log_;
+    ZmqTransport transport_;
+    int router_ = -1;
+    std::string launcher_;  // routing id of the launcher, once it has sent a setup
+};
+
+// main() of a service executable: parses --bind, --idle-timeout, --reply-timeout, --log-level and
+// --die-with-parent (each also from its ERTVR_* environment variable), then runs `serve`.
+int serviceMain(int argc, char** argv, const std::string& name, const std::string& description,
+                const std::function<int(const ServiceOptions&, Logger&)>& serve);
+
+}  // namespace ertvr::service
