@@ -10,6 +10,7 @@ ERTVR_PACKAGES=(
   libzmq3-dev cppzmq-dev
   libopenimageio-dev libopencv-core-dev openimageio-tools
   nlohmann-json3-dev catch2 libcli11-dev zlib1g-dev
+  python3 iproute2
 )
 
 ertvr_install_packages() {

@@ -389,7 +389,7 @@ void check(const TileResult& m) {
 void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffic) {
     for (const TrafficEntry& e : traffic)
         if (static_cast<std::uint16_t>(e.type) < static_cast<std::uint16_t>(MessageType::Setup) ||
-            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::SwapPiece))
+            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::BlockData))
             fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
 }
 void check(const RendererFinish& m) {
@@ -402,6 +402,18 @@ void check(const CompositorFinish& m) {
 }
 void check(const Error&) {}
 void check(const Shutdown&) {}
+void check(const BlockData& m) {
+    std::uint64_t voxels = 1;
+    for (int a = 0; a < 3; ++a) {
+        if (m.lo[a] < 0 || m.hi[a] <= m.lo[a])
+            fail("block_data", "box", "expected 0 <= lo < hi on every axis, got [" + std::to_string(m.lo[a]) + ", " +
+                                          std::to_string(m.hi[a]) + ")");
+        voxels *= static_cast<std::uint64_t>(m.hi[a] - m.lo[a]);
+    }
+    if (m.values.size() != voxels)
+        fail("block_data", "values",
+             "expected " + std::to_string(voxels) + " values for the box, got " + std::to_string(m.values.size()));
+}
 void check(const SwapPiece& m) {
     if (m.round < -1) fail("swap_piece", "round", "must be >= -1, got " + std::to_string(m.round));
     checkRect("swap_piece", m.rect);
@@ -470,6 +482,7 @@ void write(Writer& w, const Setup& s) {
     w.u8(static_cast<std::uint8_t>(s.method));
     w.strs("peerEndpoints", s.peerEndpoints);
     w.i32(s.marginCells);
+    w.boolean(s.shipBlocks);
 }
 
 void read(Reader& r, Setup& s) {
@@ -495,6 +508,7 @@ void read(Reader& r, Setup& s) {
     s.method = static_cast<Method>(r.u8("method"));
     s.peerEndpoints = r.strs("peerEndpoints");
     s.marginCells = r.i32("marginCells");
+    s.shipBlocks = r.boolean("shipBlocks");
 }
 
 void write(Writer& w, const Ready& m) {
@@ -519,6 +533,20 @@ void read(Reader& r, FrameStart& m) {
     m.frameId = r.u32("frameId");
     m.view = readView(r);
     m.splits = r.i32s("splits");
+}
+
+void write(Writer& w, const BlockData& m) {
+    w.u32(m.holding);
+    for (std::int32_t v : m.lo) w.i32(v);
+    for (std::int32_t v : m.hi) w.i32(v);
+    w.floats("values", m.values);
+}
+
+void read(Reader& r, BlockData& m) {
+    m.holding = r.u32("holding");
+    for (std::int32_t& v : m.lo) v = r.i32("lo");
+    for (std::int32_t& v : m.hi) v = r.i32("hi");
+    m.values = r.floats("values");
 }
 
 void write(Writer& w, const SwapPiece& m) {
@@ -687,6 +715,7 @@ Message readBody(MessageType type, Reader& r) {
         case MessageType::Error: return readAs<Error>(r);
         case MessageType::Shutdown: return readAs<Shutdown>(r);
         case MessageType::SwapPiece: return readAs<SwapPiece>(r);
+        case MessageType::BlockData: return readAs<BlockData>(r);
     }
     throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
 }
@@ -694,13 +723,14 @@ Message readBody(MessageType type, Reader& r) {
 // typeOf maps the variant index to the enum; these keep the two lists in the same order.
 template <MessageType type, typename T>
 constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::SwapPiece));
+static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::BlockData));
 static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
               kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
               kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
               kAt<MessageType::RendererFinish, RendererFinish> && kAt<MessageType::TileResult, TileResult> &&
               kAt<MessageType::CompositorFinish, CompositorFinish> && kAt<MessageType::Error, Error> &&
-              kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece>);
+              kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece> &&
+              kAt<MessageType::BlockData, BlockData>);
 
 }  // namespace
 
@@ -752,6 +782,7 @@ std::string_view typeName(MessageType type) {
         case MessageType::Error: return "error";
         case MessageType::Shutdown: return "shutdown";
         case MessageType::SwapPiece: return "swap_piece";
+        case MessageType::BlockData: return "block_data";
     }
     return "unknown";
 }

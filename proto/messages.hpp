@@ -38,7 +38,8 @@ enum class MessageType : std::uint16_t {
     CompositorFinish,
     Error,
     Shutdown,
-    SwapPiece
+    SwapPiece,
+    BlockData
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
 // Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
@@ -72,6 +73,9 @@ struct Setup {
     // renderer's endpoint, for binary swap, and SRCLB's margin in macrocells.
     std::vector<std::string> peerEndpoints;
     std::int32_t marginCells = 0;
+    // The launcher ships every renderer the voxels it needs (BlockData) after this setup, so renderers
+    // need no access to the volume's file; otherwise each renderer reads its boxes itself.
+    bool shipBlocks = false;
 };
 
 // Service -> launcher, after Setup.
@@ -161,8 +165,17 @@ struct SwapPiece {
 };
 
 // The alternatives are in MessageType order (typeOf relies on it).
+// Launcher -> renderer after a setup with shipBlocks: the voxels of the box [lo, hi) (x fastest), a
+// z-slab of the renderer's holding number `holding` (in the order both sides compute); the scene's
+// value mapping is already applied.
+struct BlockData {
+    std::uint32_t holding = 0;
+    std::array<std::int32_t, 3> lo{}, hi{};
+    std::vector<float> values;
+};
+
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
-                             RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece>;
+                             RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData>;
 
 class ProtocolError : public std::runtime_error {
 public:

@@ -9,6 +9,7 @@ add_executable(ertvr
   bench_kernel_command.cpp
   bench_command.cpp
   machine_info.cpp
+  keygen_command.cpp
   tune_command.cpp)
 target_link_libraries(ertvr PRIVATE ertvr_service CLI11::CLI11)
 # A --local run starts these from the folder of ertvr.

@@ -14,6 +14,7 @@ void addInfoCommand(CLI::App& app);
 void addResampleCommand(CLI::App& app);
 void addBenchKernelCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
+void addKeygenCommand(CLI::App& app);
 void addTuneCommand(CLI::App& app);
 
 // Parses "AxBxC" (each a positive integer) or throws std::invalid_argument naming `option`.

@@ -4,10 +4,12 @@
 #include "block_grid.hpp"
 #include "macrocell_grid.hpp"
 #include "render_stats.hpp"
+#include "session.hpp"
 #include "tile_grid.hpp"
 #include "volume_source.hpp"
 
 #include <filesystem>
+#include <set>
 #include <fstream>
 #include <stdexcept>
 
@@ -97,6 +99,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
                           (marginCells_ > 0 ? ", margin " + std::to_string(marginCells_) + " macrocells" : "") + "\n";
     }
 
+    if (options.curve) transport_.enableCurve(*options.curve);
     for (const auto& e : endpoints.compositors) compositors_.push_back(transport_.connectDealer(e));
     for (const auto& e : endpoints.renderers) renderers_.push_back(transport_.connectDealer(e));
     setup.role = proto::Role::Compositor;
@@ -105,15 +108,27 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
         transport_.send(compositors_[static_cast<std::size_t>(i)], setup);
     }
     setup.role = proto::Role::Renderer;
+    setup.shipBlocks = options.shipBlocks;
     for (int i = 0; i < r; ++i) {
         setup.rank = static_cast<std::uint32_t>(i);
         transport_.send(renderers_[static_cast<std::size_t>(i)], setup);
+        if (options.shipBlocks) shipHoldings(setup);
     }
     nlohmann::json ready = nlohmann::json::array();
-    for (int answered = 0; answered < r + c; ++answered) {
-        const service::Incoming in = receiveOrThrow("every service to finish its setup");
+    std::set<int> answered;
+    while (static_cast<int>(answered.size()) < r + c) {
+        service::Incoming in;
+        try {
+            in = receiveOrThrow("every service to finish its setup");
+        } catch (const std::runtime_error& e) {
+            std::string missing;
+            for (int s : compositors_) if (!answered.count(s)) missing += " " + transport_.endpointOf(s);
+            for (int s : renderers_) if (!answered.count(s)) missing += " " + transport_.endpointOf(s);
+            throw std::runtime_error(std::string(e.what()) + " (no ready from:" + missing + ")");
+        }
         const auto* m = std::get_if<proto::Ready>(&in.message);
         if (!m) throw std::runtime_error("expected a ready message after setup");
+        answered.insert(in.socket);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes}});
@@ -128,6 +143,28 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
 DistributedRenderer::~DistributedRenderer() {
     for (int s : compositors_) transport_.send(s, proto::Shutdown{});
     for (int s : renderers_) transport_.send(s, proto::Shutdown{});
+}
+
+void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
+    // One renderer at a time, so the launcher holds at most one renderer's share of the volume.
+    const service::Session session(rendererSetup);
+    const auto holdings = session.holdings(static_cast<int>(rendererSetup.rank));
+    std::vector<VoxelBox> boxes;
+    for (const auto& h : holdings) boxes.push_back(h.source);
+    const std::vector<Volume> regions = loadVolumeRegions(scene_.volume, boxes);
+    constexpr std::size_t kSlabValues = std::size_t(8) << 20;  // 32 MiB of floats per message at most
+    for (std::size_t i = 0; i < boxes.size(); ++i) {
+        const VoxelBox& b = boxes[i];
+        const std::size_t slice = static_cast<std::size_t>(b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
+        const int slabDepth = static_cast<int>(std::max<std::size_t>(1, kSlabValues / slice));
+        for (int z = b.lo[2]; z < b.hi[2]; z += slabDepth) {
+            proto::BlockData piece{static_cast<std::uint32_t>(i), {b.lo[0], b.lo[1], z},
+                                   {b.hi[0], b.hi[1], std::min(z + slabDepth, b.hi[2])}, {}};
+            const auto first = regions[i].values.begin() + static_cast<std::ptrdiff_t>(slice * (z - b.lo[2]));
+            piece.values.assign(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
+            transport_.send(renderers_[rendererSetup.rank], piece);
+        }
+    }
 }
 
 service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waitingFor) {

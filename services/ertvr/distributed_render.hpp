@@ -19,6 +19,7 @@
 #include <array>
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,7 +36,9 @@ struct DistributedOptions {
     proto::ErtMode ert = proto::ErtMode::Global;
     int serviceThreads = 1;
     bool prefetch = false;  // renderers request the next block's transparency before rendering this one
+    bool shipBlocks = false;  // send every renderer its voxels (paper phase 1) instead of letting it read them
     std::chrono::seconds timeout{60};  // for every answer the launcher waits for
+    std::optional<service::CurveKeys> curve;  // CURVE: the launcher's key pair and the services' public key
 };
 
 struct DistributedFrame {
@@ -57,6 +60,8 @@ public:
     const std::string& assignmentText() const { return assignmentText_; }
 
 private:
+    // Reads the voxels renderer `rank` holds and sends them in z-slabs.
+    void shipHoldings(const proto::Setup& rendererSetup);
     // Waits for one message from any service; throws on timeout (naming who is missing) or on an Error.
     service::Incoming receiveOrThrow(const std::string& waitingFor);
 

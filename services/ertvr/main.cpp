@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
     ertvr::cli::addResampleCommand(app);
     ertvr::cli::addBenchKernelCommand(app);
     ertvr::cli::addBenchCommand(app);
+    ertvr::cli::addKeygenCommand(app);
     ertvr::cli::addTuneCommand(app);
     try {
         app.parse(argc, argv);

@@ -46,6 +46,8 @@ struct RenderOptions {
     int timeout = 60;
     bool compareSequential = false;
     bool prefetch = false;
+    bool shipBlocks = false;
+    std::string curveKey, curveServer;
     std::string logLevel = "warn";
 };
 
@@ -128,6 +130,13 @@ void run(const RenderOptions& o) {
         d.serviceThreads = o.threads > 0 ? o.threads : 1;
         d.timeout = std::chrono::seconds(o.timeout);
         d.prefetch = o.prefetch;
+        d.shipBlocks = o.shipBlocks;
+        if (!o.curveKey.empty() || !o.curveServer.empty()) {
+            if (o.curveKey.empty() || o.curveServer.empty())
+                throw std::invalid_argument("--curve-key and --curve-server go together");
+            const service::KeyPair pair = service::readKeyPair(o.curveKey);
+            d.curve = service::CurveKeys{pair.publicKey, pair.secretKey, service::readPublicKey(o.curveServer), {}};
+        }
         d.method = method;
         d.marginVoxels = o.marginVoxels;
         ClusterEndpoints endpoints;
@@ -280,6 +289,15 @@ void addRenderCommand(CLI::App& app) {
     cmd->add_flag("--prefetch", options->prefetch,
                   "Renderers request the next block's transparency before rendering the current one (overlaps "
                   "communication with rendering; the transparency then misses the current block)");
+    cmd->add_flag("--ship-blocks", options->shipBlocks,
+                  "Send every renderer its blocks from here at setup, so renderers need no access to the data (the "
+                  "default in docker compose); otherwise each renderer reads its blocks from the scene's path");
+    cmd->add_option("--curve-key", options->curveKey,
+                    "CURVE: this launcher's key pair file (ertvr keygen); its public key must be in the services' "
+                    "allowed file")
+        ->envname("ERTVR_CURVE_KEY");
+    cmd->add_option("--curve-server", options->curveServer, "CURVE: the services' public key file")
+        ->envname("ERTVR_CURVE_SERVER");
     cmd->add_flag("--compare-sequential", options->compareSequential,
                   "Also render each view sequentially here and report N / N_sequential and the largest difference");
     cmd->add_option("--log-level", options->logLevel, "Services' log level: error, warn (default), info, debug")

@@ -34,12 +34,12 @@ void RendererService::onSetup(const std::string& peer, const proto::Setup& setup
     function_ = std::make_unique<TransferFunction>(session_->scene.transfer);
     table_ = std::make_unique<TransferTable>(*function_, render.step);
     grid_ = std::make_unique<MacrocellGrid>(setup.volumeDims, setup.cellSize);
+    loadHoldings();
     if (setup.method == proto::Method::Cyclic) {
-        loadBlocks();
         for (const std::string& endpoint : setup.compositorEndpoints)
             compositorSockets_.push_back(transport_.connectDealer(endpoint));
     } else {
-        loadSrcBox();
+        tree_ = std::make_unique<KdDecomposition>(session_->geometry, static_cast<int>(setup.renderers));
         for (std::size_t i = 0; i < setup.peerEndpoints.size(); ++i)
             peerSockets_.push_back(i == setup.rank ? -1 : transport_.connectDealer(setup.peerEndpoints[i]));
     }
@@ -51,25 +51,56 @@ void RendererService::onSetup(const std::string& peer, const proto::Setup& setup
     transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes()});
 }
 
-void RendererService::loadBlocks() {
-    // Only this renderer's blocks are read from the source, each with the ghost layer its samples and
-    // gradients need; the whole volume is never in this process's memory.
-    const int ghost = session_->scene.render.shading.enabled ? 2 : 1;
-    const std::array<int, 3> dims = session_->setup.volumeDims;
-    std::vector<int> ids;
+void RendererService::loadHoldings() {
+    // Only what this renderer holds is read from the source (or shipped by the launcher), each box
+    // with the ghost layer its samples and gradients need; the whole volume is never in its memory.
+    const std::vector<Session::Holding> holdings = session_->holdings(static_cast<int>(session_->setup.rank));
     std::vector<VoxelBox> boxes;
-    for (const Block& b : session_->blocks.blocks())
-        if (session_->blockOwner(b.id) == static_cast<int>(session_->setup.rank)) {
-            ids.push_back(b.id);
-            boxes.push_back(Brick::sourceBox(dims, b.voxelLo, b.voxelHi, ghost));
-        }
-    std::vector<Volume> regions = loadVolumeRegions(session_->scene.volume, boxes);
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-        const Block& b = session_->blocks.block(ids[i]);
-        owned_.push_back({b.id, Brick::fromRegion(regions[i], boxes[i].lo, dims, b.voxelLo, b.voxelHi, ghost)});
+    for (const auto& h : holdings) boxes.push_back(h.source);
+    std::vector<Volume> regions =
+        session_->setup.shipBlocks ? receiveShippedRegions(boxes) : loadVolumeRegions(session_->scene.volume, boxes);
+    for (std::size_t i = 0; i < holdings.size(); ++i) {
+        const VoxelBox voxels = session_->geometry.voxels(holdings[i].cells);
+        owned_.push_back({holdings[i].id, Brick::fromRegion(regions[i], boxes[i].lo, session_->setup.volumeDims, voxels.lo,
+                                                            voxels.hi, session_->ghost())});
         regions[i] = Volume();  // freed as soon as its brick exists: the peak stays near one copy
-        grid_->computeRanges(owned_.back().brick, b.cells);
+        grid_->computeRanges(owned_.back().brick, holdings[i].cells);
     }
+    if (session_->setup.method != proto::Method::Cyclic) holdings_ = holdings.front().cells;
+}
+
+std::vector<Volume> RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes) {
+    std::vector<Volume> regions;
+    std::size_t missing = 0;
+    for (const VoxelBox& box : boxes) {
+        regions.emplace_back(box.dims(), session_->setup.spacing);
+        missing += regions.back().voxelCount();
+    }
+    while (missing > 0) {
+        auto in = transport_.receive(options_.replyTimeout);
+        if (!in)
+            throw std::runtime_error("setup: the launcher shipped no block data for " +
+                                     std::to_string(options_.replyTimeout.count() / 1000) + " s (" +
+                                     std::to_string(missing) + " voxels missing)");
+        const auto* piece = std::get_if<proto::BlockData>(&in->message);
+        if (!piece) {
+            ignore(*in, " while receiving block data");
+            continue;
+        }
+        // A piece is a z-slab of one holding, full in x and y (the launcher cuts them so).
+        const std::size_t i = piece->holding;
+        const bool used = i < boxes.size() && piece->lo[0] == boxes[i].lo[0] && piece->lo[1] == boxes[i].lo[1] &&
+                          piece->hi[0] == boxes[i].hi[0] && piece->hi[1] == boxes[i].hi[1] &&
+                          piece->lo[2] >= boxes[i].lo[2] && piece->hi[2] <= boxes[i].hi[2];
+        if (used) {
+            std::copy(piece->values.begin(), piece->values.end(),
+                      regions[i].values.begin() +
+                          static_cast<std::ptrdiff_t>(regions[i].index(0, 0, piece->lo[2] - boxes[i].lo[2])));
+            missing -= piece->values.size();
+        }
+        if (!used) log_.warn("ignored block data for a box this renderer does not hold");
+    }
+    return regions;
 }
 
 void RendererService::renderFrame(const proto::FrameStart& start) {

@@ -44,7 +44,10 @@ private:
     };
 
     void onSetup(const std::string& peer, const proto::Setup& setup);
-    void loadBlocks();
+    // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges.
+    void loadHoldings();
+    // The launcher's BlockData pieces of `boxes` (setup with shipBlocks).
+    std::vector<Volume> receiveShippedRegions(const std::vector<VoxelBox>& boxes);
     void renderFrame(const proto::FrameStart& start);
     // Asks the owners of `tiles` for the transparency in front of `block` over its footprint.
     void requestTransparency(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
@@ -53,7 +56,6 @@ private:
     // them) and returns the transparency, one value per pixel of its footprint.
     std::vector<float> awaitTransparency(std::uint32_t frameId, int block);
     // SRC and SRCLB.
-    void loadSrcBox();
     void renderSrcFrame(const proto::FrameStart& start);
     proto::SwapPiece awaitSwapPiece(std::uint32_t frameId, int round);
     void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,

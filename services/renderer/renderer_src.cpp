@@ -6,25 +6,10 @@
 
 #include "compositing.hpp"
 #include "process_stats.hpp"
-#include "volume_source.hpp"
 
 #include <stdexcept>
 
 namespace ertvr::service {
-
-void RendererService::loadSrcBox() {
-    const proto::Setup& setup = session_->setup;
-    tree_ = std::make_unique<KdDecomposition>(session_->geometry, static_cast<int>(setup.renderers));
-    const int margin = setup.method == proto::Method::Srclb ? setup.marginCells : 0;
-    holdings_ = tree_->holdings(static_cast<int>(setup.rank), margin);
-    const int ghost = session_->scene.render.shading.enabled ? 2 : 1;
-    const VoxelBox voxels = session_->geometry.voxels(holdings_);
-    const VoxelBox source = Brick::sourceBox(setup.volumeDims, voxels.lo, voxels.hi, ghost);
-    std::vector<Volume> region = loadVolumeRegions(session_->scene.volume, {source});
-    owned_.push_back({static_cast<int>(setup.rank),
-                      Brick::fromRegion(region[0], source.lo, setup.volumeDims, voxels.lo, voxels.hi, ghost)});
-    grid_->computeRanges(owned_.back().brick, holdings_);
-}
 
 proto::SwapPiece RendererService::awaitSwapPiece(std::uint32_t frameId, int round) {
     for (;;) {

@@ -9,6 +9,16 @@
 
 namespace ertvr::service {
 
+Service::Service(const ServiceOptions& options, Logger& log) : options_(options), log_(log), transport_(log) {
+    if (options.curveKey.empty()) return;
+    if (options.curveAllowed.empty())
+        throw std::invalid_argument("--curve-key needs --curve-allowed: the public keys of the clients to admit");
+    const KeyPair pair = readKeyPair(options.curveKey);
+    // Services share one key pair: it is also the key of every service this one connects to.
+    transport_.enableCurve({pair.publicKey, pair.secretKey, pair.publicKey, readAllowedKeys(options.curveAllowed)});
+    log.info("CURVE on: %zu client keys admitted", readAllowedKeys(options.curveAllowed).size());
+}
+
 int Service::run() {
     std::string bound;
     router_ = transport_.bindRouter(options_.bind, bound);
@@ -54,6 +64,11 @@ int serviceMain(int argc, char** argv, const std::string& name, const std::strin
         ->envname("ERTVR_REPLY_TIMEOUT")
         ->check(CLI::PositiveNumber);
     app.add_option("--log-level", level, "error, warn, info or debug")->envname("ERTVR_LOG_LEVEL");
+    app.add_option("--curve-key", options.curveKey,
+                   "CURVE key pair file (ertvr keygen): authenticate and encrypt every connection")
+        ->envname("ERTVR_CURVE_KEY");
+    app.add_option("--curve-allowed", options.curveAllowed, "File of the client public keys to admit (with --curve-key)")
+        ->envname("ERTVR_CURVE_ALLOWED");
     app.add_flag("--die-with-parent", dieWithParent, "Exit when the launcher that started this process dies");
     CLI11_PARSE(app, argc, argv);
     if (dieWithParent) prctl(PR_SET_PDEATHSIG, SIGTERM);

@@ -15,6 +15,8 @@ struct ServiceOptions {
     std::string bind = "tcp://127.0.0.1:*";
     std::chrono::milliseconds idleTimeout{std::chrono::seconds(300)};
     std::chrono::milliseconds replyTimeout{std::chrono::seconds(60)};  // for any answer from a peer
+    std::string curveKey;      // key pair file: turns CURVE on (then curveAllowed is required)
+    std::string curveAllowed;  // public keys admitted, one per line
 };
 
 class Service {
@@ -24,7 +26,7 @@ public:
     int run();
 
 protected:
-    Service(const ServiceOptions& options, Logger& log) : options_(options), log_(log), transport_(log) {}
+    Service(const ServiceOptions& options, Logger& log);
     virtual ~Service() = default;
 
     // Acts on one message; returns false on Shutdown. Errors are thrown: they are logged and sent to
@@ -40,8 +42,9 @@ protected:
     std::string launcher_;  // routing id of the launcher, once it has sent a setup
 };
 
-// main() of a service executable: parses --bind, --idle-timeout, --reply-timeout, --log-level and
-// --die-with-parent (each also from its ERTVR_* environment variable), then runs `serve`.
+// main() of a service executable: parses --bind, --idle-timeout, --reply-timeout, --log-level,
+// --curve-key, --curve-allowed and --die-with-parent (each also from its ERTVR_* environment
+// variable), then runs `serve`.
 int serviceMain(int argc, char** argv, const std::string& name, const std::string& description,
                 const std::function<int(const ServiceOptions&, Logger&)>& serve);
 

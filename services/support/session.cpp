@@ -1,5 +1,7 @@
 #include "session.hpp"
 
+#include "brick.hpp"
+
 #include <stdexcept>
 
 namespace ertvr::service {
@@ -21,5 +23,21 @@ Session::Session(const proto::Setup& s)
       blocks(geometry, s.spacing, s.blockCounts),
       tiles(s.imageWidth, s.imageHeight, s.tileCounts),
       volume(volumeBox(s.volumeDims, s.spacing)) {}
+
+std::vector<Session::Holding> Session::holdings(int rank) const {
+    std::vector<Holding> out;
+    const auto add = [&](int id, const CellBox& cells) {
+        const VoxelBox voxels = geometry.voxels(cells);
+        out.push_back({id, cells, Brick::sourceBox(setup.volumeDims, voxels.lo, voxels.hi, ghost())});
+    };
+    if (setup.method == proto::Method::Cyclic) {
+        for (const Block& b : blocks.blocks())
+            if (blockOwner(b.id) == rank) add(b.id, b.cells);
+    } else {
+        const KdDecomposition tree(geometry, static_cast<int>(setup.renderers));
+        add(rank, tree.holdings(rank, setup.method == proto::Method::Srclb ? setup.marginCells : 0));
+    }
+    return out;
+}
 
 }  // namespace ertvr::service

@@ -6,6 +6,7 @@
 #include "block_grid.hpp"
 #include "camera.hpp"
 #include "frame_plan.hpp"
+#include "kd_decomposition.hpp"
 #include "macrocell_grid.hpp"
 #include "messages.hpp"
 #include "scene.hpp"
@@ -28,6 +29,17 @@ struct Session {
         return FramePlan::make(scene.camera, view, scene.image, blocks, volume);
     }
     int blockOwner(int block) const { return setup.blockOwner[static_cast<std::size_t>(block)]; }
+
+    // What renderer `rank` holds: for the paper's method its blocks, each a box of cells; for SRC and
+    // SRCLB one box, the renderer's box of the block-block decomposition grown by the margin.
+    struct Holding {
+        int id;          // block id (SRC, SRCLB: the rank)
+        CellBox cells;
+        VoxelBox source;  // the voxels to read or ship: the cells' voxels plus the ghost layer, clamped
+    };
+    std::vector<Holding> holdings(int rank) const;
+    // The ghost layer this scene needs: 2 with shading (central-difference gradients), else 1.
+    int ghost() const { return scene.render.shading.enabled ? 2 : 1; }
     int tileOwner(int tile) const { return setup.tileOwner[static_cast<std::size_t>(tile)]; }
 };
 

@@ -38,6 +38,70 @@ std::vector<proto::TrafficEntry> TrafficByType::entries() const {
 
 ZmqTransport::ZmqTransport(const Logger& log) : log_(log), context_(1) {}
 
+ZmqTransport::~ZmqTransport() {
+    if (zap_.joinable()) {
+        // Makes the handler's blocking receive fail, so the thread ends before the context does.
+        context_.shutdown();
+        zap_.join();
+    }
+}
+
+void ZmqTransport::enableCurve(const CurveKeys& keys) {
+    curve_ = keys;
+    // The ZAP endpoint must be bound before any CURVE server socket exists.
+    zmq::socket_t zap(context_, zmq::socket_type::rep);
+    zap.bind("inproc://zeromq.zap.01");
+    zap_ = std::thread(&ZmqTransport::serveZap, this, std::move(zap));
+}
+
+void ZmqTransport::serveZap(zmq::socket_t socket) {
+    // ZAP (ZeroMQ RFC 27): version, request id, domain, address, identity, mechanism, credentials.
+    try {
+        for (;;) {
+            std::vector<zmq::message_t> request;
+            do {
+                request.emplace_back();
+                (void)socket.recv(request.back(), zmq::recv_flags::none);
+            } while (request.back().more());
+            bool admitted = false;
+            std::string address;
+            if (request.size() >= 7 && request[5].to_string() == "CURVE" && request[6].size() == 32) {
+                char z85[41];
+                zmq_z85_encode(z85, static_cast<const std::uint8_t*>(request[6].data()), 32);
+                admitted = curve_->allowed.count(z85) > 0;
+                address = request[3].to_string();
+            }
+            if (!admitted) {
+                ++refused_;
+                log_.warn("refused a client at %s: its CURVE key is not in the allowed list",
+                          address.empty() ? "?" : address.c_str());
+            }
+            const std::string requestId = request.size() > 1 ? request[1].to_string() : "";
+            socket.send(zmq::str_buffer("1.0"), zmq::send_flags::sndmore);
+            socket.send(zmq::buffer(requestId), zmq::send_flags::sndmore);
+            socket.send(admitted ? zmq::str_buffer("200") : zmq::str_buffer("400"), zmq::send_flags::sndmore);
+            socket.send(admitted ? zmq::str_buffer("OK") : zmq::str_buffer("key not allowed"), zmq::send_flags::sndmore);
+            socket.send(zmq::str_buffer(""), zmq::send_flags::sndmore);
+            socket.send(zmq::str_buffer(""), zmq::send_flags::none);
+        }
+    } catch (const zmq::error_t&) {
+        // The context is shutting down.
+    }
+}
+
+void ZmqTransport::configureCurve(zmq::socket_t& socket, bool server) const {
+    if (!curve_) return;
+    if (server) {
+        socket.set(zmq::sockopt::curve_server, true);
+        socket.set(zmq::sockopt::curve_secretkey, curve_->secretKey);
+        socket.set(zmq::sockopt::zap_domain, "ertvr");
+    } else {
+        socket.set(zmq::sockopt::curve_serverkey, curve_->serverKey);
+        socket.set(zmq::sockopt::curve_publickey, curve_->publicKey);
+        socket.set(zmq::sockopt::curve_secretkey, curve_->secretKey);
+    }
+}
+
 namespace {
 void configure(zmq::socket_t& socket) {
     // Bounded shutdown: unsent messages are kept at most this long after close.
@@ -50,6 +114,7 @@ void configure(zmq::socket_t& socket) {
 int ZmqTransport::bindRouter(const std::string& endpoint, std::string& bound) {
     zmq::socket_t socket(context_, zmq::socket_type::router);
     configure(socket);
+    configureCurve(socket, true);
     try {
         socket.bind(endpoint);
     } catch (const zmq::error_t& e) {
@@ -65,6 +130,7 @@ int ZmqTransport::bindRouter(const std::string& endpoint, std::string& bound) {
 int ZmqTransport::connectDealer(const std::string& endpoint) {
     zmq::socket_t socket(context_, zmq::socket_type::dealer);
     configure(socket);
+    configureCurve(socket, false);
     try {
         socket.connect(endpoint);
     } catch (const zmq::error_t& e) {

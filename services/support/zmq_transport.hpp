@@ -6,16 +6,19 @@
 // message is decoded and validated on arrival; a malformed one is logged and dropped, never acted on.
 #pragma once
 
+#include "curve_keys.hpp"
 #include "log.hpp"
 #include "messages.hpp"
 
 #include <zmq.hpp>
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace ertvr::service {
@@ -44,6 +47,16 @@ struct Incoming {
 class ZmqTransport {
 public:
     explicit ZmqTransport(const Logger& log);
+    ~ZmqTransport();
+    ZmqTransport(const ZmqTransport&) = delete;
+    ZmqTransport& operator=(const ZmqTransport&) = delete;
+
+    // From now on every socket uses CURVE: ROUTERs as servers with this process's key pair, admitting
+    // only the allowed client keys (a ZAP handler thread checks each handshake); DEALERs as clients
+    // presenting this key pair to servers holding `keys.serverKey`. Call before binding or connecting.
+    void enableCurve(const CurveKeys& keys);
+    // Handshakes the ZAP handler refused.
+    std::uint64_t refusedClients() const { return refused_.load(); }
 
     // Binds a ROUTER socket ("tcp://127.0.0.1:*" picks a free port) and returns its index; `bound`
     // receives the resolved endpoint.
@@ -65,8 +78,14 @@ public:
 private:
     void sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message);
 
+    void serveZap(zmq::socket_t socket);
+    void configureCurve(zmq::socket_t& socket, bool server) const;
+
     const Logger& log_;
     zmq::context_t context_;
+    std::optional<CurveKeys> curve_;
+    std::thread zap_;
+    std::atomic<std::uint64_t> refused_{0};
     std::vector<zmq::socket_t> sockets_;
     std::vector<bool> isRouter_;
     std::vector<std::string> endpoints_;

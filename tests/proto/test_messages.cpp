@@ -49,7 +49,7 @@ bool same(const Setup& a, const Setup& b) {
         return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
                         s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
                         s.tileOwner, s.compositorEndpoints, s.ert, s.threads, s.prefetch, s.method, s.peerEndpoints,
-                        s.marginCells);
+                        s.marginCells, s.shipBlocks);
     };
     return fields(a) == fields(b);
 }
@@ -221,6 +221,18 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK(same(piece, roundTrip(piece)));
         piece.pixels.pop_back();
         CHECK_THROWS_WITH(encode(piece), Contains("swap_piece: pixels"));
+    }
+    SECTION("block_data") {
+        BlockData block{4, {1, 2, 3}, {3, 3, 5}, {}};
+        for (int i = 0; i < 4; ++i) block.values.push_back(0.5f * i);
+        Message back = roundTrip(block);
+        CHECK(std::get<BlockData>(back).values == block.values);
+        CHECK(std::get<BlockData>(back).hi == block.hi);
+        CHECK(std::get<BlockData>(back).holding == 4);
+        block.values.pop_back();
+        CHECK_THROWS_WITH(encode(block), Contains("block_data: values: expected 4 values"));
+        BlockData empty{0, {2, 2, 2}, {2, 3, 3}, {}};
+        CHECK_THROWS_WITH(encode(empty), Contains("block_data: box"));
     }
     SECTION("frame_start with SRCLB splits") {
         FrameStart f = sampleFrameStart();
@@ -451,17 +463,17 @@ TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
     }
     SECTION("ert mode 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 15] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells
+        bytes[bytes.size() - 16] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells, shipBlocks
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: ert"));
     }
     SECTION("prefetch byte 2") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 10] = 2;
+        bytes[bytes.size() - 11] = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: prefetch: invalid bool byte 2"));
     }
     SECTION("method 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 9] = 3;
+        bytes[bytes.size() - 10] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: method"));
     }
     SECTION("view kind 2") {

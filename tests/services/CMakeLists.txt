@@ -26,3 +26,12 @@ ertvr_bad_input(info-bad-dims "--dims" ${ertvr} info ${bad}/ten-bytes.raw --dims
 # After every test that may start services: none may be left running, whether the tests passed or not.
 add_test(NAME services/no-orphans COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/no_orphans.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(services/no-orphans PROPERTIES FIXTURES_CLEANUP ertvr_services)
+
+# Across hosts: 3 renderers, 2 compositors and the launcher in network namespaces of their own (root only;
+# skipped otherwise).
+add_test(NAME services/multihost-netns COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR})
+set_tests_properties(services/multihost-netns PROPERTIES LABELS multihost RUN_SERIAL TRUE SKIP_RETURN_CODE 77 TIMEOUT 300 FIXTURES_REQUIRED ertvr_services)
+
+# The compose deployment (deploy/docker-compose.yml) against these binaries' --help: options, ERTVR_*
+# variables, ports, health checks, mounts, dependencies; also its CURVE variant. Needs no Docker engine.
+add_test(NAME deploy/compose-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests/deploy/validate_compose.py ${CMAKE_SOURCE_DIR}/deploy/docker-compose.yml ${CMAKE_BINARY_DIR}/bin)

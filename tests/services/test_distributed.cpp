@@ -3,6 +3,7 @@
 // (NOTES.md 1 bounds) over a grid of decompositions, views and effects; global ERT must render no
 // more than local ERT and no less than the sequential floor.
 #include "image.hpp"
+#include "curve_keys.hpp"
 #include "messages.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
@@ -214,12 +215,13 @@ struct RunningServices {
     std::vector<FILE*> pipes;
     std::vector<std::string> endpoints;  // compositor first, then the renderers
 
-    explicit RunningServices(int renderers) {
+    explicit RunningServices(int renderers, const std::string& extra = "") {
         const std::string bin = std::string(ERTVR_BINARY_DIR) + "/bin/";
         std::vector<std::string> names{"ertvr-composite"};
         for (int i = 0; i < renderers; ++i) names.push_back("ertvr-render");
         for (const std::string& name : names) {
-            FILE* p = popen((bin + name + " --bind 'tcp://127.0.0.1:*' --idle-timeout 60 --log-level error").c_str(), "r");
+            FILE* p = popen((bin + name + " --bind 'tcp://127.0.0.1:*' --idle-timeout 60 --log-level error " + extra).c_str(),
+                            "r");
             REQUIRE(p);
             char line[256] = {};
             REQUIRE(std::fgets(line, sizeof line, p));
@@ -244,11 +246,11 @@ struct RunningServices {
     }
 };
 
-bool renderThroughCluster(const fs::path& dir, const fs::path& cluster, const Config& k) {
+bool renderThroughCluster(const fs::path& dir, const fs::path& cluster, const Config& k, const std::string& extra = "") {
     std::ofstream(dir / "on.json") << sceneJson(k, 0.99).dump();
     const std::string command = kErtvr + " render " + (dir / "on.json").string() + " --cluster " + cluster.string() +
                                 " --blocks " + k.blocks + " --tiles " + k.tiles + " --out " + (dir / "c.exr").string() +
-                                " > /dev/null 2>&1";
+                                " " + extra + " > /dev/null 2>&1";
     return std::system(command.c_str()) == 0;
 }
 
@@ -370,4 +372,76 @@ TEST_CASE("SRCLB moves its boxes between viewpoints and still gives the sequenti
         CHECK(stats["frames"][0].contains("next_splits"));
         fs::remove_all(dir);
     }
+}
+
+namespace {
+// Sends `message` on a DEALER to `endpoint` and reports whether anything comes back within 1.5 s.
+bool answers(zmq::context_t& context, const std::string& endpoint, const proto::Message& message,
+             const service::KeyPair* clientKey = nullptr, const std::string& serverKey = "") {
+    zmq::socket_t socket(context, zmq::socket_type::dealer);
+    socket.set(zmq::sockopt::linger, 0);
+    if (clientKey) {
+        socket.set(zmq::sockopt::curve_serverkey, serverKey);
+        socket.set(zmq::sockopt::curve_publickey, clientKey->publicKey);
+        socket.set(zmq::sockopt::curve_secretkey, clientKey->secretKey);
+    }
+    socket.connect(endpoint);
+    const auto bytes = proto::encode(message);
+    (void)socket.send(zmq::buffer(bytes), zmq::send_flags::dontwait);
+    zmq::pollitem_t item{socket.handle(), 0, ZMQ_POLLIN, 0};
+    return zmq::poll(&item, 1, std::chrono::milliseconds(1500)) > 0;
+}
+}  // namespace
+
+TEST_CASE("curve: services with CURVE admit only allowed keys and serve the allowed launcher", "[distributed][curve]") {
+    const fs::path dir = tempDir();
+    for (const char* name : {"service", "launcher", "intruder"})
+        REQUIRE(std::system((kErtvr + " keygen " + (dir / "keys").string() + " --name " + name + " > /dev/null").c_str()) == 0);
+    {
+        std::ofstream allowed(dir / "keys" / "allowed");
+        std::ifstream service(dir / "keys" / "service.pub"), launcher(dir / "keys" / "launcher.pub");
+        allowed << service.rdbuf() << launcher.rdbuf();
+    }
+    RunningServices services(2, "--curve-key " + (dir / "keys" / "service.key").string() + " --curve-allowed " +
+                                    (dir / "keys" / "allowed").string());
+    const fs::path cluster = services.clusterFile(dir);
+    const Config k{2, 1, "3x3x3", "4x4", 40, 25, false, false, kNoise};
+    const std::string serverKey = service::readPublicKey(dir / "keys" / "service.pub");
+
+    // A compositor answers a valid setup with "ready": it does for the allowed launcher key, and a peer
+    // without CURVE or with a key that is not allowed gets nothing back.
+    proto::Setup setup;
+    setup.role = proto::Role::Compositor;
+    setup.sceneJson = sceneJson(k, 0.99).dump();
+    setup.sceneDir = dir.string();
+    setup.volumeDims = {24, 20, 18};
+    setup.spacing = {1, 1, 1};
+    setup.cellSize = 4;
+    setup.blockCounts = {1, 1, 1};
+    setup.tileCounts = {1, 1};
+    setup.imageWidth = 48;
+    setup.imageHeight = 40;
+    setup.renderers = 1;
+    setup.compositors = 1;
+    setup.blockOwner = {0};
+    setup.tileOwner = {0};
+    zmq::context_t context;
+    const service::KeyPair intruder = service::readKeyPair(dir / "keys" / "intruder.key");
+    const service::KeyPair launcher = service::readKeyPair(dir / "keys" / "launcher.key");
+    CHECK_FALSE(answers(context, services.endpoints[0], setup));
+    CHECK_FALSE(answers(context, services.endpoints[0], setup, &intruder, serverKey));
+    CHECK(answers(context, services.endpoints[0], setup, &launcher, serverKey));
+    // The launcher with the intruder's key is refused too: its setup times out, no image is written.
+    CHECK_FALSE(renderThroughCluster(dir, cluster, k,
+                                     "--timeout 3 --curve-key " + (dir / "keys" / "intruder.key").string() +
+                                         " --curve-server " + (dir / "keys" / "service.pub").string()));
+    CHECK_FALSE(fs::exists(dir / "c.exr"));
+
+    // The allowed launcher renders through the encrypted connections.
+    REQUIRE(renderThroughCluster(dir, cluster, k,
+                                 "--curve-key " + (dir / "keys" / "launcher.key").string() + " --curve-server " +
+                                     (dir / "keys" / "service.pub").string()));
+    CHECK(maxDifference(readImage(dir / "c.exr"), runSequential(dir / "on.json").image) <= 0.01 + 1e-5);
+    for (int status : services.close()) CHECK(status == 0);
+    fs::remove_all(dir);
 }
