@@ -24,7 +24,6 @@ public:
 
 private:
     bool handle(Incoming& in) override;
-    bool hasSetup() const override { return session_ != nullptr; }
     void onSetup(const std::string& peer, const proto::Setup& setup);
     void onFrameStart(const proto::FrameStart& start);
     void onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request);

@@ -28,6 +28,13 @@ void RendererService::onSetup(const std::string& peer, const proto::Setup& setup
     launcher_ = peer;
     if (setup.role != proto::Role::Renderer) throw std::invalid_argument("setup: sent to a renderer for another role");
     log_.setName("ertvr-render " + std::to_string(setup.rank));
+    // A new setup replaces whatever an earlier one (complete or failed) left.
+    caster_.reset();
+    tree_.reset();
+    owned_.clear();
+    compositorSockets_.clear();
+    peerSockets_.clear();
+    swapInbox_.clear();
     session_ = std::make_unique<Session>(setup);
     RenderSpec render = session_->scene.render;
     if (setup.ert == proto::ErtMode::None) render.ertThreshold = 1.0;

@@ -32,7 +32,6 @@ public:
 
 private:
     bool handle(Incoming& in) override;
-    bool hasSetup() const override { return caster_ != nullptr; }
     struct OwnedBlock {
         int id;
         Brick brick;

@@ -40,7 +40,6 @@ int Service::run() {
         } catch (const std::exception& e) {
             log_.error("%s", e.what());
             if (!launcher_.empty()) transport_.sendTo(router_, launcher_, proto::Error{1, e.what()});
-            if (!hasSetup()) return 1;  // nothing more this process can do
         }
     }
 }

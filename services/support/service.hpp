@@ -22,7 +22,7 @@ struct ServiceOptions {
 class Service {
 public:
     // Prints "ENDPOINT <endpoint>" on stdout once bound (the launcher reads it), then serves until
-    // Shutdown (returns 0) or an unusable setup / idle timeout (returns 1).
+    // Shutdown (returns 0) or the idle timeout (returns 1).
     int run();
 
 protected:
@@ -30,9 +30,9 @@ protected:
     virtual ~Service() = default;
 
     // Acts on one message; returns false on Shutdown. Errors are thrown: they are logged and sent to
-    // the launcher, and the service goes on if it has a usable setup.
+    // the launcher, and the service waits for what comes next (a new setup, say), at most the idle
+    // timeout.
     virtual bool handle(Incoming& in) = 0;
-    virtual bool hasSetup() const = 0;
     void ignore(const Incoming& in, const char* when) const;
 
     ServiceOptions options_;

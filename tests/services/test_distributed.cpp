@@ -7,6 +7,7 @@
 #include "messages.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
+#include "volume_io.hpp"
 #include "volume_source.hpp"
 
 #include <catch2/catch.hpp>
@@ -217,7 +218,7 @@ struct RunningServices {
 
     explicit RunningServices(int renderers, const std::string& extra = "") {
         const std::string bin = std::string(ERTVR_BINARY_DIR) + "/bin/";
-        std::vector<std::string> names{"ertvr-composite"};
+        std::vector<std::string> names{"ertvr-composite"};  // renderers = 0: the caller starts its own
         for (int i = 0; i < renderers; ++i) names.push_back("ertvr-render");
         for (const std::string& name : names) {
             FILE* p = popen((bin + name + " --bind 'tcp://127.0.0.1:*' --idle-timeout 60 --log-level error " + extra).c_str(),
@@ -441,6 +442,48 @@ TEST_CASE("curve: services with CURVE admit only allowed keys and serve the allo
     REQUIRE(renderThroughCluster(dir, cluster, k,
                                  "--curve-key " + (dir / "keys" / "launcher.key").string() + " --curve-server " +
                                      (dir / "keys" / "service.pub").string()));
+    CHECK(maxDifference(readImage(dir / "c.exr"), runSequential(dir / "on.json").image) <= 0.01 + 1e-5);
+    for (int status : services.close()) CHECK(status == 0);
+    fs::remove_all(dir);
+}
+
+TEST_CASE("with --ship-blocks renderers that cannot see the data still render it", "[distributed][ship]") {
+    if (geteuid() != 0 || std::system("unshare -m true 2> /dev/null") != 0) {
+        WARN("skipped: hiding the data from the renderers needs root and mount namespaces (unshare -m)");
+        return;
+    }
+    const fs::path dir = tempDir();
+    fs::create_directories(dir / "data");
+    Volume volume = loadVolume(loadScene(ERTVR_SOURCE_DIR "/deploy/scenes/slab.json").volume);
+    for (std::size_t i = 0; i < volume.values.size(); ++i) volume.values[i] = static_cast<float>(i % 97) / 96.0f;
+    writeNrrd(volume, dir / "data" / "v.nrrd");
+    nlohmann::json scene = sceneJson({2, 1, "2x2x2", "4x4", 30, 20, false, false, kNoise}, 0.99);
+    scene["volume"] = {{"file", "data/v.nrrd"}};
+    std::ofstream(dir / "on.json") << scene.dump();
+    // Each renderer runs in its own mount namespace in which the data folder is an empty tmpfs.
+    RunningServices services(0);
+    for (int i = 0; i < 2; ++i) {
+        const std::string command = "unshare -m bash -c 'mount -t tmpfs tmpfs " + (dir / "data").string() + " && exec " +
+                                    ERTVR_BINARY_DIR + "/bin/ertvr-render --bind tcp://127.0.0.1:* --idle-timeout 60 "
+                                    "--log-level error'";
+        FILE* p = popen(command.c_str(), "r");
+        REQUIRE(p);
+        char line[256] = {};
+        REQUIRE(std::fgets(line, sizeof line, p));
+        const std::string text(line);
+        REQUIRE(text.rfind("ENDPOINT ", 0) == 0);
+        services.endpoints.push_back(text.substr(9, text.find('\n') - 9));
+        services.pipes.push_back(p);
+    }
+    const fs::path cluster = services.clusterFile(dir);
+    const std::string render = kErtvr + " render " + (dir / "on.json").string() + " --cluster " + cluster.string() +
+                               " --blocks 2x2x2 --tiles 4x4 --timeout 10 --out " + (dir / "c.exr").string();
+    // Reading the data themselves, the renderers fail and say which file they could not open.
+    CHECK(std::system((render + " > /dev/null 2> " + (dir / "err.txt").string()).c_str()) != 0);
+    std::ifstream err(dir / "err.txt");
+    CHECK_THAT(std::string(std::istreambuf_iterator<char>(err), {}), Catch::Contains("v.nrrd"));
+    // Shipped by the launcher, the blocks arrive and the image is right.
+    REQUIRE(std::system((render + " --ship-blocks > /dev/null 2>&1").c_str()) == 0);
     CHECK(maxDifference(readImage(dir / "c.exr"), runSequential(dir / "on.json").image) <= 0.01 + 1e-5);
     for (int status : services.close()) CHECK(status == 0);
     fs::remove_all(dir);
