@@ -14,8 +14,11 @@ if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then
   scene=$1
   shift
 fi
+# With no options: 3 renderers and 1 compositor. Options given replace that (e.g. --processes 8,
+# --auto, --method src, --blocks 6x6x6 --tiles 16x16).
+[ $# -eq 0 ] && set -- --renderers 3 --compositors 1
 mkdir -p "$ERTVR_ROOT/out"
-"$ERTVR_BUILD/bin/ertvr" render "$scene" --renderers 3 --compositors 1 --compare-sequential \
+"$ERTVR_BUILD/bin/ertvr" render "$scene" --compare-sequential \
   --out "$ERTVR_ROOT/out/default.png" --stats "$ERTVR_ROOT/out/default.stats.json" "$@"
 echo "image: $ERTVR_ROOT/out/default.png"
 echo "stats: $ERTVR_ROOT/out/default.stats.json"
