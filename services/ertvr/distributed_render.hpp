@@ -25,7 +25,8 @@
 
 namespace ertvr::cli {
 
-// Reads a cluster file: {"renderers": ["tcp://host:port", ...], "compositors": [...]}.
+// Reads a cluster file: {"renderers": ["tcp://host:port", ...], "compositors": [...]}. An entry
+// "dns://NAME:PORT" stands for every address NAME resolves to (sorted), e.g. a scaled compose service.
 ClusterEndpoints readClusterFile(const std::string& file);
 
 struct DistributedOptions {

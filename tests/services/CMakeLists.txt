@@ -35,3 +35,7 @@ set_tests_properties(services/multihost-netns PROPERTIES LABELS multihost RUN_SE
 # The compose deployment (deploy/docker-compose.yml) against these binaries' --help: options, ERTVR_*
 # variables, ports, health checks, mounts, dependencies; also its CURVE variant. Needs no Docker engine.
 add_test(NAME deploy/compose-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests/deploy/validate_compose.py ${CMAKE_SOURCE_DIR}/deploy/docker-compose.yml ${CMAKE_BINARY_DIR}/bin)
+
+# A cluster file naming a host that does not resolve.
+ertvr_bad_input(unresolvable-cluster-host "cannot resolve no-such-host.invalid"
+  ${ertvr} render ${CMAKE_SOURCE_DIR}/deploy/scenes/slab.json --cluster ${bad}/unresolvable-cluster.json --out @OUT@/a.png)

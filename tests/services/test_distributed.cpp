@@ -232,8 +232,9 @@ struct RunningServices {
             pipes.push_back(p);
         }
     }
+    // The compositor is given as dns://ADDRESS:PORT, the form compose files use with service names.
     fs::path clusterFile(const fs::path& dir) const {
-        nlohmann::json cluster = {{"compositors", {endpoints[0]}},
+        nlohmann::json cluster = {{"compositors", {"dns://" + endpoints[0].substr(6)}},
                                   {"renderers", std::vector<std::string>(endpoints.begin() + 1, endpoints.end())}};
         std::ofstream(dir / "cluster.json") << cluster.dump();
         return dir / "cluster.json";
