@@ -211,9 +211,14 @@ void run(const BenchOptions& o) {
                 processes << name << ',' << p << ',' << key.first << ',' << who.substr(0, hash) << ',' << who.substr(hash + 1)
                           << ',' << bytes << ',' << volumeBytes << '\n';
             }
+            processes.flush();
+            // Kept up to date after every p, so an interrupted run still has its record.
+            meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            writeJsonFile(out / "meta.json", meta);
         }
     }
     meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    meta["complete"] = true;
     writeJsonFile(out / "meta.json", meta);
     std::printf("frames -> %s/frames.csv (%.0f s)\n", out.string().c_str(), meta["duration_s"].get<double>());
     const std::string report = "python3 bench/report.py " + out.string();
