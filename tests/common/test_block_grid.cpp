@@ -15,6 +15,7 @@
 #include <vector>
 
 using namespace ertvr;
+using ertvr::test::hitBox;
 
 namespace {
 
@@ -25,23 +26,6 @@ struct GridCase {
     std::array<int, 3> counts;
 };
 
-// Slab intersection of a ray with a world box for t >= 0; an axis the ray runs parallel to keeps it
-// only inside the half-open slab [lo, hi), as the ray caster does.
-bool hitBox(const Ray& ray, const Box& box, double& tIn, double& tOut) {
-    tIn = 0.0;
-    tOut = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < 3; ++a) {
-        if (ray.direction[a] == 0.0) {
-            if (ray.origin[a] < box.lo[a] || ray.origin[a] >= box.hi[a]) return false;
-            continue;
-        }
-        const double t1 = (box.lo[a] - ray.origin[a]) / ray.direction[a];
-        const double t2 = (box.hi[a] - ray.origin[a]) / ray.direction[a];
-        tIn = std::max(tIn, std::min(t1, t2));
-        tOut = std::min(tOut, std::max(t1, t2));
-    }
-    return tIn < tOut;
-}
 
 // Positive length along the ray, well above rounding: a ray grazing an edge does not count.
 constexpr double kMinLength = 1e-7;

@@ -1,5 +1,7 @@
 #include "image.hpp"
 
+#include "test_support.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <filesystem>
@@ -8,11 +10,7 @@
 using namespace ertvr;
 
 namespace {
-std::filesystem::path tempDir() {
-    auto dir = std::filesystem::temp_directory_path() / ("ertvr-image-" + std::to_string(std::random_device{}()));
-    std::filesystem::create_directories(dir);
-    return dir;
-}
+std::filesystem::path tempDir() { return test::tempDir("ertvr-image-"); }
 Image gradientImage() {
     Image image(7, 5);
     for (int y = 0; y < 5; ++y)

@@ -45,22 +45,9 @@ Box worldBox(const CellGeometry& geometry, const CellBox& cells, const std::arra
     return box;
 }
 
-// Slab intersection of a ray with a world box for t >= 0.
-bool hitBox(const Ray& ray, const Box& box, double& tIn, double& tOut) {
-    tIn = 0.0;
-    tOut = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < 3; ++a) {
-        if (ray.direction[a] == 0.0) {
-            if (ray.origin[a] < box.lo[a] || ray.origin[a] >= box.hi[a]) return false;
-            continue;
-        }
-        const double t1 = (box.lo[a] - ray.origin[a]) / ray.direction[a];
-        const double t2 = (box.hi[a] - ray.origin[a]) / ray.direction[a];
-        tIn = std::max(tIn, std::min(t1, t2));
-        tOut = std::min(tOut, std::max(t1, t2));
-    }
-    // A positive length well above rounding: a ray grazing an edge does not count.
-    return tOut - tIn > 1e-7;
+// The ray crosses the box over a length well above rounding: a ray grazing an edge does not count.
+bool crossesBox(const Ray& ray, const Box& box, double& tIn, double& tOut) {
+    return test::hitBox(ray, box, tIn, tOut) && tOut - tIn > 1e-7;
 }
 
 Camera lookAtCamera(Projection projection, Vec3 eye, Vec3 center, const Box& box, int w, int h) {
@@ -332,7 +319,7 @@ TEST_CASE("lowerIsFront agrees with the order rays enter the two sides of every 
                     for (int x = 0; x < 16; ++x) {
                         const Ray ray = camera.ray(x + 0.5, y + 0.5);
                         double inLo = 0, outLo = 0, inHi = 0, outHi = 0;
-                        if (!hitBox(ray, lower, inLo, outLo) || !hitBox(ray, upper, inHi, outHi)) continue;
+                        if (!crossesBox(ray, lower, inLo, outLo) || !crossesBox(ray, upper, inHi, outHi)) continue;
                         ++compared;
                         wrong += (inLo < inHi) != lowerFront;
                     }

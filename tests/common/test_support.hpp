@@ -2,13 +2,25 @@
 // parser nor any file.
 #pragma once
 
+#include "camera.hpp"
 #include "scene.hpp"
 #include "volume.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <limits>
 
 namespace ertvr::test {
+
+// A fresh folder under the system's temporary directory; the test removes it.
+inline std::filesystem::path tempDir(const std::string& prefix) {
+    auto dir = std::filesystem::temp_directory_path() / (prefix + std::to_string(std::random_device{}()));
+    std::filesystem::create_directories(dir);
+    return dir;
+}
 
 inline Volume constantVolume(std::array<int, 3> dims, std::array<double, 3> spacing, float value) {
     Volume v(dims, spacing);
@@ -51,5 +63,23 @@ inline Scene makeScene(int width, int height, std::vector<ControlPoint> points, 
 }
 
 inline ControlPoint point(double value, float r, float g, float b, float a) { return {value, {r, g, b, a}}; }
+
+// Slab intersection of a ray with a world box for t >= 0; an axis the ray runs parallel to keeps it
+// only inside the half-open slab [lo, hi), as the ray caster does.
+inline bool hitBox(const Ray& ray, const Box& box, double& tIn, double& tOut) {
+    tIn = 0.0;
+    tOut = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+        if (ray.direction[a] == 0.0) {
+            if (ray.origin[a] < box.lo[a] || ray.origin[a] >= box.hi[a]) return false;
+            continue;
+        }
+        const double t1 = (box.lo[a] - ray.origin[a]) / ray.direction[a];
+        const double t2 = (box.hi[a] - ray.origin[a]) / ray.direction[a];
+        tIn = std::max(tIn, std::min(t1, t2));
+        tOut = std::min(tOut, std::max(t1, t2));
+    }
+    return tIn < tOut;
+}
 
 }  // namespace ertvr::test

@@ -1,5 +1,7 @@
 #include "volume_io.hpp"
 
+#include "file_fixtures.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <zlib.h>
@@ -15,6 +17,8 @@
 #include <string>
 
 using namespace ertvr;
+using ertvr::test::gzipString;
+using ertvr::test::patch;
 using Catch::Contains;
 namespace fs = std::filesystem;
 
@@ -96,25 +100,7 @@ std::string rawBytes(const Volume& v, VoxelType type, bool bigEndian) {
     return out;
 }
 
-std::string gzipString(const std::string& data) {
-    uLongf size = compressBound(static_cast<uLong>(data.size())) + 64;
-    std::string out(size, '\0');
-    z_stream zs{};
-    deflateInit2(&zs, 6, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY);
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
-    zs.avail_in = static_cast<uInt>(data.size());
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    zs.avail_out = static_cast<uInt>(size);
-    deflate(&zs, Z_FINISH);
-    out.resize(zs.total_out);
-    deflateEnd(&zs);
-    return out;
-}
 
-template <class T>
-void patch(std::string& bytes, std::size_t offset, T value) {
-    std::memcpy(bytes.data() + offset, &value, sizeof value);
-}
 
 const VoxelType kAllTypes[] = {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32};
 

@@ -3,6 +3,8 @@
 #include "volume_io.hpp"
 #include "volume_source.hpp"
 
+#include "file_fixtures.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <zlib.h>
@@ -25,6 +27,8 @@
 #include <vector>
 
 using namespace ertvr;
+using ertvr::test::gzipString;
+using ertvr::test::patch;
 using Catch::Contains;
 namespace fs = std::filesystem;
 
@@ -90,25 +94,7 @@ std::string rawBytes(const Volume& v, VoxelType type, bool bigEndian) {
     return out;
 }
 
-std::string gzipString(const std::string& data) {
-    uLongf size = compressBound(static_cast<uLong>(data.size())) + 64;
-    std::string out(size, '\0');
-    z_stream zs{};
-    deflateInit2(&zs, 6, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY);
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
-    zs.avail_in = static_cast<uInt>(data.size());
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    zs.avail_out = static_cast<uInt>(size);
-    deflate(&zs, Z_FINISH);
-    out.resize(zs.total_out);
-    deflateEnd(&zs);
-    return out;
-}
 
-template <class T>
-void patch(std::string& bytes, std::size_t offset, T value) {
-    std::memcpy(bytes.data() + offset, &value, sizeof value);
-}
 
 // One way of storing the sample volume.
 struct StoredVolume {

@@ -10,6 +10,8 @@
 #include "volume_io.hpp"
 #include "volume_source.hpp"
 
+#include "../common/test_support.hpp"
+
 #include <catch2/catch.hpp>
 #include <zmq.hpp>
 
@@ -28,11 +30,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path tempDir() {
-    auto dir = fs::temp_directory_path() / ("ertvr-dist-" + std::to_string(std::random_device{}()));
-    fs::create_directories(dir);
-    return dir;
-}
+fs::path tempDir() { return test::tempDir("ertvr-dist-"); }
 
 const std::string kErtvr = std::string(ERTVR_BINARY_DIR) + "/bin/ertvr";
 

@@ -5,6 +5,8 @@
 #include "sequential_renderer.hpp"
 #include "volume_source.hpp"
 
+#include "../common/test_support.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <cstdlib>
@@ -17,11 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path tempDir() {
-    auto dir = fs::temp_directory_path() / ("ertvr-cli-" + std::to_string(std::random_device{}()));
-    fs::create_directories(dir);
-    return dir;
-}
+fs::path tempDir() { return test::tempDir("ertvr-cli-"); }
 
 int runErtvr(const std::string& args) {
     const std::string command = std::string(ERTVR_BINARY_DIR) + "/bin/ertvr " + args + " > /dev/null";
