@@ -19,37 +19,14 @@
 using namespace ertvr;
 using ertvr::test::gzipString;
 using ertvr::test::patch;
+using ertvr::test::readFile;
+using ertvr::test::TempDir;
+using ertvr::test::writeFile;
 using Catch::Contains;
 namespace fs = std::filesystem;
 
 namespace {
 
-// A folder of its own for each test case, removed when the case ends.
-struct TempDir {
-    fs::path path;
-    TempDir() {
-        static std::atomic<int> counter{0};
-        const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() /
-               ("ertvr-volume-io-" + std::to_string(stamp) + "-" + std::to_string(counter++));
-        fs::create_directories(path);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-    fs::path operator/(const std::string& name) const { return path / name; }
-};
-
-void writeFile(const fs::path& file, const std::string& bytes) {
-    std::ofstream out(file, std::ios::binary);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
-
-std::string readFile(const fs::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 // Small, non-cubic and anisotropic, with values every type can hold exactly.
 Volume sampleVolume(VoxelType type) {
