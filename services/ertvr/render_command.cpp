@@ -212,7 +212,11 @@ void run(const RenderOptions& o) {
             const double diff = maxDifference(r.image, s.image);
             r.stats["sequential"] = {{"samples", s.counters.samples}, {"wall_ms", s.wallMs}, {"max_abs_difference", diff}};
             r.stats["samples_ratio_to_sequential"] = ratio;
-            std::printf(", N_%s / N_sequential = %.4f, max |difference| to sequential = %.2g", o.ert.c_str(), ratio, diff);
+            // SRC and SRCLB never share transparency: their ERT is local unless it is off.
+            const std::string label = method == proto::Method::Cyclic ? o.ert
+                                      : ert == proto::ErtMode::None     ? o.method + ", none"
+                                                                        : o.method + ", local";
+            std::printf(", N (%s) / N_sequential = %.4f, max |difference| to sequential = %.2g", label.c_str(), ratio, diff);
         }
         std::printf("\n");
     }
