@@ -104,7 +104,7 @@ struct GridRay {
     }
 };
 
-template <bool kShaded, Interpolation kInterp>
+template <bool kShaded, Interpolation kInterp, class Accum>
 void castPixel(const KernelContext& c, int px, int py, float tInFront, float* outPixel, RenderCounters& n) {
     const MacrocellGrid& g = *c.grid;
     const Ray ray = c.camera->ray(px + 0.5, py + 0.5);
@@ -158,8 +158,8 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
     const float gradScaleX = static_cast<float>(0.5 / c.spacing[0]), gradScaleY = static_cast<float>(0.5 / c.spacing[1]),
                 gradScaleZ = static_cast<float>(0.5 / c.spacing[2]);
 
-    const float stopBelow = c.epsilon / tInFront;
-    float cr = 0, cg = 0, cb = 0, T = 1.0f;
+    const Accum stopBelow = static_cast<Accum>(c.epsilon) / static_cast<Accum>(tInFront);
+    Accum cr = 0, cg = 0, cb = 0, T = 1;
     const std::uint8_t* empty = g.emptyFlags();
     long long kBegin = sampleIndex(ta);
     bool terminated = false;
@@ -199,10 +199,10 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
                             s.b = s.b * shade + highlight;
                         }
                     }
-                    cr += T * s.r;
-                    cg += T * s.g;
-                    cb += T * s.b;
-                    T *= 1.0f - s.a;
+                    cr += T * static_cast<Accum>(s.r);
+                    cg += T * static_cast<Accum>(s.g);
+                    cb += T * static_cast<Accum>(s.b);
+                    T *= Accum(1) - static_cast<Accum>(s.a);
                     if (T < stopBelow) {
                         terminated = true;
                         ++k;
@@ -225,13 +225,13 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
         kBegin = kEnd;
     }
     if (terminated) ++n.raysTerminatedEarly;
-    outPixel[0] = cr;
-    outPixel[1] = cg;
-    outPixel[2] = cb;
-    outPixel[3] = T;
+    outPixel[0] = static_cast<float>(cr);
+    outPixel[1] = static_cast<float>(cg);
+    outPixel[2] = static_cast<float>(cb);
+    outPixel[3] = static_cast<float>(T);
 }
 
-template <bool kShaded, Interpolation kInterp>
+template <bool kShaded, Interpolation kInterp, class Accum>
 void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounters& n) {
     for (int y = nextRow.fetch_add(1); y < c.rect.y1; y = nextRow.fetch_add(1)) {
         for (int x = c.rect.x0; x < c.rect.x1; ++x) {
@@ -242,19 +242,20 @@ void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounter
                 ++n.pixelsSkippedOpaque;
                 continue;
             }
-            castPixel<kShaded, kInterp>(c, x, y, tIn, c.out->at(x, y), n);
+            castPixel<kShaded, kInterp, Accum>(c, x, y, tIn, c.out->at(x, y), n);
         }
     }
 }
 
 using RowKernel = void (*)(const KernelContext&, std::atomic<int>&, RenderCounters&);
 
+template <class Accum>
 RowKernel selectKernel(bool shaded, Interpolation interp) {
     if (shaded)
-        return interp == Interpolation::Nearest ? &renderRows<true, Interpolation::Nearest>
-                                                : &renderRows<true, Interpolation::Trilinear>;
-    return interp == Interpolation::Nearest ? &renderRows<false, Interpolation::Nearest>
-                                            : &renderRows<false, Interpolation::Trilinear>;
+        return interp == Interpolation::Nearest ? &renderRows<true, Interpolation::Nearest, Accum>
+                                                : &renderRows<true, Interpolation::Trilinear, Accum>;
+    return interp == Interpolation::Nearest ? &renderRows<false, Interpolation::Nearest, Accum>
+                                            : &renderRows<false, Interpolation::Trilinear, Accum>;
 }
 
 }  // namespace
@@ -282,7 +283,9 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     c.epsilon = epsilon_;
     c.shading = spec_.shading;
 
-    const RowKernel kernel = selectKernel(spec_.shading.enabled, spec_.interpolation);
+    const RowKernel kernel = spec_.precision == Precision::Float64
+                                 ? selectKernel<double>(spec_.shading.enabled, spec_.interpolation)
+                                 : selectKernel<float>(spec_.shading.enabled, spec_.interpolation);
     std::atomic<int> nextRow{rect.y0};
     threads = std::clamp(threads, 1, std::max(1, rect.height()));
     std::vector<RenderCounters> counters(static_cast<std::size_t>(threads));

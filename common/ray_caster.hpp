@@ -9,7 +9,8 @@
 // stops when T_in * T_local drops below the ERT epsilon, which makes termination global.
 //
 // The per-sample loop is specialised at compile time for the effects the scene uses (shading,
-// interpolation): nothing is computed or tested for an effect that is off.
+// interpolation) and for the accumulation precision: nothing is computed or tested for an effect
+// that is off.
 #pragma once
 
 #include "brick.hpp"

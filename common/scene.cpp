@@ -520,13 +520,16 @@ ShadingSpec parseShading(const Field& shading) {
 }
 
 RenderSpec parseRender(const Field& render) {
-    render.expectObject({"step", "ert_threshold", "interpolation", "macrocell", "empty_space_skipping", "effects"});
+    render.expectObject(
+        {"step", "ert_threshold", "interpolation", "precision", "macrocell", "empty_space_skipping", "effects"});
     RenderSpec spec;
     if (auto f = render.optional("step")) spec.step = f->number(leftOpen(0, 64));
     if (auto f = render.optional("ert_threshold")) spec.ertThreshold = f->number(leftOpen(0, 1));
     if (auto f = render.optional("interpolation"))
         spec.interpolation = f->choice<Interpolation>(
             {{"trilinear", Interpolation::Trilinear}, {"nearest", Interpolation::Nearest}});
+    if (auto f = render.optional("precision"))
+        spec.precision = f->choice<Precision>({{"float32", Precision::Float32}, {"float64", Precision::Float64}});
     if (auto f = render.optional("macrocell")) spec.macrocellSize = f->integer(1, kMaxMacrocell);
     if (auto f = render.optional("empty_space_skipping")) spec.emptySpaceSkipping = f->boolean();
     if (auto effects = render.optional("effects")) {

@@ -71,6 +71,9 @@ struct ImageSpec {
 
 enum class Interpolation { Nearest, Trilinear };
 
+// The type the ray's colour and transparency accumulate in (images are float either way).
+enum class Precision { Float32, Float64 };
+
 struct ShadingSpec {
     bool enabled = false;
     float ambient = 0.3f, diffuse = 0.7f, specular = 0.2f, shininess = 32.0f;
@@ -80,6 +83,7 @@ struct RenderSpec {
     double step = 1.0;           // sample spacing in voxels of the smallest spacing
     double ertThreshold = 0.99;  // stop a ray when its opacity reaches this; 1.0 turns ERT off
     Interpolation interpolation = Interpolation::Trilinear;
+    Precision precision = Precision::Float32;
     int macrocellSize = 8;       // voxels per side of an empty-space-skipping cell
     bool emptySpaceSkipping = true;
     ShadingSpec shading;

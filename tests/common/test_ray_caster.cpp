@@ -221,3 +221,16 @@ TEST_CASE("rendering the volume as separate regions composited front to back giv
     CHECK(maxDifference(composited, reference.image) <= 1e-5);
     CHECK(samples == reference.counters.samples);
 }
+
+TEST_CASE("float64 accumulation agrees with float32 on a whole frame, and is what the scene asks for",
+          "[ray_caster][stability]") {
+    Scene scene = makeScene(41, 37, {point(0.0, 0, 0, 0, 0.0f), point(0.5, 0.2f, 0.4f, 1, 0.05f), point(1.0, 1, 1, 0.3f, 0.4f)},
+                            orbitView(33, 21));
+    const Volume ball = ballVolume({30, 26, 22}, 0.9);
+    SequentialRenderer single(scene, ball, 1);
+    scene.render.precision = Precision::Float64;
+    SequentialRenderer twice(scene, ball, 1);
+    const FrameResult a = single.render(0), b = twice.render(0);
+    CHECK(maxDifference(a.image, b.image) <= 1e-4);
+    CHECK(a.counters.samples == b.counters.samples);
+}

@@ -492,3 +492,13 @@ TEST_CASE("every shipped scene parses", "[scene]") {
     const fs::path expected = fs::path(ERTVR_SOURCE_DIR) / "data" / "ct-head" / "ct-head.nhdr";
     CHECK(head.volume.file->lexically_normal() == expected.lexically_normal());
 }
+
+TEST_CASE("render.precision selects the accumulation type", "[scene]") {
+    json scene = fullScene();
+    scene["render"]["precision"] = "float64";
+    CHECK(parse(scene).render.precision == ertvr::Precision::Float64);
+    scene["render"].erase("precision");
+    CHECK(parse(scene).render.precision == ertvr::Precision::Float32);
+    scene["render"]["precision"] = "float16";
+    CHECK_THROWS_WITH(parse(scene), Catch::Contains("bad.json: render.precision"));
+}
