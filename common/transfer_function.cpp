@@ -50,8 +50,9 @@ TransferTable::TransferTable(const TransferFunction& function, double step, int 
 
 float TransferTable::nodePosition(float value) const {
     // The same arithmetic as lookup(), so classification and sampling agree to the last bit.
-    const float x = (value - offset_) * scale_;
-    return x < 0.0f ? 0.0f : (x > maxIndex_ ? maxIndex_ : x);
+    float x = (value - offset_) * scale_;
+    x = x > 0.0f ? x : 0.0f;
+    return x < maxIndex_ ? x : maxIndex_;
 }
 
 bool TransferTable::transparentOver(float lo, float hi) const {

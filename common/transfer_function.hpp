@@ -45,7 +45,10 @@ public:
     // Premultiplied, opacity-corrected RGBA of one sample. Inline: this is on the hot path.
     Rgba lookup(float value) const {
         float x = (value - offset_) * scale_;
-        x = x < 0.0f ? 0.0f : (x > maxIndex_ ? maxIndex_ : x);
+        // Written so that a NaN lands on node 0 (both comparisons are false for NaN): no index can
+        // leave the table, whatever the value.
+        x = x > 0.0f ? x : 0.0f;
+        x = x < maxIndex_ ? x : maxIndex_;
         const int i = static_cast<int>(x);
         const float f = x - static_cast<float>(i);
         const Rgba& p = entries_[i];

@@ -926,6 +926,20 @@ std::vector<Volume> readRegions(OpenVolume& volume, const fs::path& file, const 
         readRuns(*seekable, volume, boxes, regions);
     else
         readSlices(std::get<StreamedSamples>(volume.samples), volume, boxes, regions);
+    // The rule for NaN and infinite voxels: the file is refused. Nothing downstream (interpolation,
+    // the transfer table, the macrocell ranges) has a meaning for them.
+    for (std::size_t b = 0; b < regions.size(); ++b) {
+        const Volume& r = regions[b];
+        const auto bad = std::find_if(r.values.begin(), r.values.end(), [](float v) { return !std::isfinite(v); });
+        if (bad == r.values.end()) continue;
+        const std::size_t at = static_cast<std::size_t>(bad - r.values.begin());
+        const std::size_t nx = static_cast<std::size_t>(r.dims[0]), ny = static_cast<std::size_t>(r.dims[1]);
+        const std::string voxel = "(" + std::to_string(boxes[b].lo[0] + at % nx) + ", " +
+                                  std::to_string(boxes[b].lo[1] + (at / nx) % ny) + ", " +
+                                  std::to_string(boxes[b].lo[2] + at / (nx * ny)) + ")";
+        fail(file, "data", "voxel " + voxel + " is " + (std::isnan(*bad) ? "NaN" : "infinite") +
+                               "; volumes must hold finite values");
+    }
     return regions;
 }
 

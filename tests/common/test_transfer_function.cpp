@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <limits>
 
 using namespace ertvr;
 using ertvr::test::point;
@@ -60,4 +61,21 @@ TEST_CASE("a range is transparent only if no node interpolation reaches from it 
     for (float v = 0.0f; v <= 0.5f; v += 0.01f) {
         if (table.transparentOver(v, v)) CHECK(table.lookup(v).a == 0.0f);
     }
+}
+
+TEST_CASE("stability: the table never indexes outside itself, even for NaN and infinite values",
+          "[transfer_function][stability]") {
+    TransferFunctionSpec spec;
+    spec.points = {point(0, 1, 0, 0, 0.2f), point(1, 0, 1, 0, 0.8f)};
+    const TransferFunction f(spec);
+    const TransferTable table(f, 1.0);
+    for (float v : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                    -std::numeric_limits<float>::infinity(), -1e30f, 1e30f}) {
+        const Rgba s = table.lookup(v);
+        INFO("value " << v);
+        CHECK(std::isfinite(s.a));
+        CHECK(s.a >= 0.0f);
+        CHECK(s.a <= 1.0f);
+    }
+    CHECK(table.lookup(std::numeric_limits<float>::quiet_NaN()).a == table.lookup(0.0f).a);  // NaN lands on node 0
 }

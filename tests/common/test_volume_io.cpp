@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <string>
 
 using namespace ertvr;
@@ -404,4 +405,17 @@ TEST_CASE("volume io: the summary gives range, mean and histogram", "[volume_io]
     CHECK(flat.min == 3.0f);
     CHECK(flat.max == 3.0f);
     CHECK(flat.histogram[15] == 8);
+}
+
+TEST_CASE("volume io: NaN and infinite voxels are refused, naming the voxel", "[volume_io]") {
+    TempDir dir;
+    for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
+        Volume v({3, 2, 2}, {1, 1, 1});
+        v.at(2, 1, 1) = bad;
+        writeNrrd(v, dir / "bad.nrrd");
+        CHECK_THROWS_WITH(readVolume(dir / "bad.nrrd"),
+                          Contains("bad.nrrd") && Contains("voxel (2, 1, 1)") && Contains("finite"));
+        CHECK_THROWS_WITH(readVolumeRegions(dir / "bad.nrrd", VolumeFormat::Auto, std::nullopt, {{{1, 0, 0}, {3, 2, 2}}}),
+                          Contains("voxel (2, 1, 1)"));
+    }
 }
