@@ -6,6 +6,10 @@
 #include <limits>
 #include <thread>
 
+#if defined(__SSE2__)
+#include <xmmintrin.h>
+#endif
+
 namespace ertvr {
 
 void SubImage::reset(const PixelRect& r) {
@@ -249,6 +253,25 @@ void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounter
 
 using RowKernel = void (*)(const KernelContext&, std::atomic<int>&, RenderCounters&);
 
+// Denormal floats (a transparency decaying below 1e-38 when ERT is off) cost x86 cores about ten
+// times a normal operation; they change nothing visible, so the kernel flushes them to zero (FTZ and
+// DAZ) for as long as it runs, and restores the thread's previous mode afterwards.
+class FlushDenormals {
+public:
+#if defined(__SSE2__)
+    FlushDenormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | 0x8040u); }
+    ~FlushDenormals() { _mm_setcsr(saved_); }
+
+private:
+    unsigned saved_;
+#endif
+};
+
+void runKernel(RowKernel kernel, const KernelContext& c, std::atomic<int>& nextRow, RenderCounters& n) {
+    const FlushDenormals flush;
+    kernel(c, nextRow, n);
+}
+
 template <class Accum>
 RowKernel selectKernel(bool shaded, Interpolation interp) {
     if (shaded)
@@ -290,8 +313,9 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     threads = std::clamp(threads, 1, std::max(1, rect.height()));
     std::vector<RenderCounters> counters(static_cast<std::size_t>(threads));
     std::vector<std::thread> workers;
-    for (int i = 1; i < threads; ++i) workers.emplace_back(kernel, std::cref(c), std::ref(nextRow), std::ref(counters[i]));
-    kernel(c, nextRow, counters[0]);
+    for (int i = 1; i < threads; ++i)
+        workers.emplace_back(runKernel, kernel, std::cref(c), std::ref(nextRow), std::ref(counters[i]));
+    runKernel(kernel, c, nextRow, counters[0]);
     for (auto& w : workers) w.join();
     for (const auto& n : counters) total += n;
     return total;

@@ -51,6 +51,25 @@ Row measure(const Scene& base, bool shading, const BenchKernelOptions& o) {
             static_cast<double>(last.counters.samples) / (median / 1000.0) / o.threads};
 }
 
+// A long column of medium seen end on, 64x64 rays of 4096 samples, ERT off. Opacity 0.05 per voxel
+// drives the transparency below 1e-38 within about 1700 samples (denormal floats from there on);
+// opacity 1e-9 keeps it near 1. Same samples, same work: the times should match.
+double columnMs(double opacity, int threads) {
+    const nlohmann::json json = {
+        {"volume", {{"generator", "slab"}, {"size", {8, 8, 4096}}, {"value", 1.0}}},
+        {"transfer_function", {{"points", {{{"value", 1}, {"color", {1, 0.5, 0.25}}, {"opacity", opacity}}}}}},
+        {"camera", {{"projection", "orthographic"}, {"half_height", 3.9}, {"orbit", {{"azimuth", 0}, {"elevation", 90}}}}},
+        {"image", {{"width", 64}, {"height", 64}}},
+        {"render", {{"ert_threshold", 1.0}}}};
+    const Scene scene = parseScene(json, ".", "denormal column");
+    SequentialRenderer renderer(scene, loadVolume(scene.volume), threads);
+    renderer.render(0);
+    std::vector<double> ms;
+    for (int i = 0; i < 3; ++i) ms.push_back(renderer.render(0).wallMs);
+    std::sort(ms.begin(), ms.end());
+    return ms[1];
+}
+
 void run(const BenchKernelOptions& o) {
     std::vector<Row> rows;
     for (const std::string& path : o.scenes) {
@@ -87,6 +106,12 @@ void run(const BenchKernelOptions& o) {
                       static_cast<unsigned long long>(r.gradients), r.samplesPerSecondPerThread / 1e6);
         md << line;
     }
+    const double faint = columnMs(1e-9, o.threads), decayed = columnMs(0.05, o.threads);
+    json["denormals"] = {{"faint_column_ms", faint}, {"decayed_column_ms", decayed}, {"ratio", decayed / faint}};
+    md << "\nDenormals: a column whose transparency decays below 1e-38 (ERT off) takes " << decayed
+       << " ms against " << faint << " ms for the same samples kept near T = 1: ratio " << decayed / faint
+       << " (the kernel flushes denormals to zero).\n";
+    std::printf("denormal column: %.1f ms vs %.1f ms (ratio %.2f)\n", decayed, faint, decayed / faint);
     writeJsonFile(dir / "kernel.json", json);
     std::printf("results -> %s/kernel.{json,csv,md}\n", dir.string().c_str());
 }
