@@ -27,6 +27,10 @@ struct Image {
     const float* at(int x, int y) const { return &rgba[4 * (static_cast<std::size_t>(y) * width + x)]; }
 };
 
+// The largest per-channel difference between two images of the same size: how every comparison
+// with the sequential renderer is measured.
+double maxDifference(const Image& a, const Image& b);
+
 enum class PngEncoding { Srgb, Linear };
 
 // sRGB transfer curve for a linear value in [0, 1].

@@ -84,12 +84,6 @@ struct Pipeline {
     std::unique_ptr<DistributedRenderer> renderer;
 };
 
-double maxDifference(const Image& a, const Image& b) {
-    double d = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
-    return d;
-}
-
 void run(const BenchOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     const std::vector<std::string> names =

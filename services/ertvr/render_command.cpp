@@ -65,12 +65,6 @@ proto::ErtMode parseErt(const std::string& text) {
     return proto::ErtMode::None;
 }
 
-double maxDifference(const Image& a, const Image& b) {
-    double d = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
-    return d;
-}
-
 struct RenderedView {
     Image image;
     double wallMs;
@@ -178,7 +172,7 @@ void run(const RenderOptions& o) {
         log = std::make_unique<service::Logger>("ertvr", service::parseLogLevel(o.logLevel));
         pipeline = std::make_unique<DistributedRenderer>(scene, endpoints, d, *log);
         std::printf("%s", pipeline->assignmentText().c_str());
-        stats["method"] = o.method == "sequential" ? "cyclic" : o.method;
+        stats["method"] = o.method;
         stats["ert"] = o.ert;
         stats["cluster"] = pipeline->setupStats();
         stats["cluster"]["mode"] = o.cluster.empty() ? "local" : "cluster";

@@ -179,12 +179,6 @@ SrcFrame compositeSrc(const KdDecomposition& tree, const MacrocellGrid& grid, co
     return frame;
 }
 
-double maxDifference(const Image& a, const Image& b) {
-    double d = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
-    return d;
-}
-
 // The scene of the compositing tests, its sequential reference (ERT off) and what the simulated
 // processes need.
 struct SrcFixture {

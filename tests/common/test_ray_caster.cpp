@@ -31,12 +31,6 @@ void checkConstantMedium(const float* p, int samples, double step) {
     for (int c = 0; c < 3; ++c) CHECK(p[c] == Approx(kColour[c] * (1.0 - T)).margin(1e-4));
 }
 
-double maxDifference(const Image& a, const Image& b) {
-    double d = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
-    return d;
-}
-
 }  // namespace
 
 TEST_CASE("a constant slab of thickness L has transparency exp(-sigma L) and colour c (1 - T)", "[ray_caster]") {

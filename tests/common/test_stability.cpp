@@ -18,12 +18,6 @@ using namespace ertvr::test;
 
 namespace {
 
-double maxDifference(const Image& a, const Image& b) {
-    double d = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
-    return d;
-}
-
 // Every channel finite, alpha in [0, 1].
 bool wellFormed(const Image& image) {
     for (std::size_t i = 0; i < image.rgba.size(); ++i) {

@@ -94,12 +94,6 @@ Run runSequential(const fs::path& scene) {
     return {std::move(f.image), f.counters.samples};
 }
 
-double maxDifference(const Image& a, const Image& b) {
-    double d = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); ++i) d = std::max(d, static_cast<double>(std::abs(a.rgba[i] - b.rgba[i])));
-    return d;
-}
-
 const std::string kBall = R"({"generator": "sphere", "size": [20, 17, 14], "radius": 0.9, "spacing": [1, 1.2, 1.5]})";
 const std::string kNoise = R"({"generator": "noise", "size": [24, 20, 18], "feature": 5, "seed": 3})";
 const std::string kHydrogen = R"({"generator": "hydrogen", "size": 28, "extent": 20})";
