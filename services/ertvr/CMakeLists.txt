@@ -10,7 +10,10 @@ add_executable(ertvr
   bench_command.cpp
   machine_info.cpp
   keygen_command.cpp
-  tune_command.cpp)
+  tune_command.cpp
+  accuracy_command.cpp
+  bench_effects_command.cpp
+  soak_command.cpp)
 target_link_libraries(ertvr PRIVATE ertvr_service CLI11::CLI11)
 # A --local run starts these from the folder of ertvr.
 add_dependencies(ertvr ertvr-render ertvr-composite)

@@ -40,6 +40,9 @@ int main(int argc, char** argv) {
     ertvr::cli::addBenchCommand(app);
     ertvr::cli::addKeygenCommand(app);
     ertvr::cli::addTuneCommand(app);
+    ertvr::cli::addAccuracyCommand(app);
+    ertvr::cli::addBenchEffectsCommand(app);
+    ertvr::cli::addSoakCommand(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

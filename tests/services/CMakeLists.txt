@@ -39,3 +39,6 @@ add_test(NAME deploy/compose-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests
 # A cluster file naming a host that does not resolve.
 ertvr_bad_input(unresolvable-cluster-host "cannot resolve no-such-host.invalid"
   ${ertvr} render ${CMAKE_SOURCE_DIR}/deploy/scenes/slab.json --cluster ${bad}/unresolvable-cluster.json --out @OUT@/a.png)
+
+# Bad input end to end (the README's "Bad input" table): one test per case.
+include(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cases.cmake)
