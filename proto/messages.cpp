@@ -108,6 +108,16 @@ public:
         }
     }
 
+    // Pixels in a narrower encoding: u32 count, then each value rounded to the encoding.
+    void encodedFloats(std::string_view field, const std::vector<float>& values, PixelEncoding encoding) {
+        if (encoding == PixelEncoding::Float32) return floats(field, values);
+        count(field, values.size(), bytesPerChannel(encoding));
+        if (encoding == PixelEncoding::Half)
+            for (float value : values) u16(floatToHalf(value));
+        else
+            for (float value : values) u8(floatToUnorm8(value));
+    }
+
     std::vector<std::uint8_t> take() {
         if (out_.size() > kMaxMessageBytes)
             throw ProtocolError(std::string(type_) + ": message of " + std::to_string(out_.size()) +
@@ -208,6 +218,18 @@ public:
             for (std::size_t i = 0; i < n; ++i)
                 values[i] = std::bit_cast<float>(loadLittle<std::uint32_t>(bytes + i * sizeof(float)));
         }
+        return values;
+    }
+
+    std::vector<float> encodedFloats(std::string_view field, PixelEncoding encoding) {
+        if (encoding == PixelEncoding::Float32) return floats(field);
+        const std::size_t width = bytesPerChannel(encoding);
+        const std::size_t n = count(field, width);
+        const std::uint8_t* bytes = take(field, n * width);
+        std::vector<float> values(n);
+        for (std::size_t i = 0; i < n; ++i)
+            values[i] = encoding == PixelEncoding::Half ? halfToFloat(loadLittle<std::uint16_t>(bytes + 2 * i))
+                                                        : unorm8ToFloat(bytes[i]);
         return values;
     }
 
@@ -342,6 +364,7 @@ void check(const Setup& s) {
     if (s.rank >= peers)
         fail(type, "rank", std::to_string(s.rank) + " out of range [0, " + std::to_string(peers) + ")");
     checkEnum(type, "method", s.method, Method::Srclb);
+    checkEnum(type, "subimageEncoding", s.subimageEncoding, PixelEncoding::Unorm8);
     if (s.marginCells < 0) fail(type, "marginCells", "must be >= 0, got " + std::to_string(s.marginCells));
     if (s.method == Method::Cyclic) {
         checkOwners("blockOwner", s.blockOwner, gridSize(s.blockCounts), s.renderers);
@@ -377,6 +400,7 @@ void check(const TransparencyReply& m) {
 
 void check(const Subimage& m) {
     checkRect("subimage", m.rect);
+    checkEnum("subimage", "encoding", m.encoding, PixelEncoding::Unorm8);
     checkPixelCount("subimage", "pixels", m.pixels, m.rect, kRgbaChannels);
 }
 
@@ -389,7 +413,7 @@ void check(const TileResult& m) {
 void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffic) {
     for (const TrafficEntry& e : traffic)
         if (static_cast<std::uint16_t>(e.type) < static_cast<std::uint16_t>(MessageType::Setup) ||
-            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::BlockData))
+            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Heartbeat))
             fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
 }
 void check(const RendererFinish& m) {
@@ -402,6 +426,7 @@ void check(const CompositorFinish& m) {
 }
 void check(const Error&) {}
 void check(const Shutdown&) {}
+void check(const Heartbeat&) {}
 void check(const BlockData& m) {
     std::uint64_t voxels = 1;
     for (int a = 0; a < 3; ++a) {
@@ -483,6 +508,7 @@ void write(Writer& w, const Setup& s) {
     w.strs("peerEndpoints", s.peerEndpoints);
     w.i32(s.marginCells);
     w.boolean(s.shipBlocks);
+    w.u8(static_cast<std::uint8_t>(s.subimageEncoding));
 }
 
 void read(Reader& r, Setup& s) {
@@ -509,6 +535,7 @@ void read(Reader& r, Setup& s) {
     s.peerEndpoints = r.strs("peerEndpoints");
     s.marginCells = r.i32("marginCells");
     s.shipBlocks = r.boolean("shipBlocks");
+    s.subimageEncoding = static_cast<PixelEncoding>(r.u8("subimageEncoding"));
 }
 
 void write(Writer& w, const Ready& m) {
@@ -599,7 +626,8 @@ void write(Writer& w, const Subimage& m) {
     w.u32(m.tileId);
     w.boolean(m.culled);
     w.rect(m.rect);
-    w.floats("pixels", m.pixels);
+    w.u8(static_cast<std::uint8_t>(m.encoding));
+    w.encodedFloats("pixels", m.pixels, m.encoding);
 }
 
 void read(Reader& r, Subimage& m) {
@@ -608,7 +636,9 @@ void read(Reader& r, Subimage& m) {
     m.tileId = r.u32("tileId");
     m.culled = r.boolean("culled");
     m.rect = r.rect("rect");
-    m.pixels = r.floats("pixels");
+    m.encoding = static_cast<PixelEncoding>(r.u8("encoding"));
+    checkEnum("subimage", "encoding", m.encoding, PixelEncoding::Unorm8);
+    m.pixels = r.encodedFloats("pixels", m.encoding);
 }
 
 void write(Writer& w, const RendererFinish& m) {
@@ -693,6 +723,8 @@ void read(Reader& r, Error& m) {
 
 void write(Writer&, const Shutdown&) {}
 void read(Reader&, Shutdown&) {}
+void write(Writer&, const Heartbeat&) {}
+void read(Reader&, Heartbeat&) {}
 
 template <typename T>
 Message readAs(Reader& r) {
@@ -716,6 +748,7 @@ Message readBody(MessageType type, Reader& r) {
         case MessageType::Shutdown: return readAs<Shutdown>(r);
         case MessageType::SwapPiece: return readAs<SwapPiece>(r);
         case MessageType::BlockData: return readAs<BlockData>(r);
+        case MessageType::Heartbeat: return readAs<Heartbeat>(r);
     }
     throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
 }
@@ -723,14 +756,14 @@ Message readBody(MessageType type, Reader& r) {
 // typeOf maps the variant index to the enum; these keep the two lists in the same order.
 template <MessageType type, typename T>
 constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::BlockData));
+static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Heartbeat));
 static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
               kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
               kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
               kAt<MessageType::RendererFinish, RendererFinish> && kAt<MessageType::TileResult, TileResult> &&
               kAt<MessageType::CompositorFinish, CompositorFinish> && kAt<MessageType::Error, Error> &&
               kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece> &&
-              kAt<MessageType::BlockData, BlockData>);
+              kAt<MessageType::BlockData, BlockData> && kAt<MessageType::Heartbeat, Heartbeat>);
 
 }  // namespace
 
@@ -783,6 +816,7 @@ std::string_view typeName(MessageType type) {
         case MessageType::Shutdown: return "shutdown";
         case MessageType::SwapPiece: return "swap_piece";
         case MessageType::BlockData: return "block_data";
+        case MessageType::Heartbeat: return "heartbeat";
     }
     return "unknown";
 }

@@ -8,6 +8,7 @@
 // finds its own mistake and whatever encode produces, decode accepts.
 #pragma once
 
+#include "pixel_encoding.hpp"
 #include "ray_caster.hpp"  // PixelRect, RenderCounters
 #include "scene.hpp"       // ViewSpec
 
@@ -22,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 1;
+inline constexpr std::uint16_t kVersion = 2;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -39,7 +40,8 @@ enum class MessageType : std::uint16_t {
     Error,
     Shutdown,
     SwapPiece,
-    BlockData
+    BlockData,
+    Heartbeat
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
 // Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
@@ -76,6 +78,8 @@ struct Setup {
     // The launcher ships every renderer the voxels it needs (BlockData) after this setup, so renderers
     // need no access to the volume's file; otherwise each renderer reads its boxes itself.
     bool shipBlocks = false;
+    // The precision of the subimages renderers send (the compositors composite in float either way).
+    PixelEncoding subimageEncoding = PixelEncoding::Float32;
 };
 
 // Service -> launcher, after Setup.
@@ -107,11 +111,13 @@ struct TransparencyReply {
 };
 
 // RP -> CP: rect is the bounding rectangle of the non-blank pixels (may be empty); 4 floats per
-// pixel (r, g, b premultiplied, T), row by row.
+// pixel (r, g, b premultiplied, T), row by row. In memory the pixels are floats; on the wire each
+// channel takes the precision of `encoding` (encode rounds, decode widens back to float).
 struct Subimage {
     std::uint32_t frameId = 0, blockId = 0, tileId = 0;
     bool culled = false;
     PixelRect rect;
+    PixelEncoding encoding = PixelEncoding::Float32;
     std::vector<float> pixels;
 };
 
@@ -174,8 +180,13 @@ struct BlockData {
     std::vector<float> values;
 };
 
+// Launcher -> every service, every second from a thread of its own while a run lasts: a service
+// that hears none for its --launcher-timeout knows the launcher is gone and exits.
+struct Heartbeat {};
+
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
-                             RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData>;
+                             RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData,
+                             Heartbeat>;
 
 class ProtocolError : public std::runtime_error {
 public:

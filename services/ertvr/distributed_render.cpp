@@ -108,6 +108,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
     setup.prefetch = options.prefetch;
     setup.method = options.method;
+    setup.subimageEncoding = options.subimageEncoding;
     if (cyclic) {
         const BlockGrid blocks(geometry, header.spacing, options.blocks);
         const BlockAssignment assignment(options.blocks, r);
@@ -173,6 +174,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     setupStats_ = {{"method", cyclic ? "cyclic" : (options.method == proto::Method::Src ? "src" : "srclb")},
                    {"renderers", r}, {"compositors", c}, {"blocks", options.blocks}, {"tiles", options.tiles},
                    {"margin_cells", marginCells_}, {"prefetch", options.prefetch},
+                   {"subimage_encoding", proto::pixelEncodingName(options.subimageEncoding)},
                    {"block_owner", setup.blockOwner}, {"tile_owner", setup.tileOwner}, {"ready", ready},
                    {"volume_bytes", header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * 4u}};
 }

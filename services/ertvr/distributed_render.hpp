@@ -38,7 +38,10 @@ struct DistributedOptions {
     int serviceThreads = 1;
     bool prefetch = false;  // renderers request the next block's transparency before rendering this one
     bool shipBlocks = false;  // send every renderer its voxels (paper phase 1) instead of letting it read them
+    proto::PixelEncoding subimageEncoding = proto::PixelEncoding::Float32;  // precision of subimages on the wire
     std::chrono::seconds timeout{60};  // for every answer the launcher waits for
+    // A connection silent this long (ZeroMQ heartbeats every peerTimeout / 4) counts as a lost service.
+    std::chrono::milliseconds peerTimeout{5000};
     std::optional<service::CurveKeys> curve;  // CURVE: the launcher's key pair and the services' public key
 };
 

@@ -47,6 +47,8 @@ struct RenderOptions {
     bool compareSequential = false;
     bool prefetch = false;
     bool shipBlocks = false;
+    std::string subimagePrecision = "float";
+    double peerTimeout = 5;
     std::string curveKey, curveServer;
     std::string logLevel = "warn";
 };
@@ -125,6 +127,8 @@ void run(const RenderOptions& o) {
         d.timeout = std::chrono::seconds(o.timeout);
         d.prefetch = o.prefetch;
         d.shipBlocks = o.shipBlocks;
+        d.subimageEncoding = proto::parsePixelEncoding(o.subimagePrecision);
+        d.peerTimeout = std::chrono::milliseconds(static_cast<long long>(o.peerTimeout * 1000));
         if (!o.curveKey.empty() || !o.curveServer.empty()) {
             if (o.curveKey.empty() || o.curveServer.empty())
                 throw std::invalid_argument("--curve-key and --curve-server go together");
@@ -290,6 +294,13 @@ void addRenderCommand(CLI::App& app) {
     cmd->add_flag("--ship-blocks", options->shipBlocks,
                   "Send every renderer its blocks from here at setup, so renderers need no access to the data (the "
                   "default in docker compose); otherwise each renderer reads its blocks from the scene's path");
+    cmd->add_option("--subimage-precision", options->subimagePrecision,
+                    "Precision of each channel of the subimages renderers send: float (default, exact), half or 8bit")
+        ->check(CLI::IsMember({"float", "half", "8bit"}));
+    cmd->add_option("--peer-timeout", options->peerTimeout,
+                    "Seconds a connection to a service may stay silent (ZeroMQ heartbeats) before the service counts "
+                    "as lost; its work is then dealt to the others and the frame rendered again (default 5)")
+        ->check(CLI::Range(0.1, 3600.0));
     cmd->add_option("--curve-key", options->curveKey,
                     "CURVE: this launcher's key pair file (ertvr keygen); its public key must be in the services' "
                     "allowed file")

@@ -244,6 +244,7 @@ void RendererService::sendPieces(std::uint32_t frameId, int block, const PixelRe
         piece.blockId = static_cast<std::uint32_t>(block);
         piece.tileId = static_cast<std::uint32_t>(t);
         piece.culled = sub == nullptr;
+        piece.encoding = session_->setup.subimageEncoding;
         if (sub) {
             // Only the bounding rectangle of the non-blank pixels travels (paper phase 5).
             const PixelRect area = TileGrid::intersect(footprint, session_->tiles.rect(t));

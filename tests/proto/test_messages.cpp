@@ -49,7 +49,7 @@ bool same(const Setup& a, const Setup& b) {
         return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
                         s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
                         s.tileOwner, s.compositorEndpoints, s.ert, s.threads, s.prefetch, s.method, s.peerEndpoints,
-                        s.marginCells, s.shipBlocks);
+                        s.marginCells, s.shipBlocks, s.subimageEncoding);
     };
     return fields(a) == fields(b);
 }
@@ -70,7 +70,7 @@ bool same(const TransparencyReply& a, const TransparencyReply& b) {
            same(a.rect, b.rect) && same(a.transparency, b.transparency);
 }
 bool same(const Subimage& a, const Subimage& b) {
-    return std::tie(a.frameId, a.blockId, a.tileId, a.culled) == std::tie(b.frameId, b.blockId, b.tileId, b.culled) &&
+    return std::tie(a.frameId, a.blockId, a.tileId, a.culled, a.encoding) == std::tie(b.frameId, b.blockId, b.tileId, b.culled, b.encoding) &&
            same(a.rect, b.rect) && same(a.pixels, b.pixels);
 }
 bool same(const std::vector<TrafficEntry>& a, const std::vector<TrafficEntry>& b) {
@@ -303,6 +303,59 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK(same(e, roundTrip(e)));
     }
     SECTION("shutdown") { CHECK(same(Shutdown{}, roundTrip(Shutdown{}))); }
+    SECTION("heartbeat") { CHECK(std::holds_alternative<Heartbeat>(decode(encode(Heartbeat{}).data(), 8))); }
+}
+
+TEST_CASE("subimage pixels in half and 8-bit precision", "[proto]") {
+    Subimage s;
+    s.frameId = 3;
+    s.rect = {0, 0, 4, 2};
+    for (int i = 0; i < 32; ++i) s.pixels.push_back(static_cast<float>(i) / 31.0f);
+    SECTION("half: 2 bytes per channel, relative error <= 2^-11") {
+        s.encoding = PixelEncoding::Half;
+        const Bytes bytes = encode(s);
+        CHECK(bytes.size() == encode(Subimage{s.frameId, 0, 0, false, s.rect, PixelEncoding::Float32, s.pixels}).size() - 64);
+        const Subimage back = std::get<Subimage>(decode(bytes.data(), bytes.size()));
+        CHECK(back.encoding == PixelEncoding::Half);
+        REQUIRE(back.pixels.size() == s.pixels.size());
+        for (std::size_t i = 0; i < s.pixels.size(); ++i)
+            CHECK(std::abs(back.pixels[i] - s.pixels[i]) <= s.pixels[i] * (1.0f / 2048.0f));
+        CHECK(back.pixels.front() == 0.0f);
+        CHECK(back.pixels.back() == 1.0f);
+    }
+    SECTION("8-bit: 1 byte per channel, absolute error <= 1/510, clamped to [0, 1]") {
+        s.encoding = PixelEncoding::Unorm8;
+        s.pixels[1] = -0.5f;
+        s.pixels[2] = 7.0f;
+        s.pixels[3] = std::numeric_limits<float>::quiet_NaN();
+        const Bytes bytes = encode(s);
+        const Subimage back = std::get<Subimage>(decode(bytes.data(), bytes.size()));
+        for (std::size_t i = 4; i < s.pixels.size(); ++i) CHECK(std::abs(back.pixels[i] - s.pixels[i]) <= 1.0f / 510.0f);
+        CHECK(back.pixels[1] == 0.0f);
+        CHECK(back.pixels[2] == 1.0f);
+        CHECK(back.pixels[3] == 0.0f);
+    }
+    SECTION("an unknown encoding byte is refused") {
+        s.encoding = PixelEncoding::Half;
+        Bytes bytes = encode(s);
+        bytes[8 + 13 + 16] = 3;  // after the header, ids and culled (13 bytes) and the rect (16)
+        CHECK_THROWS_WITH(decode(bytes.data(), bytes.size()), Contains("subimage: encoding"));
+    }
+}
+
+TEST_CASE("half conversion rounds to nearest even and keeps the special values", "[proto]") {
+    CHECK(floatToHalf(1.0f) == 0x3c00);
+    CHECK(floatToHalf(65504.0f) == 0x7bff);
+    CHECK(floatToHalf(65520.0f) == 0x7c00);             // the midpoint to the next step rounds to Inf
+    CHECK(floatToHalf(1.0f + 1.0f / 2048.0f) == 0x3c00);  // a tie rounds to the even mantissa
+    CHECK(floatToHalf(1.0f + 3.0f / 2048.0f) == 0x3c02);
+    CHECK(floatToHalf(std::ldexp(1.0f, -24)) == 0x0001);  // the smallest subnormal
+    CHECK(floatToHalf(std::ldexp(1.0f, -25)) == 0x0000);  // a tie with zero rounds to zero
+    CHECK(floatToHalf(-0.0f) == 0x8000);
+    CHECK(std::isinf(halfToFloat(floatToHalf(std::numeric_limits<float>::infinity()))));
+    CHECK(std::isnan(halfToFloat(floatToHalf(std::numeric_limits<float>::quiet_NaN()))));
+    for (std::uint32_t bits = 0; bits < 0x7c00; ++bits)  // every finite half survives the trip back
+        CHECK(floatToHalf(halfToFloat(static_cast<std::uint16_t>(bits))) == bits);
 }
 
 TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
@@ -317,9 +370,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x01, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x02, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x01, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x02, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
@@ -358,8 +411,8 @@ TEST_CASE("header errors", "[proto]") {
     }
     SECTION("other version") {
         Bytes bytes = valid;
-        bytes[4] = 2;
-        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("version 2") && Contains("speaks 1"));
+        bytes[4] = 1;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("version 1") && Contains("speaks 2"));
     }
     SECTION("unknown type") {
         Bytes bytes = valid;
@@ -384,7 +437,7 @@ TEST_CASE("forged huge counts are rejected before allocating", "[proto]") {
     const auto start = std::chrono::steady_clock::now();
     SECTION("subimage pixels") {
         Bytes bytes = encode(sampleSubimage());
-        putU32(bytes, 8 + 12 + 1 + 16, 0xffffffffu);  // header, ids, culled, rect
+        putU32(bytes, 8 + 12 + 1 + 16 + 1, 0xffffffffu);  // header, ids, culled, rect, encoding
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("subimage: pixels: count 4294967295"));
     }
     SECTION("setup sceneJson") {
@@ -412,7 +465,7 @@ TEST_CASE("rects must be ordered and in range", "[proto]") {
     SECTION("encode refuses an inverted rect") {
         CHECK_THROWS_WITH(encode(TransparencyRequest{1, 2, 3, {5, 0, 3, 2}}),
                           Contains("transparency_request: rect: [5, 3) x [0, 2) is inverted"));
-        CHECK_THROWS_AS(encode(Subimage{1, 2, 3, false, {0, 4, 2, 1}, {}}), ProtocolError);
+        CHECK_THROWS_AS(encode(Subimage{1, 2, 3, false, {0, 4, 2, 1}, PixelEncoding::Float32, {}}), ProtocolError);
     }
     SECTION("encode refuses negative and oversized coordinates") {
         CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, 3, {-1, 0, 3, 2}}), ProtocolError);
@@ -441,7 +494,7 @@ TEST_CASE("pixel counts must match the rect", "[proto]") {
     }
     SECTION("decode") {
         Bytes bytes = encode(sampleSubimage());
-        putU32(bytes, 8 + 12 + 1 + 16, 95);
+        putU32(bytes, 8 + 12 + 1 + 16 + 1, 95);
         bytes.erase(bytes.end() - 4, bytes.end());
         CHECK_THROWS_WITH(decodeBytes(bytes), "subimage: pixels: expected 96 floats for rect 4x6, got 95");
     }
@@ -463,18 +516,23 @@ TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
     }
     SECTION("ert mode 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 16] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells, shipBlocks
+        bytes[bytes.size() - 17] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells, shipBlocks, subimageEncoding
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: ert"));
     }
     SECTION("prefetch byte 2") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 11] = 2;
+        bytes[bytes.size() - 12] = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: prefetch: invalid bool byte 2"));
     }
     SECTION("method 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 10] = 3;
+        bytes[bytes.size() - 11] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: method"));
+    }
+    SECTION("subimage encoding 3") {
+        Bytes bytes = encode(sampleSetup());
+        bytes[bytes.size() - 1] = 3;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: subimageEncoding"));
     }
     SECTION("view kind 2") {
         Bytes bytes = encode(sampleFrameStart());

@@ -284,7 +284,7 @@ TEST_CASE("malformed messages on a service's socket are dropped: the service liv
                 attacker.send(zmq::buffer(junk), zmq::send_flags::none);
             }
             auto wrongVersion = proto::encode(proto::Shutdown{});
-            wrongVersion[4] = 2;  // protocol version 2: must not shut the service down
+            wrongVersion[4] = 1;  // protocol version 1: must not shut the service down
             attacker.send(zmq::buffer(wrongVersion), zmq::send_flags::none);
             attacker.send(zmq::str_buffer("two"), zmq::send_flags::sndmore);  // an unexpected multi-frame message
             attacker.send(zmq::str_buffer("frames"), zmq::send_flags::none);
