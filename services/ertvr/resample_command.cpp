@@ -6,7 +6,9 @@
 #include "volume_resample.hpp"
 
 #include <cstdio>
+#include <filesystem>
 #include <memory>
+#include <stdexcept>
 
 namespace ertvr::cli {
 namespace {
@@ -17,6 +19,9 @@ struct ResampleOptions {
 };
 
 void run(const ResampleOptions& o) {
+    // Checked before the (slow) resampling, so a wrong name costs nothing and writes nothing.
+    if (std::filesystem::path(o.out).extension() != ".nrrd")
+        throw std::invalid_argument("out: expected a file name ending in .nrrd, got '" + o.out + "'");
     const std::array<int, 3> dims = parseDims(o.dims, "--dims");
     const Volume in = readVolume(o.in);
     const Volume out = resampleTrilinear(in, dims);

@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""bad_input_table.py BUILD_DIR: runs every ctest test labelled bad-input (tests/services/
+bad_input_cases.cmake) and prints the README's "Bad input" table: the case, the command, and the
+message it really gets. A test that fails is marked so in the table and makes the script exit 1."""
+import concurrent.futures
+import json
+import os
+import re
+import subprocess
+import sys
+
+SOURCE = os.path.realpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+
+
+def tests(build):
+    listing = subprocess.run(["ctest", "--test-dir", build, "--show-only=json-v1", "-L", "bad-input"],
+                             capture_output=True, text=True, check=True)
+    for test in json.loads(listing.stdout)["tests"]:
+        if not test["name"].startswith("cli/bad-input/"):
+            continue  # the fixture's cleanup, which ctest adds to the selection
+        properties = {p["name"]: p["value"] for p in test.get("properties", [])}
+        env = dict(e.split("=", 1) for e in properties.get("ENVIRONMENT", []))
+        yield test["name"], env.get("BAD_INPUT_CASE", test["name"]), test["command"]
+
+
+def shorten(text, build):
+    """Paths relative to the repository, binaries by their name, random ports as PORT."""
+    text = text.replace(os.path.join(build, "bin") + "/", "")
+    text = text.replace(os.path.join(build, "bin"), "BIN_DIR")
+    text = text.replace(os.path.join(SOURCE, "deploy/scenes") + "/", "")
+    text = text.replace(os.path.join(SOURCE, "tests/services") + "/", "")
+    text = text.replace(os.path.join(SOURCE, "tests/services/bad-input"), "bad-input")
+    text = re.sub(r"/tmp/tmp\.\w+", "out", text)
+    text = re.sub(r"127\.0\.0\.1:\d{3,}", "127.0.0.1:PORT", text)
+    return text
+
+
+def command_text(command):
+    args = list(command)
+    if args[0].endswith("expect_failure.sh"):
+        args = args[2:]  # the regex
+    if args[:2] == ["timeout", "10"]:
+        args = args[2:]
+    if args[0] == "python3" or args[0].endswith("/python3"):
+        args = args[1:]
+    return " ".join(a.replace("@OUT@", "out") for a in args)
+
+
+def message(command, output):
+    """The line of the output the test checks: the one its regex matches (expect_failure.sh), or
+    what each service logged (bad_peer.py)."""
+    if command[0].endswith("expect_failure.sh"):
+        regex = re.compile(command[1])
+        stderr = output.split("stderr: ", 1)[1] if "stderr: " in output else output
+        lines = [line for line in stderr.splitlines() if regex.search(line)]
+        return lines[0] if lines else stderr.strip()
+    shown = [line.split(": ", 1)[1] for line in output.splitlines()
+             if line.startswith(("connection: ", "logged: ", "result: "))]
+    return "<br>".join(dict.fromkeys(shown))
+
+
+def run(test):
+    name, case, command = test
+    env = dict(os.environ, BAD_INPUT_CASE=case)
+    result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=120)
+    return name, case, command, result.returncode == 0, result.stdout + result.stderr
+
+
+def main():
+    build = os.path.realpath(sys.argv[1])
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(run, tests(build)))
+    print("| case | command | message it gets |")
+    print("|---|---|---|")
+    failed = 0
+    for name, case, command, passed, output in results:
+        text = shorten(message(command, output), build).replace("|", "\\|")
+        if not passed:
+            failed += 1
+            text = "**TEST FAILED**: " + text
+        cmd = shorten(command_text(command), build).replace("|", "\\|")
+        print(f"| {case} | `{cmd}` | {text} |")
+    print(f"\n{len(results)} cases, {failed} failed", file=sys.stderr)
+    sys.exit(1 if failed else 0)
+
+
+if __name__ == "__main__":
+    main()
