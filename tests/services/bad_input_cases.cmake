@@ -87,13 +87,13 @@ bad_input(nifti-short-header "NIfTI file shorter than its header" "short-header.
   ${ertvr} render ${bad}/nifti-short-header.json --out @OUT@/a.png)
 bad_input(volume-is-a-folder "volume file is a folder" "bad-input/.: cannot open: is a directory"
   ${ertvr} render ${bad}/volume-is-directory.json --out @OUT@/a.png)
-# The data is read by the renderers (one block: every renderer reads): they report to the launcher.
-bad_input(nrrd-corrupted-gzip "gzip stream corrupted (read by the renderers)" "corrupted-gzip.nrrd: data: gzip stream corrupted"
-  ${ertvr} render ${bad}/nrrd-corrupted-gzip.json --blocks 1x1x1 --timeout 20 --out @OUT@/a.png)
-bad_input(nrrd-truncated-gzip "gzip stream cut in half (read by the renderers)" "truncated-gzip.nrrd: data: gzip stream truncated after 2033 of 4096 bytes"
-  ${ertvr} render ${bad}/nrrd-truncated-gzip.json --blocks 1x1x1 --timeout 20 --out @OUT@/a.png)
-bad_input(nan-voxel "NaN voxel in a float32 volume (read by the renderers)" "nan-voxel.raw: data: voxel .1, 1, 0. is NaN"
-  ${ertvr} render ${bad}/nan-voxel.json --blocks 1x1x1 --timeout 20 --out @OUT@/a.png)
+# The data is read by the renderer (one block, one renderer): it reports to the launcher.
+bad_input(nrrd-corrupted-gzip "gzip stream corrupted (read by the renderer)" "corrupted-gzip.nrrd: data: gzip stream corrupted"
+  ${ertvr} render ${bad}/nrrd-corrupted-gzip.json --renderers 1 --blocks 1x1x1 --timeout 20 --out @OUT@/a.png)
+bad_input(nrrd-truncated-gzip "gzip stream cut in half (read by the renderer)" "truncated-gzip.nrrd: data: gzip stream truncated after 2033 of 4096 bytes"
+  ${ertvr} render ${bad}/nrrd-truncated-gzip.json --renderers 1 --blocks 1x1x1 --timeout 20 --out @OUT@/a.png)
+bad_input(nan-voxel "NaN voxel in a float32 volume (read by the renderer)" "nan-voxel.raw: data: voxel .1, 1, 0. is NaN"
+  ${ertvr} render ${bad}/nan-voxel.json --renderers 1 --blocks 1x1x1 --timeout 20 --out @OUT@/a.png)
 bad_input(info-corrupted-gzip "ertvr info on a corrupted gzip stream" "corrupted-gzip.nrrd: data: gzip stream corrupted"
   ${ertvr} info ${bad}/corrupted-gzip.nrrd)
 bad_input(info-unsupported-type "ertvr info on an NRRD of type double" "double.nrrd: type: unsupported type \"double\""
@@ -110,12 +110,18 @@ bad_input(blocks-finer-than-macrocells "more blocks along x than macrocells" "--
   ${ertvr} render ${slab} --blocks 8x1x1 --out @OUT@/a.png)
 bad_input(tiles-fewer-than-compositors "s < c (1 tile, 2 compositors)" "--tiles: 1 tiles for 2 compositors. need s >= c"
   ${ertvr} render ${slab} --tiles 1x1 --compositors 2 --out @OUT@/a.png)
-bad_input(renderers-zero "r = 0" "--renderers: .*0"
+bad_input(renderers-zero "r = 0" "--renderers: expected an integer >= 1, got '0'"
   ${ertvr} render ${slab} --renderers 0 --out @OUT@/a.png)
-bad_input(compositors-zero "c = 0" "--compositors: .*0"
+bad_input(compositors-zero "c = 0" "--compositors: expected an integer >= 1, got '0'"
   ${ertvr} render ${slab} --compositors 0 --out @OUT@/a.png)
-bad_input(timeout-zero "--timeout 0" "--timeout: .*0"
+bad_input(timeout-zero "--timeout 0" "--timeout: expected an integer >= 1, got '0'"
   ${ertvr} render ${slab} --timeout 0 --out @OUT@/a.png)
+bad_input(more-renderers-than-blocks "more renderers than blocks (9 for 2x2x2)" "--blocks: 8 blocks for 9 renderers. need v >= r"
+  ${ertvr} render ${slab} --renderers 9 --blocks 2x2x2 --out @OUT@/a.png)
+bad_input(cluster-more-renderers-than-blocks "cluster file with 2 renderers, --blocks 1x1x1" "--blocks: 1 blocks for 2 renderers. need v >= r"
+  ${ertvr} render ${slab} --cluster ${bad}/cluster-two-renderers.json --blocks 1x1x1 --out @OUT@/a.png)
+bad_input(margin-negative "--margin -1" "--margin: expected an integer >= 0, got '-1'"
+  ${ertvr} render ${slab} --method srclb --margin -1 --out @OUT@/a.png)
 bad_input(unknown-method "--method bogus" "--method: bogus not in .cyclic,src,srclb,sequential."
   ${ertvr} render ${slab} --method bogus --out @OUT@/a.png)
 bad_input(cluster-missing-file "cluster file does not exist" "no-such-cluster.json: cannot open cluster file"
