@@ -49,7 +49,7 @@ def read_rows(out):
         rows = list(csv.DictReader(f))
     for r in rows:
         for key in ("rmse_alone", "max_abs_alone", "psnr_alone_db", "rmse", "max_abs", "psnr_db", "rmse_to_scene",
-                    "max_abs_to_scene", "median_ms"):
+                    "max_abs_to_scene", "median_ms", "median_cpu_ms"):
             r[key] = num(r[key])
         for key in ("samples", "subimage_bytes", "transparency_requests"):
             v = num(r.get(key))
@@ -93,11 +93,11 @@ def label(r):
 
 def pareto_front(rows):
     """Settings no other setting beats in both time and error, fastest first."""
-    points = [r for r in rows if r["median_ms"] is not None and r["rmse"] is not None]
+    points = [r for r in rows if r["median_cpu_ms"] is not None and r["rmse"] is not None]
     front = [r for r in points
-             if not any(q["median_ms"] <= r["median_ms"] and q["rmse"] <= r["rmse"]
-                        and (q["median_ms"] < r["median_ms"] or q["rmse"] < r["rmse"]) for q in points)]
-    return sorted(front, key=lambda r: r["median_ms"])
+             if not any(q["median_cpu_ms"] <= r["median_cpu_ms"] and q["rmse"] <= r["rmse"]
+                        and (q["median_cpu_ms"] < r["median_cpu_ms"] or q["rmse"] < r["rmse"]) for q in points)]
+    return sorted(front, key=lambda r: r["median_cpu_ms"])
 
 
 def write_md(out, meta, rows):
@@ -125,14 +125,17 @@ def write_md(out, meta, rows):
         "error is what a user gets, but it carries the other settings' error too (at ERT 0.99 mostly ERT's, which "
         "hides the step's).",
         "",
-        f"**Time**: median of {meta.get('frames')} frame(s) after one warm-up, at the scene's settings; the "
-        "settings of one knob are rendered in turn, frame after frame, in the same run. Sequential rows: the "
-        f"kernel's frame time on {meta.get('threads')} thread(s).",
+        f"**Time**: median of {meta.get('frames')} frame(s) after one warm-up, at the scene's settings; "
+        f"{meta.get('timed_together', 'all settings')} built at once and rendered in turn, frame after frame, so "
+        "that machine noise hits them alike. 'ms' is wall time, 'CPU ms' the CPU time of every process that "
+        "worked on the frame (less disturbed when other work shares the machine; the ratios and the plot use it). "
+        f"Sequential rows: the kernel's frame on {meta.get('threads')} thread(s).",
     ]
     if dist:
         lines[-1] += (f" Distributed rows: the launcher's frame time of the {dist['method']} method with "
                       f"{dist['ert']} ERT, {dist['renderers']} renderers and {dist['compositors']} compositor(s) "
-                      f"({dist['service_threads']} thread each) on this same machine, at the scene's settings; the "
+                      f"({dist['service_threads']} thread each) on this same machine, at the scene's settings, CPU "
+                      "summed over the launcher, renderers and compositors; the "
                       f"row marked *default* is `ertvr render`'s v = {dist['default_blocks']}, "
                       f"s = {dist['default_tiles']}. Their own effect is the error against the sequential frame at "
                       "the scene's settings ('to sequential').")
@@ -144,11 +147,11 @@ def write_md(out, meta, rows):
         lines += [f"## {KNOB_TITLE.get(knob, knob)}", ""]
         if distributed:
             head = ["setting", "RMSE", "max abs", "PSNR dB", "RMSE to sequential", "max abs to sequential", "N",
-                    "N / default", "median ms", "time / default", "subimage MB / frame", "transparency requests"]
+                    "N / default", "ms", "CPU ms", "CPU / default", "subimage MB / frame", "transparency requests"]
         else:
             head = ["setting", "RMSE, knob alone", "max abs, knob alone", "PSNR dB, knob alone",
-                    "RMSE at scene's settings", "PSNR dB at scene's settings", "N", "N / scene's", "median ms",
-                    "time / scene's"]
+                    "RMSE at scene's settings", "PSNR dB at scene's settings", "N", "N / scene's", "ms", "CPU ms",
+                    "CPU / scene's"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for r in krows:
             mark = (" (*default*)" if distributed else " (*scene*)") if r["baseline"] else ""
@@ -160,7 +163,7 @@ def write_md(out, meta, rows):
                 cells += [sci(r["rmse_alone"]), sci(r["max_abs_alone"]), psnr(r["psnr_alone_db"]), sci(r["rmse"]),
                           psnr(r["psnr_db"])]
             cells += [str(r["samples"]), ratio(r["samples"], base and base["samples"]), f"{r['median_ms']:.1f}",
-                      ratio(r["median_ms"], base and base["median_ms"])]
+                      f"{r['median_cpu_ms']:.1f}", ratio(r["median_cpu_ms"], base and base["median_cpu_ms"])]
             if distributed:
                 cells += ["-" if r["subimage_bytes"] is None else f"{r['subimage_bytes'] / 1e6:.2f}",
                           "-" if r["transparency_requests"] is None else str(r["transparency_requests"])]
@@ -182,9 +185,11 @@ def write_md(out, meta, rows):
     front = pareto_front(rows)
     lines += ["## Pareto front (error against time, every setting)", "",
               "Frames at the scene's settings with one knob changed (the timed frames): the settings that no other "
-              "beats in both median time and RMSE, fastest first (plot: pareto.png).", "", "| setting | median ms | RMSE | PSNR dB |", "|---|---|---|---|"]
+              "beats in both CPU time and RMSE, fastest first (plot: pareto.png).", "",
+              "| setting | CPU ms | ms | RMSE | PSNR dB |", "|---|---|---|---|---|"]
     for r in front:
-        lines.append(f"| {label(r)} | {r['median_ms']:.1f} | {sci(r['rmse'])} | {psnr(r['psnr_db'])} |")
+        lines.append(f"| {label(r)} | {r['median_cpu_ms']:.1f} | {r['median_ms']:.1f} | {sci(r['rmse'])} | "
+                     f"{psnr(r['psnr_db'])} |")
     lines.append("")
     path = os.path.join(out, "accuracy.md")
     with open(path, "w") as f:
@@ -193,7 +198,7 @@ def write_md(out, meta, rows):
 
 
 def plot_pareto(out, meta, rows, matplotlib, plt):
-    points = [r for r in rows if r["median_ms"] is not None and r["rmse"] is not None]
+    points = [r for r in rows if r["median_cpu_ms"] is not None and r["rmse"] is not None]
     positive = [r["rmse"] for r in points if r["rmse"] > 0]
     floor = min(positive) / 10 if positive else 1e-8  # where exact settings (RMSE 0) are drawn
     y = lambda r: r["rmse"] if r["rmse"] > 0 else floor
@@ -201,22 +206,23 @@ def plot_pareto(out, meta, rows, matplotlib, plt):
     cmap = plt.get_cmap("tab10")
     for i, (knob, krows) in enumerate(by_knob(points)):
         marker = "s" if krows[0]["path"] == "distributed" else "o"
-        ax.scatter([r["median_ms"] for r in krows], [y(r) for r in krows], color=cmap(i % 10), marker=marker,
+        ax.scatter([r["median_cpu_ms"] for r in krows], [y(r) for r in krows], color=cmap(i % 10), marker=marker,
                    s=36, label=KNOB_TITLE.get(knob, knob).split(" (")[0], zorder=3)
     front = pareto_front(points)
-    ax.plot([r["median_ms"] for r in front], [y(r) for r in front], color="black", lw=1.2, zorder=2,
+    ax.plot([r["median_cpu_ms"] for r in front], [y(r) for r in front], color="black", lw=1.2, zorder=2,
             drawstyle="steps-post", label="Pareto front")
-    ax.scatter([r["median_ms"] for r in front], [y(r) for r in front], facecolors="none", edgecolors="black",
+    ax.scatter([r["median_cpu_ms"] for r in front], [y(r) for r in front], facecolors="none", edgecolors="black",
                s=110, lw=1.2, zorder=4)
-    for r in front:
-        ax.annotate(label(r), (r["median_ms"], y(r)), textcoords="offset points", xytext=(6, 4), fontsize=8)
+    for i, r in enumerate(front):  # labels alternate above and below, so neighbours do not overlap
+        ax.annotate(label(r), (r["median_cpu_ms"], y(r)), textcoords="offset points",
+                    xytext=(6, 5 if i % 2 == 0 else -12), fontsize=8)
     ax.axhline(floor, color="grey", lw=0.6, ls=":")
     ax.text(0.01, floor, ZERO_LABEL, transform=ax.get_yaxis_transform(), va="bottom", fontsize=8, color="grey")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_xlabel("median frame time (ms)")
+    ax.set_xlabel("median CPU time per frame, all processes (ms)")
     ax.set_ylabel("RMSE against the reference (linear RGBA)")
     fig.text(0.01, 0.005, "each point: the scene's settings with one knob changed; circles: sequential, "
              "squares: distributed", fontsize=8, color="grey")

@@ -12,6 +12,7 @@
 #include "distributed_render.hpp"
 #include "local_cluster.hpp"
 #include "machine_info.hpp"
+#include "process_stats.hpp"
 #include "macrocell_grid.hpp"
 #include "render_stats.hpp"
 #include "scene.hpp"
@@ -115,7 +116,8 @@ double median(std::vector<double> values) {
 
 struct Frame {
     Image image;
-    double ms = 0;
+    double ms = 0;     // wall
+    double cpuMs = 0;  // CPU of every process that worked on the frame: robust when the machine is shared
     std::uint64_t samples = 0;
     std::optional<std::uint64_t> subimageBytes, transparencyRequests;  // distributed only
 };
@@ -132,8 +134,9 @@ public:
     SequentialSetup(Scene scene, const Volume& volume, int threads)
         : scene_(std::move(scene)), renderer_(scene_, Volume(volume), threads) {}
     Frame render() override {
+        const double cpu0 = service::cpuMilliseconds();
         FrameResult f = renderer_.render(0);
-        return {std::move(f.image), f.wallMs, f.counters.samples, {}, {}};
+        return {std::move(f.image), f.wallMs, service::cpuMilliseconds() - cpu0, f.counters.samples, {}, {}};
     }
 
 private:
@@ -147,13 +150,17 @@ public:
         : cluster_(kRenderers, kCompositors, "warn", std::chrono::seconds(600)),
           renderer_(scene, cluster_.endpoints(), options, log) {}
     Frame render() override {
+        const double cpu0 = service::cpuMilliseconds();
         DistributedFrame f = renderer_.render(0);
+        double cpu = service::cpuMilliseconds() - cpu0;
         std::uint64_t bytes = 0, requests = 0;
         for (const auto& r : f.stats["renderers"]) {
             if (r["sent"].contains("subimage")) bytes += r["sent"]["subimage"]["bytes"].get<std::uint64_t>();
             requests += r["transparency_requests"].get<std::uint64_t>();
+            cpu += r["cpu_ms"].get<double>();
         }
-        return {std::move(f.image), f.wallMs, f.samples, bytes, requests};
+        for (const auto& c : f.stats["compositors"]) cpu += c["cpu_ms"].get<double>();
+        return {std::move(f.image), f.wallMs, cpu, f.samples, bytes, requests};
     }
 
 private:
@@ -185,7 +192,7 @@ struct Row {
     ErrorMeasures error, errorToScene;
     std::optional<ErrorMeasures> errorAlone;  // sequential knobs
     std::uint64_t samples = 0;
-    double medianMs = 0;
+    double medianMs = 0, medianCpuMs = 0;
     std::optional<std::uint64_t> subimageBytes, transparencyRequests;
 };
 
@@ -232,45 +239,71 @@ bool sameSettings(const RenderSpec& a, const RenderSpec& b) {
 
 // ------------------------------------------------------------------------------------- the run
 
+struct Timed {
+    Frame last;
+    std::vector<double> ms, cpuMs;
+};
+
+// Builds every setting of `knobs` at once, renders one warm-up frame of each and then `frames` timed
+// rounds, each round every setting in turn: machine noise, slow drifts included, hits all alike.
+// Returns per knob, per setting, its last frame and its times.
+std::vector<std::vector<Timed>> timeSettings(const std::vector<const Knob*>& knobs, int frames) {
+    std::vector<std::unique_ptr<Setup>> setups;
+    std::vector<Timed*> slots;
+    std::vector<std::vector<Timed>> timed;
+    for (const Knob* knob : knobs) timed.emplace_back(knob->variants.size());
+    for (std::size_t k = 0; k < knobs.size(); ++k) {
+        std::printf("%s: building %zu settings...\n", knobs[k]->title.c_str(), knobs[k]->variants.size());
+        std::fflush(stdout);
+        for (std::size_t i = 0; i < knobs[k]->variants.size(); ++i) {
+            setups.push_back(knobs[k]->variants[i].make());
+            slots.push_back(&timed[k][i]);
+        }
+    }
+    // Each round starts one setting further on, so none always runs first (after a cold pause) or last.
+    for (int round = 0; round <= frames; ++round) {
+        std::printf("%s %d of %d: %zu settings...\n", round == 0 ? "warm-up round" : "timed round", round, frames,
+                    setups.size());
+        std::fflush(stdout);
+        for (std::size_t j = 0; j < setups.size(); ++j) {
+            const std::size_t i = (j + static_cast<std::size_t>(round)) % setups.size();
+            slots[i]->last = setups[i]->render();
+            if (round == 0) continue;
+            slots[i]->ms.push_back(slots[i]->last.ms);
+            slots[i]->cpuMs.push_back(slots[i]->last.cpuMs);
+        }
+    }
+    return timed;
+}
+
 struct Measured {
     std::vector<Row> rows;
     std::optional<DiffImage> diff;
 };
 
-// Builds every setting of `knob`, renders one warm-up frame of each and then `frames` timed rounds,
-// each round every setting in turn; then the knob-alone frames, once each. The worst setting gets a
-// difference image: of its knob-alone frame against the reference (sequential knobs), or of its
-// frame against the sequential frame at the same settings (distributed knobs: their own effect).
-Measured measureKnob(const Knob& knob, int frames, const Image& reference, const Image& sceneImage, const fs::path& out) {
-    std::printf("%s: building %zu settings...\n", knob.title.c_str(), knob.variants.size());
-    std::vector<std::unique_ptr<Setup>> setups;
-    for (const Variant& v : knob.variants) setups.push_back(v.make());
-    std::vector<Frame> last(setups.size());
-    std::vector<std::vector<double>> ms(setups.size());
-    // Each round starts one setting further on, so none always runs first (after a cold pause) or last.
-    for (int round = 0; round <= frames; ++round)
-        for (std::size_t j = 0; j < setups.size(); ++j) {
-            const std::size_t i = (j + static_cast<std::size_t>(round)) % setups.size();
-            last[i] = setups[i]->render();
-            if (round > 0) ms[i].push_back(last[i].ms);
-        }
-    setups.clear();  // their memory, before the knob-alone frames
-
+// The rows of `knob` from its timed frames, with the knob-alone frames rendered once each here. The
+// worst setting gets a difference image: of its knob-alone frame against the reference (sequential
+// knobs), or of its frame against the sequential frame at the same settings (distributed knobs: their
+// own effect).
+Measured summarise(const Knob& knob, const std::vector<Timed>& timed, const Image& reference, const Image& sceneImage,
+                   const fs::path& out) {
     Measured result;
     std::vector<Image> alone(knob.variants.size());
     for (std::size_t i = 0; i < knob.variants.size(); ++i) {
         const Variant& v = knob.variants[i];
+        const Frame& last = timed[i].last;
         Row row;
         row.knob = knob.name;
         row.setting = v.setting;
         row.path = knob.path;
         row.baseline = v.baseline;
-        row.error = compare(last[i].image, reference);
-        row.errorToScene = compare(last[i].image, sceneImage);
-        row.samples = last[i].samples;
-        row.medianMs = median(ms[i]);
-        row.subimageBytes = last[i].subimageBytes;
-        row.transparencyRequests = last[i].transparencyRequests;
+        row.error = compare(last.image, reference);
+        row.errorToScene = compare(last.image, sceneImage);
+        row.samples = last.samples;
+        row.medianMs = median(timed[i].ms);
+        row.medianCpuMs = median(timed[i].cpuMs);
+        row.subimageBytes = last.subimageBytes;
+        row.transparencyRequests = last.transparencyRequests;
         if (v.aloneIsReference) {
             row.errorAlone = ErrorMeasures{};
             alone[i] = reference;
@@ -280,8 +313,9 @@ Measured measureKnob(const Knob& knob, int frames, const Image& reference, const
         }
         std::printf("  %-13s %-17s", knob.name.c_str(), row.setting.c_str());
         if (row.errorAlone) std::printf(" alone: RMSE %.2e max %.2e |", row.errorAlone->rmse, row.errorAlone->maxAbs);
-        std::printf(" RMSE %.2e max %.2e  PSNR %5.1f dB  N %10llu  %7.1f ms", row.error.rmse, row.error.maxAbs,
-                    psnrDb(row.error.rmse), static_cast<unsigned long long>(row.samples), row.medianMs);
+        std::printf(" RMSE %.2e max %.2e  PSNR %5.1f dB  N %10llu  %7.1f ms (CPU %7.1f ms)", row.error.rmse,
+                    row.error.maxAbs, psnrDb(row.error.rmse), static_cast<unsigned long long>(row.samples),
+                    row.medianMs, row.medianCpuMs);
         if (row.subimageBytes) std::printf("  subimages %.2f MB", *row.subimageBytes / 1e6);
         std::printf("\n");
         result.rows.push_back(row);
@@ -297,11 +331,22 @@ Measured measureKnob(const Knob& knob, int frames, const Image& reference, const
                    sequential ? "the reference with only this setting changed" : "the distributed frame",
                    sequential ? "the reference" : "the sequential frame at the scene's settings",
                    sequential ? w.errorAlone->maxAbs : w.errorToScene.maxAbs};
-    const Image& frame = sequential ? alone[worst] : last[worst].image;
+    const Image& frame = sequential ? alone[worst] : timed[worst].last.image;
     writeImage(differenceImage(frame, sequential ? reference : sceneImage, diff.scale), out / diff.file, {0, 0, 0, 1},
                PngEncoding::Linear);
     result.diff = diff;
     return result;
+}
+
+// MemAvailable of /proc/meminfo, 0 when unknown.
+std::uint64_t availableMemoryBytes() {
+    std::ifstream in("/proc/meminfo");
+    std::string key;
+    std::uint64_t kib = 0;
+    std::string unit;
+    while (in >> key >> kib >> unit)
+        if (key == "MemAvailable:") return kib * 1024;
+    return 0;
 }
 
 // bench/accuracy_report.py beside the working directory or above the executable's folder (build/bin).
@@ -331,7 +376,7 @@ void writeResults(const fs::path& out, const std::vector<Row>& rows, const std::
                   nlohmann::json meta) {
     std::ofstream csv(out / "accuracy.csv");
     csv << "knob,setting,path,baseline,rmse_alone,max_abs_alone,psnr_alone_db,rmse,max_abs,psnr_db,rmse_to_scene,"
-           "max_abs_to_scene,samples,median_ms,subimage_bytes,transparency_requests\n";
+           "max_abs_to_scene,samples,median_ms,median_cpu_ms,subimage_bytes,transparency_requests\n";
     csv.precision(6);
     for (const Row& r : rows) {
         csv << r.knob << ',' << r.setting << ',' << r.path << ',' << (r.baseline ? 1 : 0) << ',';
@@ -339,7 +384,7 @@ void writeResults(const fs::path& out, const std::vector<Row>& rows, const std::
         else csv << ",,,";
         csv << r.error.rmse << ','
             << r.error.maxAbs << ',' << psnrDb(r.error.rmse) << ',' << r.errorToScene.rmse << ','
-            << r.errorToScene.maxAbs << ',' << r.samples << ',' << r.medianMs << ','
+            << r.errorToScene.maxAbs << ',' << r.samples << ',' << r.medianMs << ',' << r.medianCpuMs << ','
             << (r.subimageBytes ? std::to_string(*r.subimageBytes) : "") << ','
             << (r.transparencyRequests ? std::to_string(*r.transparencyRequests) : "") << '\n';
         nlohmann::json j{{"knob", r.knob},
@@ -352,7 +397,8 @@ void writeResults(const fs::path& out, const std::vector<Row>& rows, const std::
                          {"rmse_to_scene", r.errorToScene.rmse},
                          {"max_abs_to_scene", r.errorToScene.maxAbs},
                          {"samples", r.samples},
-                         {"median_ms", r.medianMs}};
+                         {"median_ms", r.medianMs},
+                         {"median_cpu_ms", r.medianCpuMs}};
         if (r.errorAlone)
             j["alone"] = {{"rmse", r.errorAlone->rmse}, {"max_abs", r.errorAlone->maxAbs},
                           {"psnr_db", number(psnrDb(r.errorAlone->rmse))}};
@@ -474,12 +520,28 @@ void run(const AccuracyOptions& o) {
     }
 
     const int frames = o.quick ? 1 : o.frames;
+    // All settings side by side when their renderers fit in half the free memory (each holds a copy
+    // of the volume: a sequential renderer all of it, a distributed pipeline all of it over its
+    // renderers); otherwise one knob at a time.
+    std::size_t settings = 0;
+    for (const Knob& knob : knobs) settings += knob.variants.size();
+    const double volumeBytes = 4.0 * static_cast<double>(volume.voxelCount());
+    const bool sideBySide = settings * volumeBytes * 1.5 < 0.5 * static_cast<double>(availableMemoryBytes());
+    std::vector<std::vector<const Knob*>> groups;
+    if (sideBySide) groups.emplace_back();
+    for (const Knob& knob : knobs) {
+        if (sideBySide) groups.back().push_back(&knob);
+        else groups.push_back({&knob});
+    }
     std::vector<Row> rows;
     std::vector<DiffImage> diffs;
-    for (const Knob& knob : knobs) {
-        Measured m = measureKnob(knob, frames, reference, sceneImage, out);
-        rows.insert(rows.end(), m.rows.begin(), m.rows.end());
-        if (m.diff) diffs.push_back(*m.diff);
+    for (const auto& group : groups) {
+        const std::vector<std::vector<Timed>> timed = timeSettings(group, frames);
+        for (std::size_t k = 0; k < group.size(); ++k) {
+            Measured m = summarise(*group[k], timed[k], reference, sceneImage, out);
+            rows.insert(rows.end(), m.rows.begin(), m.rows.end());
+            if (m.diff) diffs.push_back(*m.diff);
+        }
     }
 
     const auto precisionName = [](Precision p) { return p == Precision::Float64 ? "float64" : "float32"; };
@@ -505,6 +567,7 @@ void run(const AccuracyOptions& o) {
                         {"frames", frames},
                         {"threads", threads},
                         {"quick", o.quick},
+                        {"timed_together", sideBySide ? "all settings" : "the settings of one knob"},
                         {"reference", specJson(referenceRender)},
                         {"scene_settings", specJson(sceneRender)},
                         {"rows", nlohmann::json::array()},
