@@ -20,6 +20,15 @@ void CompositorService::onSetup(const std::string& peer, const proto::Setup& set
     launcher_ = peer;
     if (setup.role != proto::Role::Compositor) throw std::invalid_argument("setup: sent to a compositor for another role");
     log_.setName("ertvr-composite " + std::to_string(setup.rank));
+    fault_.onSetup(setup.rank);
+    // A setup in the middle of a frame (the launcher lost a service and deals the work again) ends
+    // that frame here: whatever still arrives for it is dropped by its frame id.
+    if (frame_) {
+        log_.warn("frame %u abandoned: a new setup arrived", *frame_);
+        abandoned_ = *frame_;
+    }
+    frame_.reset();
+    tiles_.clear();
     session_ = std::make_unique<Session>(setup);
     log_.info("setup: %d tiles, %d blocks, %u renderers", session_->tiles.count(), session_->blocks.count(), setup.renderers);
     transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes()});
@@ -46,7 +55,9 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
 
 TileCompositor* CompositorService::tile(std::uint32_t frameId, std::uint32_t tileId, const char* what) {
     if (!frame_ || frameId != *frame_) {
-        log_.warn("dropped a %s for frame %u (current frame %d)", what, frameId, frame_ ? static_cast<int>(*frame_) : -1);
+        // The rest of an abandoned frame is expected; anything else is worth a warning.
+        if (abandoned_ && frameId == *abandoned_) log_.debug("dropped a %s of abandoned frame %u", what, frameId);
+        else log_.warn("dropped a %s for frame %u (current frame %d)", what, frameId, frame_ ? static_cast<int>(*frame_) : -1);
         return nullptr;
     }
     const auto it = tiles_.find(static_cast<int>(tileId));
@@ -78,6 +89,7 @@ void CompositorService::onSubimage(const proto::Subimage& sub) {
     if (!t) return;
     try {
         t->accept(static_cast<int>(sub.blockId), sub.rect, sub.pixels.data());
+        fault_.countWork();
     } catch (const std::invalid_argument& e) {
         log_.warn("dropped a subimage: %s", e.what());
     }
@@ -85,7 +97,7 @@ void CompositorService::onSubimage(const proto::Subimage& sub) {
 
 void CompositorService::onRendererFinish(const proto::RendererFinish& finish) {
     if (!frame_ || finish.frameId != *frame_) {
-        log_.warn("dropped a finish for frame %u", finish.frameId);
+        if (!abandoned_ || finish.frameId != *abandoned_) log_.warn("dropped a finish for frame %u", finish.frameId);
         return;
     }
     if (++renderersFinished_ == session_->setup.renderers) finishFrame();

@@ -4,6 +4,7 @@
 // renderer has finished sends its tiles' final pixels to the launcher.
 #pragma once
 
+#include "fault_injection.hpp"
 #include "log.hpp"
 #include "service.hpp"
 #include "session.hpp"
@@ -20,7 +21,8 @@ namespace ertvr::service {
 
 class CompositorService : public Service {
 public:
-    CompositorService(const ServiceOptions& options, Logger& log) : Service(options, log) {}
+    CompositorService(const ServiceOptions& options, Logger& log)
+        : Service(options, log), fault_(proto::Role::Compositor) {}
 
 private:
     bool handle(Incoming& in) override;
@@ -38,6 +40,8 @@ private:
     std::uint32_t renderersFinished_ = 0;
     std::uint64_t requestsServed_ = 0;
     TrafficByType receivedBefore_;  // at the frame's start
+    FaultInjection fault_;
+    std::optional<std::uint32_t> abandoned_;  // the frame a setup interrupted, whose stragglers are expected
     double cpuBefore_ = 0;          // CPU ms at the frame's start
 };
 

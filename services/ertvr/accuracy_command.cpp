@@ -14,6 +14,7 @@
 #include "machine_info.hpp"
 #include "process_stats.hpp"
 #include "macrocell_grid.hpp"
+#include "pixel_encoding.hpp"
 #include "render_stats.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
@@ -517,6 +518,14 @@ void run(const AccuracyOptions& o) {
             tiles.variants.push_back({dims(d.tiles), d.tiles == defaults.tiles, distributed(d), nullptr, false});
         }
         knobs.push_back(std::move(tiles));
+        Knob encoding{"encoding", "subimage transport precision (global ERT)", "distributed", {}};
+        for (proto::PixelEncoding e : {proto::PixelEncoding::Float32, proto::PixelEncoding::Half, proto::PixelEncoding::Unorm8}) {
+            DistributedOptions d = defaults;
+            d.subimageEncoding = e;
+            encoding.variants.push_back({std::string(proto::pixelEncodingName(e)), e == defaults.subimageEncoding,
+                                         distributed(d), nullptr, false});
+        }
+        knobs.push_back(std::move(encoding));
     }
 
     const int frames = o.quick ? 1 : o.frames;
@@ -575,7 +584,8 @@ void run(const AccuracyOptions& o) {
     if (!o.noDistributed)
         meta["distributed"] = {{"method", "cyclic"}, {"ert", "global"}, {"renderers", kRenderers},
                                {"compositors", kCompositors}, {"service_threads", defaults.serviceThreads},
-                               {"default_blocks", dims(defaults.blocks)}, {"default_tiles", dims(defaults.tiles)}};
+                               {"default_blocks", dims(defaults.blocks)}, {"default_tiles", dims(defaults.tiles)},
+                               {"default_subimage_encoding", proto::pixelEncodingName(defaults.subimageEncoding)}};
     meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     writeResults(out, rows, diffs, meta);
     std::printf("results -> %s/accuracy.{csv,json}, diff-*.png (%.0f s)\n", out.string().c_str(),

@@ -12,9 +12,10 @@
 #include <netdb.h>
 #include <netinet/in.h>
 
+#include <algorithm>
 #include <filesystem>
-#include <set>
 #include <fstream>
+#include <set>
 #include <stdexcept>
 
 namespace ertvr::cli {
@@ -94,7 +95,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     const bool cyclic = options.method == proto::Method::Cyclic;
     if (!cyclic && c != 0) throw std::invalid_argument("SRC and SRCLB take no compositors");
 
-    proto::Setup setup;
+    proto::Setup& setup = setup_;
     setup.sceneJson = scene.echo.dump();
     setup.sceneDir = std::filesystem::absolute(scene.source).parent_path().string();
     setup.volumeDims = header.dims;
@@ -102,13 +103,12 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     setup.cellSize = scene.render.macrocellSize;
     setup.imageWidth = scene.image.width;
     setup.imageHeight = scene.image.height;
-    setup.renderers = static_cast<std::uint32_t>(r);
-    setup.compositors = static_cast<std::uint32_t>(c);
     setup.ert = options.ert;
     setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
     setup.prefetch = options.prefetch;
     setup.method = options.method;
     setup.subimageEncoding = options.subimageEncoding;
+    setup.shipBlocks = options.shipBlocks;
     if (cyclic) {
         const BlockGrid blocks(geometry, header.spacing, options.blocks);
         const BlockAssignment assignment(options.blocks, r);
@@ -119,7 +119,6 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
         setup.tileCounts = options.tiles;
         setup.blockOwner = assignment.owners();
         setup.tileOwner = tileAssignment.owners();
-        setup.compositorEndpoints = endpoints.compositors;
         expectedTiles_ = static_cast<std::size_t>(tiles.count());
     } else {
         tree_ = std::make_unique<KdDecomposition>(geometry, r);
@@ -129,7 +128,6 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
                            : 0;
         setup.blockCounts = {1, 1, 1};
         setup.tileCounts = {1, 1};
-        setup.peerEndpoints = endpoints.renderers;
         setup.marginCells = marginCells_;
         expectedTiles_ = static_cast<std::size_t>(r);  // every renderer's final binary-swap piece
         assignmentText_ = std::string(options.method == proto::Method::Src ? "SRC" : "SRCLB") + ": " +
@@ -138,19 +136,47 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     }
 
     if (options.curve) transport_.enableCurve(*options.curve);
-    for (const auto& e : endpoints.compositors) compositors_.push_back(transport_.connectDealer(e));
-    for (const auto& e : endpoints.renderers) renderers_.push_back(transport_.connectDealer(e));
+    transport_.watchPeers(options.peerTimeout);
+    for (const auto& e : endpoints.compositors) compositors_.push_back({transport_.connectDealer(e), e});
+    for (const auto& e : endpoints.renderers) renderers_.push_back({transport_.connectDealer(e), e});
+    std::vector<std::string> everyone = endpoints.compositors;
+    everyone.insert(everyone.end(), endpoints.renderers.begin(), endpoints.renderers.end());
+    heartbeat_ = std::make_unique<service::HeartbeatSender>(everyone, options.curve, std::chrono::seconds(1), log);
+    try {
+        configure();
+    } catch (const service::PeerLost& lost) {
+        (void)recover(lost);  // a service lost during the first setup: start with the others
+    }
+    setupStats_["volume_bytes"] = header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * 4u;
+}
+
+DistributedRenderer::~DistributedRenderer() {
+    for (const Peer& p : compositors_) transport_.send(p.socket, proto::Shutdown{});
+    for (const Peer& p : renderers_) transport_.send(p.socket, proto::Shutdown{});
+}
+
+void DistributedRenderer::configure() {
+    const int r = static_cast<int>(renderers_.size()), c = static_cast<int>(compositors_.size());
+    proto::Setup setup = setup_;
+    setup.renderers = static_cast<std::uint32_t>(r);
+    setup.compositors = static_cast<std::uint32_t>(c);
+    setup.compositorEndpoints.clear();
+    for (const Peer& p : compositors_) setup.compositorEndpoints.push_back(p.endpoint);
+    setup.peerEndpoints.clear();
+    if (tree_)
+        for (const Peer& p : renderers_) setup.peerEndpoints.push_back(p.endpoint);
     setup.role = proto::Role::Compositor;
+    setup.shipBlocks = false;
     for (int i = 0; i < c; ++i) {
         setup.rank = static_cast<std::uint32_t>(i);
-        transport_.send(compositors_[static_cast<std::size_t>(i)], setup);
+        transport_.send(compositors_[static_cast<std::size_t>(i)].socket, setup);
     }
     setup.role = proto::Role::Renderer;
-    setup.shipBlocks = options.shipBlocks;
+    setup.shipBlocks = setup_.shipBlocks;
     for (int i = 0; i < r; ++i) {
         setup.rank = static_cast<std::uint32_t>(i);
-        transport_.send(renderers_[static_cast<std::size_t>(i)], setup);
-        if (options.shipBlocks) shipHoldings(setup);
+        transport_.send(renderers_[static_cast<std::size_t>(i)].socket, setup);
+        if (setup.shipBlocks) shipHoldings(setup);
     }
     nlohmann::json ready = nlohmann::json::array();
     std::set<int> answered;
@@ -158,30 +184,76 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
         service::Incoming in;
         try {
             in = receiveOrThrow("every service to finish its setup");
+        } catch (const service::PeerLost&) {
+            throw;
         } catch (const std::runtime_error& e) {
             std::string missing;
-            for (int s : compositors_) if (!answered.count(s)) missing += " " + transport_.endpointOf(s);
-            for (int s : renderers_) if (!answered.count(s)) missing += " " + transport_.endpointOf(s);
+            for (const Peer& p : compositors_) if (!answered.count(p.socket)) missing += " " + p.endpoint;
+            for (const Peer& p : renderers_) if (!answered.count(p.socket)) missing += " " + p.endpoint;
             throw std::runtime_error(std::string(e.what()) + " (no ready from:" + missing + ")");
         }
+        // After a recovery, the abandoned frame's last messages may still come in: only readies count.
         const auto* m = std::get_if<proto::Ready>(&in.message);
-        if (!m) throw std::runtime_error("expected a ready message after setup");
+        if (!m) continue;
         answered.insert(in.socket);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes}});
     }
-    setupStats_ = {{"method", cyclic ? "cyclic" : (options.method == proto::Method::Src ? "src" : "srclb")},
-                   {"renderers", r}, {"compositors", c}, {"blocks", options.blocks}, {"tiles", options.tiles},
-                   {"margin_cells", marginCells_}, {"prefetch", options.prefetch},
-                   {"subimage_encoding", proto::pixelEncodingName(options.subimageEncoding)},
-                   {"block_owner", setup.blockOwner}, {"tile_owner", setup.tileOwner}, {"ready", ready},
-                   {"volume_bytes", header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * 4u}};
+    const bool cyclic = !tree_;
+    setupStats_["method"] = cyclic ? "cyclic" : (options_.method == proto::Method::Src ? "src" : "srclb");
+    setupStats_["renderers"] = r;
+    setupStats_["compositors"] = c;
+    setupStats_["blocks"] = options_.blocks;
+    setupStats_["tiles"] = options_.tiles;
+    setupStats_["margin_cells"] = marginCells_;
+    setupStats_["prefetch"] = options_.prefetch;
+    setupStats_["subimage_encoding"] = proto::pixelEncodingName(options_.subimageEncoding);
+    setupStats_["block_owner"] = setup.blockOwner;
+    setupStats_["tile_owner"] = setup.tileOwner;
+    setupStats_["ready"] = ready;
 }
 
-DistributedRenderer::~DistributedRenderer() {
-    for (int s : compositors_) transport_.send(s, proto::Shutdown{});
-    for (int s : renderers_) transport_.send(s, proto::Shutdown{});
+nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
+    const auto detected = std::chrono::steady_clock::now();
+    const auto find = [&](std::vector<Peer>& peers) {
+        return std::find_if(peers.begin(), peers.end(), [&](const Peer& p) { return p.socket == lost.socket; });
+    };
+    const bool isRenderer = find(renderers_) != renderers_.end();
+    std::vector<Peer>& peers = isRenderer ? renderers_ : compositors_;
+    const auto it = find(peers);
+    const int rank = static_cast<int>(it - peers.begin());
+    const std::string endpoint = it->endpoint, role = isRenderer ? "renderer" : "compositor";
+    peers.erase(it);
+    if (peers.empty())
+        throw std::runtime_error("lost " + role + " " + std::to_string(rank) + " at " + endpoint + " and no " + role +
+                                 " is left; stopping");
+    // Its share goes to the survivors in turn; every other owner keeps its share, one rank lower if
+    // it came after the lost one.
+    const int survivors = static_cast<int>(peers.size());
+    int moved = 0;
+    if (isRenderer && tree_) {
+        tree_ = std::make_unique<KdDecomposition>(CellGeometry(volumeDims_, scene_.render.macrocellSize), survivors);
+        splits_.clear();
+        expectedTiles_ = static_cast<std::size_t>(survivors);
+        moved = 1;
+    } else {
+        std::vector<std::int32_t>& owners = isRenderer ? setup_.blockOwner : setup_.tileOwner;
+        for (std::int32_t& owner : owners) {
+            if (owner == rank) owner = moved++ % survivors;
+            else if (owner > rank) --owner;
+        }
+    }
+    log_.warn("lost %s %d at %s; its %d %s go to the %d others, and the frame is rendered again", role.c_str(), rank,
+              endpoint.c_str(), moved, isRenderer ? (tree_ ? "box" : "blocks") : "tiles", survivors);
+    nlohmann::json lostMeanwhile = nlohmann::json::array();
+    try {
+        configure();
+    } catch (const service::PeerLost& again) {  // another one lost while setting up: it goes too (recursively)
+        lostMeanwhile.push_back(recover(again));
+    }
+    return {{"lost", role}, {"rank", rank}, {"endpoint", endpoint}, {"moved", moved}, {"survivors", survivors}, {"also_lost", lostMeanwhile},
+            {"setup_ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - detected).count()}};
 }
 
 void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
@@ -201,33 +273,67 @@ void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
                                    {b.hi[0], b.hi[1], std::min(z + slabDepth, b.hi[2])}, {}};
             const auto first = regions[i].values.begin() + static_cast<std::ptrdiff_t>(slice * (z - b.lo[2]));
             piece.values.assign(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
-            transport_.send(renderers_[rendererSetup.rank], piece);
+            transport_.send(renderers_[rendererSetup.rank].socket, piece);
         }
     }
 }
 
 service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waitingFor) {
-    auto in = transport_.receive(options_.timeout);
-    if (!in)
-        throw std::runtime_error("no answer within " + std::to_string(options_.timeout.count()) + " s while waiting for " +
-                                 waitingFor + "; a service is gone or stuck");
-    if (const auto* e = std::get_if<proto::Error>(&in->message))
-        throw std::runtime_error("service at " + transport_.endpointOf(in->socket) + " reported: " + e->text);
-    return std::move(*in);
+    const auto deadline = std::chrono::steady_clock::now() + options_.timeout;
+    for (;;) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+        std::optional<service::Incoming> in;
+        try {
+            in = transport_.receive(std::max(left, std::chrono::milliseconds(0)));
+        } catch (const service::PeerLost& lost) {
+            const auto live = [&](const std::vector<Peer>& peers) {
+                return std::any_of(peers.begin(), peers.end(), [&](const Peer& p) { return p.socket == lost.socket; });
+            };
+            if (live(renderers_) || live(compositors_)) throw;
+            continue;
+        }
+        if (!in)
+            throw std::runtime_error("no answer within " + std::to_string(options_.timeout.count()) + " s while waiting for " +
+                                     waitingFor + "; a service is gone or stuck");
+        if (const auto* e = std::get_if<proto::Error>(&in->message))
+            throw std::runtime_error("service at " + transport_.endpointOf(in->socket) + " reported: " + e->text);
+        return std::move(*in);
+    }
 }
 
 DistributedFrame DistributedRenderer::render(int viewIndex) {
+    using Ms = std::chrono::duration<double, std::milli>;
+    const auto begin = std::chrono::steady_clock::now();
+    nlohmann::json recoveries = nlohmann::json::array();
+    for (;;) {
+        const auto attempt = std::chrono::steady_clock::now();
+        try {
+            DistributedFrame frame = renderOnce(viewIndex);
+            if (!recoveries.empty()) {
+                frame.stats["recoveries"] = recoveries;
+                frame.stats["wall_ms_including_recoveries"] = Ms(std::chrono::steady_clock::now() - begin).count();
+            }
+            return frame;
+        } catch (const service::PeerLost& lost) {
+            const double detectedAfter = Ms(std::chrono::steady_clock::now() - attempt).count();
+            recoveries.push_back(recover(lost));
+            recoveries.back()["detected_after_ms"] = detectedAfter;  // from the start of the failed attempt
+        }
+    }
+}
+
+DistributedFrame DistributedRenderer::renderOnce(int viewIndex) {
     const std::uint32_t frameId = nextFrame_++;
     const proto::FrameStart start{frameId, scene_.camera.views.at(static_cast<std::size_t>(viewIndex)),
                                   std::vector<std::int32_t>(splits_.begin(), splits_.end())};
     const auto begin = std::chrono::steady_clock::now();
 
-    for (int s : compositors_) transport_.send(s, start);
+    for (const Peer& p : compositors_) transport_.send(p.socket, start);
     for (std::size_t acked = 0; acked < compositors_.size();) {
         const service::Incoming in = receiveOrThrow("the compositors to accept frame " + std::to_string(frameId));
         if (std::holds_alternative<proto::Ready>(in.message)) ++acked;
     }
-    for (int s : renderers_) transport_.send(s, start);
+    for (const Peer& p : renderers_) transport_.send(p.socket, start);
 
     DistributedFrame frame;
     frame.image = Image(scene_.image.width, scene_.image.height);
@@ -253,6 +359,7 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
                 }
             ++tilesReceived;
         } else if (const auto* f = std::get_if<proto::RendererFinish>(&in.message)) {
+            if (f->frameId != frameId) continue;  // from a frame abandoned in a recovery
             total += f->counters;
             nlohmann::json entry = countersJson(f->counters);
             entry["rank"] = f->rank;
@@ -268,6 +375,7 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
             perRenderer.push_back(entry);
             ++renderersDone;
         } else if (const auto* d = std::get_if<proto::CompositorFinish>(&in.message)) {
+            if (d->frameId != frameId) continue;
             perCompositor.push_back({{"rank", d->rank},
                                      {"subimages_composited", d->subimagesComposited},
                                      {"subimages_buffered_early", d->subimagesBufferedEarly},

@@ -6,6 +6,7 @@
 // every frame to balance the render times it was told.
 #pragma once
 
+#include "heartbeat_sender.hpp"
 #include "image.hpp"
 #include "kd_decomposition.hpp"
 #include "local_cluster.hpp"
@@ -52,6 +53,11 @@ struct DistributedFrame {
     std::uint64_t samples = 0;
 };
 
+// Faults: every service connection is watched (ZeroMQ heartbeats, options.peerTimeout). When a
+// renderer or compositor is lost, at setup or mid-frame, its blocks (or tiles) are dealt to the
+// survivors, every survivor gets a new setup (renderers load or are shipped their new blocks), and the
+// frame is rendered again from the start; the frame's stats list each recovery. With no renderer or
+// no compositor left, render() throws.
 class DistributedRenderer {
 public:
     // Connects to the services and sends them their Setup; waits until all are ready.
@@ -64,16 +70,30 @@ public:
     const std::string& assignmentText() const { return assignmentText_; }
 
 private:
+    struct Peer {
+        int socket;            // DEALER
+        std::string endpoint;
+    };
+    // Sends every live service its setup for the current assignment and waits until all are ready.
+    void configure();
+    // One attempt at a frame; throws service::PeerLost when a live service is lost meanwhile.
+    DistributedFrame renderOnce(int viewIndex);
+    // Removes the lost service, deals its blocks or tiles to the survivors and sets everyone up again;
+    // returns what happened, for the frame's stats.
+    nlohmann::json recover(const service::PeerLost& lost);
     // Reads the voxels renderer `rank` holds and sends them in z-slabs.
     void shipHoldings(const proto::Setup& rendererSetup);
-    // Waits for one message from any service; throws on timeout (naming who is missing) or on an Error.
+    // Waits for one message from any service; throws on timeout (naming who is missing) or on an
+    // Error, and PeerLost when a live service is lost (a service lost before is no news).
     service::Incoming receiveOrThrow(const std::string& waitingFor);
 
     const Scene& scene_;
     DistributedOptions options_;
     service::Logger& log_;
     service::ZmqTransport transport_;
-    std::vector<int> renderers_, compositors_;  // DEALER sockets
+    std::unique_ptr<service::HeartbeatSender> heartbeat_;
+    std::vector<Peer> renderers_, compositors_;  // the live services, in rank order
+    proto::Setup setup_;                         // what every setup shares; owners and ranks per service
     std::array<int, 3> volumeDims_{};
     std::size_t expectedTiles_ = 0;              // tile results per frame
     std::unique_ptr<KdDecomposition> tree_;      // SRC and SRCLB

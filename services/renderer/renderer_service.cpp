@@ -12,8 +12,13 @@ bool RendererService::handle(Incoming& in) {
     if (auto* s = std::get_if<proto::Setup>(&in.message)) {
         onSetup(in.peer, *s);
     } else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) {
-        if (session_ && session_->setup.method != proto::Method::Cyclic) renderSrcFrame(*f);
-        else renderFrame(*f);
+        try {
+            if (session_ && session_->setup.method != proto::Method::Cyclic) renderSrcFrame(*f);
+            else renderFrame(*f);
+        } catch (FrameInterrupted& interrupted) {
+            log_.warn("frame %u abandoned: a new setup arrived (the launcher lost a service)", f->frameId);
+            onSetup(interrupted.peer, interrupted.setup);
+        }
     } else if (auto* piece = std::get_if<proto::SwapPiece>(&in.message)) {
         swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);  // a partner ahead of us
     } else if (std::holds_alternative<proto::Shutdown>(in.message)) {
@@ -24,9 +29,16 @@ bool RendererService::handle(Incoming& in) {
     return true;
 }
 
+void RendererService::unexpectedDuringFrame(Incoming& in, const char* when) {
+    if (auto* setup = std::get_if<proto::Setup>(&in.message)) throw FrameInterrupted{in.peer, std::move(*setup)};
+    if (std::holds_alternative<proto::Shutdown>(in.message)) throw std::runtime_error("shutdown during a frame");
+    ignore(in, when);
+}
+
 void RendererService::onSetup(const std::string& peer, const proto::Setup& setup) {
     launcher_ = peer;
     if (setup.role != proto::Role::Renderer) throw std::invalid_argument("setup: sent to a renderer for another role");
+    fault_.onSetup(setup.rank);
     log_.setName("ertvr-render " + std::to_string(setup.rank));
     // A new setup replaces whatever an earlier one (complete or failed) left.
     caster_.reset();
@@ -160,6 +172,7 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
         totals.counters += caster_->render(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera,
                                            w.footprint, tIn.empty() ? nullptr : tIn.data(), sub, threads);
         ++totals.blocksRendered;
+        fault_.countWork();
         sendPieces(start.frameId, w.block->id, w.footprint, w.tiles, &sub);
     }
 
@@ -213,15 +226,17 @@ std::vector<float> RendererService::awaitTransparency(std::uint32_t frameId, int
                                      std::to_string(options_.replyTimeout.count() / 1000) + " s; a compositor is gone");
         const auto* reply = std::get_if<proto::TransparencyReply>(&in->message);
         if (!reply) {
-            if (std::holds_alternative<proto::Shutdown>(in->message)) throw std::runtime_error("shutdown during a frame");
-            ignore(*in, " while waiting for transparency");
+            unexpectedDuringFrame(*in, " while waiting for transparency");
             continue;
         }
         const auto found = fetches_.find(static_cast<int>(reply->blockId));
         const PixelRect& r = reply->rect;
         if (reply->frameId != frameId || found == fetches_.end() || found->second.pending == 0 ||
             TileGrid::intersect(r, found->second.footprint).area() != r.area()) {
-            log_.warn("ignored a stale or foreign transparency reply (frame %u block %u)", reply->frameId, reply->blockId);
+            if (reply->frameId < frameId)  // from a frame abandoned at a new setup
+                log_.debug("ignored a transparency reply of earlier frame %u", reply->frameId);
+            else
+                log_.warn("ignored a stale or foreign transparency reply (frame %u block %u)", reply->frameId, reply->blockId);
             continue;
         }
         TransparencyFetch& fetch = found->second;

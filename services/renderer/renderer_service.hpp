@@ -9,6 +9,7 @@
 #pragma once
 
 #include "brick.hpp"
+#include "fault_injection.hpp"
 #include "kd_decomposition.hpp"
 #include "log.hpp"
 #include "macrocell_grid.hpp"
@@ -28,10 +29,21 @@ namespace ertvr::service {
 
 class RendererService : public Service {
 public:
-    RendererService(const ServiceOptions& options, Logger& log) : Service(options, log) {}
+    RendererService(const ServiceOptions& options, Logger& log)
+        : Service(options, log), fault_(proto::Role::Renderer) {}
 
 private:
     bool handle(Incoming& in) override;
+    // A setup that arrives while a frame is being rendered: the launcher lost a service and deals the
+    // work again, so this frame is abandoned (its late messages carry an old frame id and are
+    // dropped) and the new setup takes over.
+    struct FrameInterrupted {
+        std::string peer;
+        proto::Setup setup;
+    };
+    // What a wait inside a frame does with a message that is not the one it waits for: throws
+    // FrameInterrupted for a setup, an error for a shutdown, otherwise logs and drops it.
+    void unexpectedDuringFrame(Incoming& in, const char* when);
     struct OwnedBlock {
         int id;
         Brick brick;
@@ -81,6 +93,7 @@ private:
     std::unique_ptr<TransferTable> table_;
     std::unique_ptr<MacrocellGrid> grid_;
     std::unique_ptr<RayCaster> caster_;
+    FaultInjection fault_;
 };
 
 }  // namespace ertvr::service

@@ -26,10 +26,8 @@ proto::SwapPiece RendererService::awaitSwapPiece(std::uint32_t frameId, int roun
                                      std::to_string(options_.replyTimeout.count() / 1000) + " s; a renderer is gone");
         if (auto* piece = std::get_if<proto::SwapPiece>(&in->message)) {
             swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);
-        } else if (std::holds_alternative<proto::Shutdown>(in->message)) {
-            throw std::runtime_error("shutdown during a frame");
         } else {
-            ignore(*in, " during binary swap");
+            unexpectedDuringFrame(*in, " during binary swap");
         }
     }
 }

@@ -4,6 +4,7 @@
 
 #include <sys/prctl.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 
@@ -25,10 +26,20 @@ int Service::run() {
     std::printf("ENDPOINT %s\n", bound.c_str());
     std::fflush(stdout);
     log_.info("listening on %s", bound.c_str());
+    auto heardFromLauncher = std::chrono::steady_clock::now();
     for (;;) {
-        auto in = transport_.receive(options_.idleTimeout);
+        const bool inSession = !launcher_.empty();
+        auto in = transport_.receive(inSession ? std::min(options_.idleTimeout, options_.launcherTimeout) : options_.idleTimeout);
+        if (in && in->peer == launcher_) heardFromLauncher = std::chrono::steady_clock::now();
+        heardFromLauncher = std::max(heardFromLauncher, transport_.lastHeartbeat());
+        if (inSession && std::chrono::steady_clock::now() - heardFromLauncher > options_.launcherTimeout) {
+            log_.error("no heartbeat from the launcher for %.1f s: it is gone; exiting",
+                       options_.launcherTimeout.count() / 1000.0);
+            return 1;
+        }
         if (!in) {
-            log_.error("no message for %lld s: the launcher is gone; exiting",
+            if (inSession) continue;
+            log_.error("no message for %lld s and no launcher: exiting",
                        static_cast<long long>(options_.idleTimeout.count() / 1000));
             return 1;
         }
@@ -54,6 +65,7 @@ int serviceMain(int argc, char** argv, const std::string& name, const std::strin
     ServiceOptions options;
     std::string level = "info";
     int idleSeconds = 300, replySeconds = 60;
+    double launcherSeconds = 10;
     bool dieWithParent = false;
     app.add_option("--bind", options.bind, "ZeroMQ endpoint to bind (port * picks a free one)")->envname("ERTVR_BIND");
     app.add_option("--idle-timeout", idleSeconds, "Exit after this many seconds without a message")
@@ -62,6 +74,10 @@ int serviceMain(int argc, char** argv, const std::string& name, const std::strin
     app.add_option("--reply-timeout", replySeconds, "Seconds to wait for an answer from a peer during a frame")
         ->envname("ERTVR_REPLY_TIMEOUT")
         ->check(CLI::PositiveNumber);
+    app.add_option("--launcher-timeout", launcherSeconds,
+                   "Once set up, exit when the launcher (which sends a heartbeat every second) is silent this many seconds")
+        ->envname("ERTVR_LAUNCHER_TIMEOUT")
+        ->check(CLI::Range(0.5, 86400.0));
     app.add_option("--log-level", level, "error, warn, info or debug")->envname("ERTVR_LOG_LEVEL");
     app.add_option("--curve-key", options.curveKey,
                    "CURVE key pair file (ertvr keygen): authenticate and encrypt every connection")
@@ -75,6 +91,7 @@ int serviceMain(int argc, char** argv, const std::string& name, const std::strin
         Logger log(name, parseLogLevel(level));
         options.idleTimeout = std::chrono::seconds(idleSeconds);
         options.replyTimeout = std::chrono::seconds(replySeconds);
+        options.launcherTimeout = std::chrono::milliseconds(static_cast<long long>(launcherSeconds * 1000));
         return serve(options, log);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "[%s] error: %s\n", name.c_str(), e.what());

@@ -15,6 +15,8 @@ struct ServiceOptions {
     std::string bind = "tcp://127.0.0.1:*";
     std::chrono::milliseconds idleTimeout{std::chrono::seconds(300)};
     std::chrono::milliseconds replyTimeout{std::chrono::seconds(60)};  // for any answer from a peer
+    // Once in a session: exit when the launcher has sent nothing, heartbeats included, this long.
+    std::chrono::milliseconds launcherTimeout{std::chrono::seconds(10)};
     std::string curveKey;      // key pair file: turns CURVE on (then curveAllowed is required)
     std::string curveAllowed;  // public keys admitted, one per line
 };
@@ -22,7 +24,8 @@ struct ServiceOptions {
 class Service {
 public:
     // Prints "ENDPOINT <endpoint>" on stdout once bound (the launcher reads it), then serves until
-    // Shutdown (returns 0) or the idle timeout (returns 1).
+    // Shutdown (returns 0), the idle timeout before any setup, or, after one, the launcher's silence
+    // for the launcher timeout (returns 1).
     int run();
 
 protected:
@@ -42,7 +45,7 @@ protected:
     std::string launcher_;  // routing id of the launcher, once it has sent a setup
 };
 
-// main() of a service executable: parses --bind, --idle-timeout, --reply-timeout, --log-level,
+// main() of a service executable: parses --bind, --idle-timeout, --reply-timeout, --launcher-timeout, --log-level,
 // --curve-key, --curve-allowed and --die-with-parent (each also from its ERTVR_* environment
 // variable), then runs `serve`.
 int serviceMain(int argc, char** argv, const std::string& name, const std::string& description,

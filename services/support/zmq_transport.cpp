@@ -1,5 +1,7 @@
 #include "zmq_transport.hpp"
 
+#include <algorithm>
+#include <cstring>
 #include <stdexcept>
 
 namespace ertvr::service {
@@ -131,6 +133,20 @@ int ZmqTransport::connectDealer(const std::string& endpoint) {
     zmq::socket_t socket(context_, zmq::socket_type::dealer);
     configure(socket);
     configureCurve(socket, false);
+    const int index = static_cast<int>(sockets_.size());
+    if (peerTimeout_) {
+        const auto ms = static_cast<int>(peerTimeout_->count());
+        socket.set(zmq::sockopt::heartbeat_ivl, std::max(1, ms / 4));
+        socket.set(zmq::sockopt::heartbeat_timeout, ms);
+        socket.set(zmq::sockopt::heartbeat_ttl, ms);
+        // Events go to an inproc PAIR that receive() polls with the sockets (inproc names are per context).
+        const std::string address = "inproc://ertvr-monitor-" + std::to_string(index);
+        if (zmq_socket_monitor(socket.handle(), address.c_str(), ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED) != 0)
+            throw std::runtime_error("cannot monitor the connection to " + endpoint + ": " + zmq_strerror(zmq_errno()));
+        zmq::socket_t pair(context_, zmq::socket_type::pair);
+        pair.connect(address);
+        monitors_.push_back({index, std::move(pair), false});
+    }
     try {
         socket.connect(endpoint);
     } catch (const zmq::error_t& e) {
@@ -139,10 +155,28 @@ int ZmqTransport::connectDealer(const std::string& endpoint) {
     sockets_.push_back(std::move(socket));
     isRouter_.push_back(false);
     endpoints_.push_back(endpoint);
-    return static_cast<int>(sockets_.size()) - 1;
+    return index;
 }
 
-void ZmqTransport::sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message) {
+void ZmqTransport::watchPeers(std::chrono::milliseconds timeout) { peerTimeout_ = timeout; }
+
+bool ZmqTransport::connectionLost(std::size_t m) {
+    Monitor& monitor = monitors_[m];
+    // An event is two frames: u16 event and u32 value (native order), then the endpoint.
+    zmq::message_t event, address;
+    (void)monitor.pair.recv(event, zmq::recv_flags::none);
+    if (event.more()) (void)monitor.pair.recv(address, zmq::recv_flags::none);
+    if (event.size() < sizeof(std::uint16_t)) return false;
+    std::uint16_t id = 0;
+    std::memcpy(&id, event.data(), sizeof id);
+    if (id == ZMQ_EVENT_CONNECTED) monitor.up = true;
+    if (id != ZMQ_EVENT_DISCONNECTED || !monitor.up) return false;
+    monitor.up = false;
+    return true;
+}
+
+bool ZmqTransport::sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message,
+                              zmq::send_flags flags) {
     // The encoded bytes are handed to ZeroMQ without a copy; it frees them once sent.
     auto* bytes = new std::vector<std::uint8_t>(proto::encode(message));
     sent_.add(proto::typeOf(message), bytes->size());
@@ -150,7 +184,11 @@ void ZmqTransport::sendFrames(zmq::socket_t& socket, const std::string* peer, co
         bytes->data(), bytes->size(), [](void*, void* hint) { delete static_cast<std::vector<std::uint8_t>*>(hint); },
         bytes);
     if (peer) socket.send(zmq::buffer(*peer), zmq::send_flags::sndmore);
-    socket.send(body, zmq::send_flags::none);
+    return socket.send(body, flags).has_value();
+}
+
+bool ZmqTransport::trySend(int socket, const proto::Message& message) {
+    return sendFrames(sockets_.at(static_cast<std::size_t>(socket)), nullptr, message, zmq::send_flags::dontwait);
 }
 
 void ZmqTransport::send(int socket, const proto::Message& message) {
@@ -165,11 +203,17 @@ std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout)
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     std::vector<zmq::pollitem_t> items;
     for (auto& s : sockets_) items.push_back({s.handle(), 0, ZMQ_POLLIN, 0});
+    for (auto& m : monitors_) items.push_back({m.pair.handle(), 0, ZMQ_POLLIN, 0});
     for (;;) {
         const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
         if (left.count() < 0) return std::nullopt;
         zmq::poll(items, left);
-        for (std::size_t i = 0; i < items.size(); ++i) {
+        for (std::size_t m = 0; m < monitors_.size(); ++m)
+            if ((items[sockets_.size() + m].revents & ZMQ_POLLIN) && connectionLost(m)) {
+                const int socket = monitors_[m].socket;
+                throw PeerLost(socket, endpoints_[static_cast<std::size_t>(socket)]);
+            }
+        for (std::size_t i = 0; i < sockets_.size(); ++i) {
             if (!(items[i].revents & ZMQ_POLLIN)) continue;
             std::vector<zmq::message_t> frames;
             do {
@@ -195,6 +239,10 @@ std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout)
                 continue;
             }
             received_.add(proto::typeOf(in.message), body.size());
+            if (std::holds_alternative<proto::Heartbeat>(in.message)) {
+                lastHeartbeat_ = std::chrono::steady_clock::now();
+                continue;
+            }
             return in;
         }
     }

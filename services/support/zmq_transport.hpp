@@ -38,6 +38,15 @@ struct TrafficByType {
     std::vector<proto::TrafficEntry> entries() const;
 };
 
+// A watched connection (see ZmqTransport::watchPeers) that was up went down: the peer's process died,
+// or its host stopped answering heartbeats.
+class PeerLost : public std::runtime_error {
+public:
+    PeerLost(int lostSocket, const std::string& endpoint)
+        : std::runtime_error("lost the connection to " + endpoint), socket(lostSocket) {}
+    int socket;
+};
+
 struct Incoming {
     int socket = -1;     // which of this transport's sockets it came in on
     std::string peer;    // the sender's routing id (ROUTER sockets), empty on DEALER sockets
@@ -64,11 +73,20 @@ public:
     // Connects a DEALER socket to a peer's ROUTER and returns its index.
     int connectDealer(const std::string& endpoint);
 
+    // Lost-peer detection for the DEALER sockets connected after this call: ZeroMQ heartbeats (a
+    // ZMTP ping every timeout / 4, which the peer's I/O thread answers even while the peer computes)
+    // and a monitor per socket; receive() throws PeerLost once such a connection that was up is down.
+    void watchPeers(std::chrono::milliseconds timeout);
+
     void send(int socket, const proto::Message& message);                           // on a DEALER
     void sendTo(int socket, const std::string& peer, const proto::Message& message);  // on a ROUTER
+    // On a DEALER, without blocking: false if the message could not be queued (peer gone, queue full).
+    bool trySend(int socket, const proto::Message& message);
 
-    // The next valid message on any socket, or nothing once `timeout` has passed.
+    // The next valid message on any socket, or nothing once `timeout` has passed. Heartbeat messages
+    // are consumed here (they only move lastHeartbeat()); a lost watched peer throws PeerLost.
     std::optional<Incoming> receive(std::chrono::milliseconds timeout);
+    std::chrono::steady_clock::time_point lastHeartbeat() const { return lastHeartbeat_; }
 
     const TrafficByType& sent() const { return sent_; }
     const TrafficByType& received() const { return received_; }
@@ -76,7 +94,16 @@ public:
     const std::string& endpointOf(int socket) const { return endpoints_[static_cast<std::size_t>(socket)]; }
 
 private:
-    void sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message);
+    bool sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message,
+                    zmq::send_flags flags = zmq::send_flags::none);
+    // Reads one event of a watched socket's monitor; true if it says the connection went down.
+    bool connectionLost(std::size_t monitor);
+
+    struct Monitor {
+        int socket;         // the watched DEALER
+        zmq::socket_t pair; // receives the monitor's events
+        bool up = false;    // connected at least once since the last loss
+    };
 
     void serveZap(zmq::socket_t socket);
     void configureCurve(zmq::socket_t& socket, bool server) const;
@@ -89,6 +116,9 @@ private:
     std::vector<zmq::socket_t> sockets_;
     std::vector<bool> isRouter_;
     std::vector<std::string> endpoints_;
+    std::optional<std::chrono::milliseconds> peerTimeout_;
+    std::vector<Monitor> monitors_;
+    std::chrono::steady_clock::time_point lastHeartbeat_ = std::chrono::steady_clock::now();
     TrafficByType sent_, received_;
     std::uint64_t rejected_ = 0;
 };
