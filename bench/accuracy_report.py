@@ -137,7 +137,7 @@ def write_md(out, meta, rows):
                       f"({dist['service_threads']} thread each) on this same machine, at the scene's settings, CPU "
                       "summed over the launcher, renderers and compositors; the "
                       f"row marked *default* is `ertvr render`'s v = {dist['default_blocks']}, "
-                      f"s = {dist['default_tiles']}. Their own effect is the error against the sequential frame at "
+                      f"s = {dist['default_tiles']}, subimages in {dist.get('default_subimage_encoding', 'float')}. Their own effect is the error against the sequential frame at "
                       "the scene's settings ('to sequential').")
     lines.append("")
 
