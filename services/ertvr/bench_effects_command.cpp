@@ -66,7 +66,7 @@ struct Case {
     const Brick* brick = nullptr;
     std::vector<double> ms;
     RenderCounters counters;
-    double medianMs = 0;
+    double medianMs = 0, minMs = 0;
 };
 
 double median(std::vector<double> v) {
@@ -179,7 +179,10 @@ KernelResult measureKernel(const Scene& scene, const BenchEffectsOptions& o) {
     for (Case& c : result.cases) frame(c);  // warm caches and pages
     for (int round = 0; round < o.frames; ++round)
         for (Case& c : result.cases) c.ms.push_back(frame(c));
-    for (Case& c : result.cases) c.medianMs = median(c.ms);
+    for (Case& c : result.cases) {
+        c.medianMs = median(c.ms);
+        c.minMs = *std::min_element(c.ms.begin(), c.ms.end());
+    }
     return result;
 }
 
@@ -355,7 +358,7 @@ void run(const BenchEffectsOptions& o) {
                         {"scenes", nlohmann::json::array()}};
 
     std::ofstream csv(dir / "effects.csv");
-    csv << "scene,shading,step,empty_space_skipping,ert,macrocell,as_scene,threads,median_ms,ns_per_sample,samples,"
+    csv << "scene,shading,step,empty_space_skipping,ert,macrocell,as_scene,threads,median_ms,min_ms,ns_per_sample,samples,"
            "samples_skipped_empty,empty_cells,rays_cast,rays_terminated_early,gradient_evaluations\n";
     std::ostringstream md;
     md << "# What each effect costs, and that an effect that is off costs nothing\n\n"
@@ -364,7 +367,7 @@ void run(const BenchEffectsOptions& o) {
        << " frames after one warm-up, the combinations measured round-robin in one run; view 0 of each scene, "
           "the sequential kernel over the whole image. Produced by `ertvr bench-effects`.\n\n"
        << "Columns: step in voxels (opacity corrected for it), ESS = empty-space skipping, ERT at the scene's "
-          "threshold or off (threshold 1.0); ns/sample = median time / N; skipped = samples that fell in empty "
+          "threshold or off (threshold 1.0); ns/sample = median time / N; min ms = the fastest frame, the least disturbed by other load; skipped = samples that fell in empty "
           "macrocells; terminated = rays stopped by ERT; * = the settings of the scene file.\n";
 
     for (const std::string& path : o.scenes) {
@@ -376,8 +379,8 @@ void run(const BenchEffectsOptions& o) {
         nlohmann::json sceneJson{{"scene", name}, {"file", path}, {"rows", nlohmann::json::array()},
                                  {"table_build_us", {{"step_1", k.tableUs1}, {"step_" + stepText(o.step), k.tableUsStep}}}};
         md << "\n## " << name << "\n\n"
-           << "| shading | step | ESS | ERT | macrocell | median ms | ns/sample | N (samples) | skipped | empty cells | "
-              "terminated | gradients |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+           << "| shading | step | ESS | ERT | macrocell | median ms | min ms | ns/sample | N (samples) | skipped | empty cells | "
+              "terminated | gradients |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
         for (const Case& c : k.cases) {
             const Effects& e = c.effects;
             const RenderCounters& n = c.counters;
@@ -391,17 +394,17 @@ void run(const BenchEffectsOptions& o) {
                         static_cast<unsigned long long>(n.gradientEvaluations), c.asScene ? "  (scene)" : "");
             nlohmann::json row = countersJson(n);
             row.update({{"shading", e.shading}, {"step", e.step}, {"empty_space_skipping", e.skipping}, {"ert", e.ert},
-                        {"macrocell", c.macrocell}, {"as_scene", c.asScene}, {"median_ms", c.medianMs},
+                        {"macrocell", c.macrocell}, {"as_scene", c.asScene}, {"median_ms", c.medianMs}, {"min_ms", c.minMs},
                         {"frame_ms", c.ms}, {"ns_per_sample", ns}, {"empty_cells", c.grid->emptyCellCount()}});
             sceneJson["rows"].push_back(row);
             csv << name << ',' << onOff(e.shading) << ',' << e.step << ',' << onOff(e.skipping) << ',' << onOff(e.ert)
-                << ',' << c.macrocell << ',' << (c.asScene ? 1 : 0) << ',' << o.threads << ',' << c.medianMs << ',' << ns
+                << ',' << c.macrocell << ',' << (c.asScene ? 1 : 0) << ',' << o.threads << ',' << c.medianMs << ',' << c.minMs << ',' << ns
                 << ',' << n.samples << ',' << n.samplesSkippedEmpty << ',' << c.grid->emptyCellCount() << ',' << n.raysCast
                 << ',' << n.raysTerminatedEarly << ',' << n.gradientEvaluations << '\n';
             char line[320];
-            std::snprintf(line, sizeof line, "| %s%s | %s | %s | %s | %d | %.1f | %.2f | %llu | %llu | %lld | %llu | %llu |\n",
+            std::snprintf(line, sizeof line, "| %s%s | %s | %s | %s | %d | %.1f | %.1f | %.2f | %llu | %llu | %lld | %llu | %llu |\n",
                           onOff(e.shading), c.asScene ? " *" : "", stepText(e.step).c_str(), onOff(e.skipping),
-                          onOff(e.ert), c.macrocell, c.medianMs, ns, static_cast<unsigned long long>(n.samples),
+                          onOff(e.ert), c.macrocell, c.medianMs, c.minMs, ns, static_cast<unsigned long long>(n.samples),
                           static_cast<unsigned long long>(n.samplesSkippedEmpty), c.grid->emptyCellCount(),
                           static_cast<unsigned long long>(n.raysTerminatedEarly),
                           static_cast<unsigned long long>(n.gradientEvaluations));
@@ -440,7 +443,8 @@ void run(const BenchEffectsOptions& o) {
         sceneJson["distributed"] = measureDistributed(scene, o);
         md << "\nOne distributed frame (" << o.renderers << " renderers, " << o.compositors << " compositors, " << o.blocks
            << " blocks, " << o.tiles << " tiles, global ERT, view 0): per renderer N, gradient evaluations and peak "
-           << "memory after setup.\n\n| shading | rank | N (samples) | gradients | peak RSS after setup MiB |\n|---|---|---|---|---|\n";
+           << "memory after setup. N differs a little between the two frames: how fresh global ERT's transparency "
+           << "is depends on the timing.\n\n| shading | rank | N (samples) | gradients | peak RSS after setup MiB |\n|---|---|---|---|---|\n";
         for (const auto& f : sceneJson["distributed"]) {
             for (const auto& r : f["renderers"])
                 md << "| " << onOff(f["shading"].get<bool>()) << " | " << r["rank"].get<int>() << " | "
