@@ -137,8 +137,11 @@ def write_md(out, meta, rows):
                       f"({dist['service_threads']} thread each) on this same machine, at the scene's settings, CPU "
                       "summed over the launcher, renderers and compositors; the "
                       f"row marked *default* is `ertvr render`'s v = {dist['default_blocks']}, "
-                      f"s = {dist['default_tiles']}, subimages in {dist.get('default_subimage_encoding', 'float')}. Their own effect is the error against the sequential frame at "
-                      "the scene's settings ('to sequential').")
+                      f"s = {dist['default_tiles']}, subimages in {dist.get('default_subimage_encoding', 'float')}. A distributed "
+                      "knob's own error ('own') is that of the same setting with ERT none (its frame does not depend on "
+                      "when the transparency arrives) against the sequential frame with ERT off; with global ERT the "
+                      "frame also varies with the freshness of the transparency ('to sequential': against the "
+                      "sequential frame at the scene's settings), and so does N.")
     lines.append("")
 
     for knob, krows in by_knob(rows):
@@ -146,8 +149,9 @@ def write_md(out, meta, rows):
         distributed = any(r["path"] == "distributed" for r in krows)
         lines += [f"## {KNOB_TITLE.get(knob, knob)}", ""]
         if distributed:
-            head = ["setting", "RMSE", "max abs", "PSNR dB", "RMSE to sequential", "max abs to sequential", "N",
-                    "N / default", "ms", "CPU ms", "CPU / default", "subimage MB / frame", "transparency requests"]
+            head = ["setting", "RMSE, own", "max abs, own", "RMSE", "PSNR dB", "RMSE to sequential",
+                    "max abs to sequential", "N", "N / default", "ms", "CPU ms", "CPU / default",
+                    "subimage MB / frame", "transparency requests"]
         else:
             head = ["setting", "RMSE, knob alone", "max abs, knob alone", "PSNR dB, knob alone",
                     "RMSE at scene's settings", "PSNR dB at scene's settings", "N", "N / scene's", "ms", "CPU ms",
@@ -157,8 +161,8 @@ def write_md(out, meta, rows):
             mark = (" (*default*)" if distributed else " (*scene*)") if r["baseline"] else ""
             cells = [f"{r['setting']}{mark}"]
             if distributed:
-                cells += [sci(r["rmse"]), sci(r["max_abs"]), psnr(r["psnr_db"]), sci(r["rmse_to_scene"]),
-                          sci(r["max_abs_to_scene"])]
+                cells += [sci(r["rmse_alone"]), sci(r["max_abs_alone"]), sci(r["rmse"]), psnr(r["psnr_db"]),
+                          sci(r["rmse_to_scene"]), sci(r["max_abs_to_scene"])]
             else:
                 cells += [sci(r["rmse_alone"]), sci(r["max_abs_alone"]), psnr(r["psnr_alone_db"]), sci(r["rmse"]),
                           psnr(r["psnr_db"])]

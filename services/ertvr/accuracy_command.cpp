@@ -173,9 +173,10 @@ struct Variant {
     std::string setting;
     bool baseline;  // the scene's own setting (for the distributed knobs: ertvr render's default)
     std::function<std::unique_ptr<Setup>()> make;  // at the scene's settings with this one changed: timed
-    // Sequential knobs: the reference with only this setting changed, rendered once for the knob's own
-    // error (at the scene's settings it hides under the others', ERT's above all). Empty when that is
-    // the reference itself (error 0) and for the distributed knobs.
+    // The frame of the knob's own error, rendered once (at the scene's settings it hides under the
+    // others', ERT's above all). Sequential knobs: the reference with only this setting changed; empty
+    // when that is the reference itself (error 0). Distributed knobs: this setting with ERT none, whose
+    // frame does not depend on when the transparency arrives, against the sequential frame with ERT off.
     std::function<std::unique_ptr<Setup>()> makeAlone;
     bool aloneIsReference = false;
 };
@@ -191,7 +192,7 @@ struct Row {
     std::string knob, setting, path;
     bool baseline = false;
     ErrorMeasures error, errorToScene;
-    std::optional<ErrorMeasures> errorAlone;  // sequential knobs
+    ErrorMeasures errorAlone;
     std::uint64_t samples = 0;
     double medianMs = 0, medianCpuMs = 0;
     std::optional<std::uint64_t> subimageBytes, transparencyRequests;
@@ -287,7 +288,9 @@ struct Measured {
 // knobs), or of its frame against the sequential frame at the same settings (distributed knobs: their
 // own effect).
 Measured summarise(const Knob& knob, const std::vector<Timed>& timed, const Image& reference, const Image& sceneImage,
-                   const fs::path& out) {
+                   const Image& sceneWithoutErt, const fs::path& out) {
+    const bool sequential = knob.path == "sequential";
+    const Image& aloneAgainst = sequential ? reference : sceneWithoutErt;
     Measured result;
     std::vector<Image> alone(knob.variants.size());
     for (std::size_t i = 0; i < knob.variants.size(); ++i) {
@@ -305,15 +308,10 @@ Measured summarise(const Knob& knob, const std::vector<Timed>& timed, const Imag
         row.medianCpuMs = median(timed[i].cpuMs);
         row.subimageBytes = last.subimageBytes;
         row.transparencyRequests = last.transparencyRequests;
-        if (v.aloneIsReference) {
-            row.errorAlone = ErrorMeasures{};
-            alone[i] = reference;
-        } else if (v.makeAlone) {
-            alone[i] = v.makeAlone()->render().image;
-            row.errorAlone = compare(alone[i], reference);
-        }
-        std::printf("  %-13s %-17s", knob.name.c_str(), row.setting.c_str());
-        if (row.errorAlone) std::printf(" alone: RMSE %.2e max %.2e |", row.errorAlone->rmse, row.errorAlone->maxAbs);
+        alone[i] = v.aloneIsReference ? reference : v.makeAlone()->render().image;
+        row.errorAlone = compare(alone[i], aloneAgainst);
+        std::printf("  %-13s %-17s alone: RMSE %.2e max %.2e |", knob.name.c_str(), row.setting.c_str(),
+                    row.errorAlone.rmse, row.errorAlone.maxAbs);
         std::printf(" RMSE %.2e max %.2e  PSNR %5.1f dB  N %10llu  %7.1f ms (CPU %7.1f ms)", row.error.rmse,
                     row.error.maxAbs, psnrDb(row.error.rmse), static_cast<unsigned long long>(row.samples),
                     row.medianMs, row.medianCpuMs);
@@ -322,18 +320,14 @@ Measured summarise(const Knob& knob, const std::vector<Timed>& timed, const Imag
         result.rows.push_back(row);
     }
     if (knob.name == "reference") return result;
-    const bool sequential = result.rows.front().errorAlone.has_value();
-    const auto ownError = [&](const Row& r) { return sequential ? r.errorAlone->rmse : r.errorToScene.rmse; };
     std::size_t worst = 0;
     for (std::size_t i = 1; i < result.rows.size(); ++i)
-        if (ownError(result.rows[i]) > ownError(result.rows[worst])) worst = i;
+        if (result.rows[i].errorAlone.rmse > result.rows[worst].errorAlone.rmse) worst = i;
     const Row& w = result.rows[worst];
     DiffImage diff{knob.name, w.setting, "diff-" + knob.name + ".png",
-                   sequential ? "the reference with only this setting changed" : "the distributed frame",
-                   sequential ? "the reference" : "the sequential frame at the scene's settings",
-                   sequential ? w.errorAlone->maxAbs : w.errorToScene.maxAbs};
-    const Image& frame = sequential ? alone[worst] : timed[worst].last.image;
-    writeImage(differenceImage(frame, sequential ? reference : sceneImage, diff.scale), out / diff.file, {0, 0, 0, 1},
+                   sequential ? "the reference with only this setting changed" : "this setting with ERT none",
+                   sequential ? "the reference" : "the sequential frame with ERT off", w.errorAlone.maxAbs};
+    writeImage(differenceImage(alone[worst], aloneAgainst, diff.scale), out / diff.file, {0, 0, 0, 1},
                PngEncoding::Linear);
     result.diff = diff;
     return result;
@@ -381,8 +375,7 @@ void writeResults(const fs::path& out, const std::vector<Row>& rows, const std::
     csv.precision(6);
     for (const Row& r : rows) {
         csv << r.knob << ',' << r.setting << ',' << r.path << ',' << (r.baseline ? 1 : 0) << ',';
-        if (r.errorAlone) csv << r.errorAlone->rmse << ',' << r.errorAlone->maxAbs << ',' << psnrDb(r.errorAlone->rmse) << ',';
-        else csv << ",,,";
+        csv << r.errorAlone.rmse << ',' << r.errorAlone.maxAbs << ',' << psnrDb(r.errorAlone.rmse) << ',';
         csv << r.error.rmse << ','
             << r.error.maxAbs << ',' << psnrDb(r.error.rmse) << ',' << r.errorToScene.rmse << ','
             << r.errorToScene.maxAbs << ',' << r.samples << ',' << r.medianMs << ',' << r.medianCpuMs << ','
@@ -400,9 +393,8 @@ void writeResults(const fs::path& out, const std::vector<Row>& rows, const std::
                          {"samples", r.samples},
                          {"median_ms", r.medianMs},
                          {"median_cpu_ms", r.medianCpuMs}};
-        if (r.errorAlone)
-            j["alone"] = {{"rmse", r.errorAlone->rmse}, {"max_abs", r.errorAlone->maxAbs},
-                          {"psnr_db", number(psnrDb(r.errorAlone->rmse))}};
+        j["alone"] = {{"rmse", r.errorAlone.rmse}, {"max_abs", r.errorAlone.maxAbs},
+                      {"psnr_db", number(psnrDb(r.errorAlone.rmse))}};
         if (r.subimageBytes) j["subimage_bytes"] = *r.subimageBytes;
         if (r.transparencyRequests) j["transparency_requests"] = *r.transparencyRequests;
         meta["rows"].push_back(j);
@@ -439,6 +431,9 @@ void run(const AccuracyOptions& o) {
     std::printf("rendering the reference (step 1/8, ERT off, float64, trilinear) and the scene's settings...\n");
     const Image reference = sequential(referenceRender)()->render().image;
     const Image sceneImage = sequential(sceneRender)()->render().image;
+    RenderSpec sceneWithoutErtRender = sceneRender;
+    sceneWithoutErtRender.ertThreshold = 1.0;
+    const Image sceneWithoutErt = o.noDistributed ? Image() : sequential(sceneWithoutErtRender)()->render().image;
 
     // One setting of a sequential knob: `apply` changes that knob, in the scene's settings (timed) and
     // in the reference's (the knob alone).
@@ -504,26 +499,30 @@ void run(const AccuracyOptions& o) {
         const auto distributed = [&scene, &log](DistributedOptions d) {
             return [&scene, &log, d]() -> std::unique_ptr<Setup> { return std::make_unique<DistributedSetup>(scene, d, log); };
         };
+        const auto distributedVariant = [&](std::string setting, bool baseline, const DistributedOptions& d) {
+            DistributedOptions withoutErt = d;
+            withoutErt.ert = proto::ErtMode::None;
+            return Variant{std::move(setting), baseline, distributed(d), distributed(withoutErt), false};
+        };
         Knob blocks{"blocks", "block count v (global ERT)", "distributed", {}};
         for (int n : o.quick ? std::vector<int>{2, 4} : std::vector<int>{2, 4, 8}) {
             DistributedOptions d = defaults;
             d.blocks = clamped({n, n, n});
-            blocks.variants.push_back({dims(d.blocks), d.blocks == defaults.blocks, distributed(d), nullptr, false});
+            blocks.variants.push_back(distributedVariant(dims(d.blocks), d.blocks == defaults.blocks, d));
         }
         knobs.push_back(std::move(blocks));
         Knob tiles{"tiles", "tile count s (global ERT)", "distributed", {}};
         for (int n : o.quick ? std::vector<int>{4, 8} : std::vector<int>{4, 8, 16}) {
             DistributedOptions d = defaults;
             d.tiles = {n, n};
-            tiles.variants.push_back({dims(d.tiles), d.tiles == defaults.tiles, distributed(d), nullptr, false});
+            tiles.variants.push_back(distributedVariant(dims(d.tiles), d.tiles == defaults.tiles, d));
         }
         knobs.push_back(std::move(tiles));
         Knob encoding{"encoding", "subimage transport precision (global ERT)", "distributed", {}};
         for (proto::PixelEncoding e : {proto::PixelEncoding::Float32, proto::PixelEncoding::Half, proto::PixelEncoding::Unorm8}) {
             DistributedOptions d = defaults;
             d.subimageEncoding = e;
-            encoding.variants.push_back({std::string(proto::pixelEncodingName(e)), e == defaults.subimageEncoding,
-                                         distributed(d), nullptr, false});
+            encoding.variants.push_back(distributedVariant(std::string(proto::pixelEncodingName(e)), e == defaults.subimageEncoding, d));
         }
         knobs.push_back(std::move(encoding));
     }
@@ -547,7 +546,7 @@ void run(const AccuracyOptions& o) {
     for (const auto& group : groups) {
         const std::vector<std::vector<Timed>> timed = timeSettings(group, frames);
         for (std::size_t k = 0; k < group.size(); ++k) {
-            Measured m = summarise(*group[k], timed[k], reference, sceneImage, out);
+            Measured m = summarise(*group[k], timed[k], reference, sceneImage, sceneWithoutErt, out);
             rows.insert(rows.end(), m.rows.begin(), m.rows.end());
             if (m.diff) diffs.push_back(*m.diff);
         }

@@ -81,11 +81,18 @@ TEST_CASE("ertvr accuracy writes its table, plot and difference images, and the 
         if (row.at("path") == "distributed") CHECK(row.at("subimage_bytes").get<std::uint64_t>() > 0);
     CHECK(rows.count({"blocks", "2x2x2"}) == 1);
     CHECK(rows.count({"tiles", "4x4"}) == 1);
-    // Narrower subimages: fewer bytes, and the frame moves away from the float one.
+    // Narrower subimages: fewer bytes, and (ERT none, against the sequential frame) larger errors.
     const auto bytes = [&](const std::string& e) { return rows.at({"encoding", e}).at("subimage_bytes").get<std::uint64_t>(); };
     CHECK(bytes("8bit") < bytes("half"));
     CHECK(bytes("half") < bytes("float"));
-    CHECK(rows.at({"encoding", "8bit"}).at("max_abs_to_scene").get<double>() >
-          rows.at({"encoding", "float"}).at("max_abs_to_scene").get<double>());
+    const auto own = [&](const std::string& knob, const std::string& setting) {
+        return rows.at({knob, setting}).at("alone").at("max_abs").get<double>();
+    };
+    CHECK(own("encoding", "float") < 1e-5);
+    CHECK(own("encoding", "half") > own("encoding", "float"));
+    CHECK(own("encoding", "8bit") > own("encoding", "half"));
+    // Without ERT the decomposition changes nothing in the frame.
+    CHECK(own("blocks", "2x2x2") < 1e-5);
+    CHECK(own("tiles", "4x4") < 1e-5);
     fs::remove_all(dir);
 }
