@@ -42,3 +42,10 @@ ertvr_bad_input(unresolvable-cluster-host "cannot resolve no-such-host.invalid"
 
 # Bad input end to end (the README's "Bad input" table): one test per case.
 include(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cases.cmake)
+
+# Faults with real processes (label fault): renderer, compositor and launcher killed mid-run.
+add_executable(test_faults fault/test_faults.cpp)
+target_link_libraries(test_faults PRIVATE ertvr_common Catch2::Catch2WithMain)
+target_compile_definitions(test_faults PRIVATE ERTVR_BINARY_DIR="${CMAKE_BINARY_DIR}" ERTVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(test_faults ertvr)
+catch_discover_tests(test_faults TEST_PREFIX "services/" PROPERTIES LABELS fault FIXTURES_REQUIRED ertvr_services)

@@ -10,7 +10,7 @@
 #include "volume_io.hpp"
 #include "volume_source.hpp"
 
-#include "../common/test_support.hpp"
+#include "distributed_fixtures.hpp"
 
 #include <catch2/catch.hpp>
 #include <zmq.hpp>
@@ -26,77 +26,10 @@
 #include <sstream>
 
 using namespace ertvr;
+using namespace ertvr::test;
 namespace fs = std::filesystem;
 
 namespace {
-
-fs::path tempDir() { return test::tempDir("ertvr-dist-"); }
-
-const std::string kErtvr = std::string(ERTVR_BINARY_DIR) + "/bin/ertvr";
-
-struct Config {
-    int r, c;
-    std::string blocks, tiles;
-    double azimuth, elevation;
-    bool perspective, shading;
-    std::string volume;  // generator JSON
-    int macrocell = 4;
-};
-
-std::string describe(const Config& k) {
-    std::ostringstream s;
-    s << "r=" << k.r << " c=" << k.c << " blocks=" << k.blocks << " tiles=" << k.tiles << " view=(" << k.azimuth << ","
-      << k.elevation << ")" << (k.perspective ? " perspective" : " orthographic") << (k.shading ? " shaded" : "")
-      << " macrocell=" << k.macrocell << " volume=" << k.volume;
-    return s.str();
-}
-
-nlohmann::json sceneJson(const Config& k, double threshold) {
-    nlohmann::json camera = {{"projection", k.perspective ? "perspective" : "orthographic"},
-                             {"orbit", {{"azimuth", k.azimuth}, {"elevation", k.elevation}}}};
-    return {{"volume", nlohmann::json::parse(k.volume)},
-            {"transfer_function",
-             {{"points",
-               {{{"value", 0.0}, {"color", {0, 0, 0}}, {"opacity", 0.0}},
-                {{"value", 0.15}, {"color", {0.2, 0.4, 1.0}}, {"opacity", 0.0}},
-                {{"value", 0.4}, {"color", {0.2, 0.9, 0.6}}, {"opacity", 0.25}},
-                {{"value", 1.0}, {"color", {1.0, 0.9, 0.8}}, {"opacity", 0.9}}}}}},
-            {"camera", camera},
-            {"image", {{"width", 48}, {"height", 40}}},
-            {"render", {{"ert_threshold", threshold}, {"macrocell", k.macrocell}, {"effects", {{"shading", k.shading}}}}}};
-}
-
-struct Run {
-    Image image;
-    std::uint64_t samples = 0;
-};
-
-Run runDistributed(const fs::path& dir, const fs::path& scene, const Config& k, const std::string& ert) {
-    const fs::path out = dir / ("d-" + ert + ".exr"), stats = dir / ("d-" + ert + ".json");
-    const std::string command = kErtvr + " render " + scene.string() + " --renderers " + std::to_string(k.r) +
-                                " --compositors " + std::to_string(k.c) + " --blocks " + k.blocks + " --tiles " + k.tiles +
-                                " --ert " + ert + " --timeout 30 --out " + out.string() + " --stats " + stats.string() +
-                                " > " + (dir / "log.txt").string() + " 2>&1";
-    const int rc = std::system(command.c_str());
-    if (rc != 0) {
-        std::ifstream log(dir / "log.txt");
-        FAIL("ertvr render failed (" << rc << "): " << std::string(std::istreambuf_iterator<char>(log), {}));
-    }
-    std::ifstream in(stats);
-    const auto json = nlohmann::json::parse(in);
-    return {readImage(out), json.at("frames")[0].at("samples").get<std::uint64_t>()};
-}
-
-Run runSequential(const fs::path& scene) {
-    const Scene s = loadScene(scene);
-    SequentialRenderer renderer(s, loadVolume(s.volume), 2);
-    FrameResult f = renderer.render(0);
-    return {std::move(f.image), f.counters.samples};
-}
-
-const std::string kBall = R"({"generator": "sphere", "size": [20, 17, 14], "radius": 0.9, "spacing": [1, 1.2, 1.5]})";
-const std::string kNoise = R"({"generator": "noise", "size": [24, 20, 18], "feature": 5, "seed": 3})";
-const std::string kHydrogen = R"({"generator": "hydrogen", "size": 28, "extent": 20})";
 
 const std::vector<Config> kGrid{
     {1, 1, "1x1x1", "1x1", 0, 0, false, false, kNoise},
@@ -123,7 +56,7 @@ TEST_CASE("the distributed image equals the sequential one; global ERT renders b
           "[distributed]") {
     for (const Config& k : kGrid) {
         INFO(describe(k));
-        const fs::path dir = tempDir();
+        const fs::path dir = distTempDir();
         // Without ERT both sides accumulate exactly the same samples: equal to rounding.
         std::ofstream(dir / "off.json") << sceneJson(k, 1.0).dump();
         const Run seqOff = runSequential(dir / "off.json");
@@ -149,7 +82,7 @@ TEST_CASE("the distributed image equals the sequential one; global ERT renders b
 }
 
 TEST_CASE("global ERT renders strictly fewer samples than local ERT on the hydrogen scene", "[distributed]") {
-    const fs::path dir = tempDir();
+    const fs::path dir = distTempDir();
     const Config k{3, 1, "4x4x4", "8x8", 30, 20, false, false,
                    R"({"generator": "hydrogen", "size": 48, "extent": 20})"};
     std::ofstream(dir / "on.json") << sceneJson(k, 0.99).dump();
@@ -159,26 +92,8 @@ TEST_CASE("global ERT renders strictly fewer samples than local ERT on the hydro
     fs::remove_all(dir);
 }
 
-namespace {
-// Processes whose environment carries `tag` (children inherit the launcher's environment).
-int processesTagged(const std::string& tag) {
-    int count = 0;
-    DIR* proc = opendir("/proc");
-    if (!proc) return 0;
-    while (dirent* e = readdir(proc)) {
-        const std::string name = e->d_name;
-        if (name.find_first_not_of("0123456789") != std::string::npos || std::stoi(name) == getpid()) continue;
-        std::ifstream env("/proc/" + name + "/environ", std::ios::binary);
-        const std::string text((std::istreambuf_iterator<char>(env)), {});
-        if (text.find(tag) != std::string::npos) ++count;
-    }
-    closedir(proc);
-    return count;
-}
-}  // namespace
-
 TEST_CASE("killing the launcher takes its renderers and compositors with it: no orphans", "[distributed]") {
-    const fs::path dir = tempDir();
+    const fs::path dir = distTempDir();
     const Config k{3, 2, "4x4x4", "8x8", 30, 20, false, true, R"({"generator": "hydrogen", "size": 96})"};
     nlohmann::json scene = sceneJson(k, 0.99);
     scene["camera"].erase("orbit");
@@ -203,43 +118,6 @@ TEST_CASE("killing the launcher takes its renderers and compositors with it: no 
 
 namespace {
 
-// Services started by hand, as an operator would, each on a free port; closing waits for each to exit.
-struct RunningServices {
-    std::vector<FILE*> pipes;
-    std::vector<std::string> endpoints;  // compositor first, then the renderers
-
-    explicit RunningServices(int renderers, const std::string& extra = "") {
-        const std::string bin = std::string(ERTVR_BINARY_DIR) + "/bin/";
-        std::vector<std::string> names{"ertvr-composite"};  // renderers = 0: the caller starts its own
-        for (int i = 0; i < renderers; ++i) names.push_back("ertvr-render");
-        for (const std::string& name : names) {
-            FILE* p = popen((bin + name + " --bind 'tcp://127.0.0.1:*' --idle-timeout 60 --log-level error " + extra).c_str(),
-                            "r");
-            REQUIRE(p);
-            char line[256] = {};
-            REQUIRE(std::fgets(line, sizeof line, p));
-            const std::string text(line);
-            REQUIRE(text.rfind("ENDPOINT ", 0) == 0);
-            endpoints.push_back(text.substr(9, text.find('\n') - 9));
-            pipes.push_back(p);
-        }
-    }
-    // The compositor is given as dns://ADDRESS:PORT, the form compose files use with service names.
-    fs::path clusterFile(const fs::path& dir) const {
-        nlohmann::json cluster = {{"compositors", {"dns://" + endpoints[0].substr(6)}},
-                                  {"renderers", std::vector<std::string>(endpoints.begin() + 1, endpoints.end())}};
-        std::ofstream(dir / "cluster.json") << cluster.dump();
-        return dir / "cluster.json";
-    }
-    // Exit status of each service.
-    std::vector<int> close() {
-        std::vector<int> status;
-        for (FILE* p : pipes) status.push_back(pclose(p));
-        pipes.clear();
-        return status;
-    }
-};
-
 bool renderThroughCluster(const fs::path& dir, const fs::path& cluster, const Config& k, const std::string& extra = "") {
     std::ofstream(dir / "on.json") << sceneJson(k, 0.99).dump();
     const std::string command = kErtvr + " render " + (dir / "on.json").string() + " --cluster " + cluster.string() +
@@ -252,7 +130,7 @@ bool renderThroughCluster(const fs::path& dir, const fs::path& cluster, const Co
 
 TEST_CASE("with a cluster file the launcher uses services that are already running, and Shutdown ends them",
           "[distributed]") {
-    const fs::path dir = tempDir();
+    const fs::path dir = distTempDir();
     RunningServices services(2);
     const Config k{2, 1, "3x3x3", "4x4", 40, 25, true, false, kNoise};
     REQUIRE(renderThroughCluster(dir, services.clusterFile(dir), k));
@@ -264,7 +142,7 @@ TEST_CASE("with a cluster file the launcher uses services that are already runni
 
 TEST_CASE("malformed messages on a service's socket are dropped: the service lives on and renders correctly",
           "[distributed]") {
-    const fs::path dir = tempDir();
+    const fs::path dir = distTempDir();
     RunningServices services(2);
     {
         zmq::context_t context;
@@ -344,7 +222,7 @@ TEST_CASE("SRC with binary swap over ZeroMQ gives the sequential image for p = 1
     for (int p : {1, 2, 3, 5, 8}) {
         for (bool perspective : {false, true}) {
             INFO("p = " << p << (perspective ? " perspective" : " orthographic"));
-            const fs::path dir = tempDir();
+            const fs::path dir = distTempDir();
             const Config k{p, 0, "", "", 35, 25, perspective, p == 3, kNoise};
             checkEveryView(dir, ringScene(k, 1.0, 2), "--method src --processes " + std::to_string(p) + " --ert none", false);
             checkEveryView(dir, ringScene(k, 0.99, 1), "--method src --processes " + std::to_string(p), true);
@@ -356,7 +234,7 @@ TEST_CASE("SRC with binary swap over ZeroMQ gives the sequential image for p = 1
 TEST_CASE("SRCLB moves its boxes between viewpoints and still gives the sequential image", "[distributed][src]") {
     for (int p : {2, 5}) {
         INFO("p = " << p);
-        const fs::path dir = tempDir();
+        const fs::path dir = distTempDir();
         const Config k{p, 0, "", "", 10, 30, false, false, kHydrogen};
         checkEveryView(dir, ringScene(k, 1.0, 4), "--method srclb --margin 8 --processes " + std::to_string(p) + " --ert none",
                        false);
@@ -388,7 +266,7 @@ bool answers(zmq::context_t& context, const std::string& endpoint, const proto::
 }  // namespace
 
 TEST_CASE("curve: services with CURVE admit only allowed keys and serve the allowed launcher", "[distributed][curve]") {
-    const fs::path dir = tempDir();
+    const fs::path dir = distTempDir();
     for (const char* name : {"service", "launcher", "intruder"})
         REQUIRE(std::system((kErtvr + " keygen " + (dir / "keys").string() + " --name " + name + " > /dev/null").c_str()) == 0);
     {
@@ -445,7 +323,7 @@ TEST_CASE("with --ship-blocks renderers that cannot see the data still render it
         WARN("skipped: hiding the data from the renderers needs root and mount namespaces (unshare -m)");
         return;
     }
-    const fs::path dir = tempDir();
+    const fs::path dir = distTempDir();
     fs::create_directories(dir / "data");
     Volume volume = loadVolume(loadScene(ERTVR_SOURCE_DIR "/deploy/scenes/slab.json").volume);
     for (std::size_t i = 0; i < volume.values.size(); ++i) volume.values[i] = static_cast<float>(i % 97) / 96.0f;

@@ -1,0 +1,139 @@
+// Faults with real processes over TCP: a renderer or a compositor killed with SIGKILL in the middle
+// of a frame (ERTVR_FAULT makes the chosen service kill itself at a chosen block or subimage, so the
+// death is real and reproducible), and the launcher killed under services it did not start. The
+// image after a recovery must still equal the sequential one, and every wait must end in bounded time.
+#include "../distributed_fixtures.hpp"
+
+#include <sys/wait.h>
+
+#include <chrono>
+#include <csignal>
+#include <thread>
+
+using namespace ertvr;
+using namespace ertvr::test;
+
+namespace {
+
+// The tests' scene: 3x3x3 blocks on the noise volume, global ERT at 0.99.
+const Config kScene{3, 2, "3x3x3", "4x4", 35, 20, false, false, kNoise};
+
+struct FaultRun {
+    int status = -1;
+    nlohmann::json stats;
+    std::string log;
+    double seconds = 0;
+};
+
+FaultRun renderWithFault(const fs::path& dir, const std::string& fault, int renderers, int compositors,
+                         const std::string& extra = "") {
+    std::ofstream(dir / "scene.json") << sceneJson(kScene, 0.99).dump();
+    const std::string command = "ERTVR_FAULT=" + fault + " " + kErtvr + " render " + (dir / "scene.json").string() +
+                                " --renderers " + std::to_string(renderers) + " --compositors " +
+                                std::to_string(compositors) + " --blocks " + kScene.blocks + " --tiles " + kScene.tiles +
+                                " --timeout 20 --peer-timeout 2 --out " + (dir / "f.exr").string() + " --stats " +
+                                (dir / "f.json").string() + " " + extra + " > " + (dir / "log.txt").string() + " 2>&1";
+    const auto begin = std::chrono::steady_clock::now();
+    FaultRun run;
+    run.status = std::system(command.c_str());
+    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+    std::ifstream log(dir / "log.txt");
+    run.log.assign(std::istreambuf_iterator<char>(log), {});
+    if (run.status == 0) run.stats = nlohmann::json::parse(std::ifstream(dir / "f.json"));
+    return run;
+}
+
+}  // namespace
+
+TEST_CASE("fault: a renderer killed mid-frame: its blocks go to the others and the frame still equals the sequential one",
+          "[fault]") {
+    const fs::path dir = distTempDir();
+    const FaultRun run = renderWithFault(dir, "renderer:1:3", 3, 2);
+    INFO(run.log);
+    REQUIRE(run.status == 0);
+    CHECK(run.log.find("renderer 1 kills itself") != std::string::npos);
+    const nlohmann::json& frame = run.stats.at("frames")[0];
+    REQUIRE(frame.contains("recoveries"));
+    const nlohmann::json& recovery = frame["recoveries"][0];
+    CHECK(recovery["lost"] == "renderer");
+    CHECK(recovery["rank"] == 1);
+    CHECK(recovery["survivors"] == 2);
+    CHECK(recovery["moved"].get<int>() == 9);  // renderer 1's share of the 27 blocks
+    CHECK(frame["renderers"].size() == 2);     // the frame that counts was rendered by the survivors
+    const Run seq = runSequential(dir / "scene.json");
+    CHECK(maxDifference(readImage(dir / "f.exr"), seq.image) <= 0.01 + 1e-5);
+    CHECK(run.seconds < 20);  // detected by the connection's loss, not by the 20 s timeout
+    fs::remove_all(dir);
+}
+
+TEST_CASE("fault: a compositor killed mid-frame: its tiles go to the survivor and the image is still right", "[fault]") {
+    const fs::path dir = distTempDir();
+    const FaultRun run = renderWithFault(dir, "compositor:0:12", 3, 2);
+    INFO(run.log);
+    REQUIRE(run.status == 0);
+    const nlohmann::json& frame = run.stats.at("frames")[0];
+    REQUIRE(frame.contains("recoveries"));
+    CHECK(frame["recoveries"][0]["lost"] == "compositor");
+    CHECK(frame["recoveries"][0]["moved"].get<int>() == 8);  // half of the 16 tiles
+    CHECK(frame["compositors"].size() == 1);
+    const Run seq = runSequential(dir / "scene.json");
+    CHECK(maxDifference(readImage(dir / "f.exr"), seq.image) <= 0.01 + 1e-5);
+    fs::remove_all(dir);
+}
+
+TEST_CASE("fault: the last compositor killed: the run stops with a clear error and writes no image", "[fault]") {
+    const fs::path dir = distTempDir();
+    const FaultRun run = renderWithFault(dir, "compositor:0:5", 2, 1);
+    INFO(run.log);
+    CHECK(run.status != 0);
+    CHECK(run.log.find("no compositor is left") != std::string::npos);
+    CHECK_FALSE(fs::exists(dir / "f.exr"));
+    CHECK(run.seconds < 20);
+    fs::remove_all(dir);
+}
+
+TEST_CASE("fault: one of two renderers killed: the survivor renders every block", "[fault]") {
+    const fs::path dir = distTempDir();
+    const FaultRun run = renderWithFault(dir, "renderer:0:2", 2, 1);
+    INFO(run.log);
+    REQUIRE(run.status == 0);
+    const nlohmann::json& frame = run.stats.at("frames")[0];
+    REQUIRE(frame.contains("recoveries"));
+    CHECK(frame["renderers"].size() == 1);
+    CHECK(frame["renderers"][0]["blocks_rendered"].get<int>() + frame["renderers"][0]["blocks_culled"].get<int>() > 0);
+    const Run seq = runSequential(dir / "scene.json");
+    CHECK(maxDifference(readImage(dir / "f.exr"), seq.image) <= 0.01 + 1e-5);
+    fs::remove_all(dir);
+}
+
+TEST_CASE("fault: the launcher killed: services it did not start notice the missing heartbeat and exit in time",
+          "[fault]") {
+    const fs::path dir = distTempDir();
+    RunningServices services(2, "--launcher-timeout 2");
+    nlohmann::json scene = sceneJson(kScene, 0.99);
+    scene["camera"].erase("orbit");
+    scene["camera"]["ring"] = {{"count", 3600}};  // far more frames than the test waits for
+    std::ofstream(dir / "long.json") << scene.dump();
+    const pid_t launcher = fork();
+    REQUIRE(launcher >= 0);
+    if (launcher == 0) {
+        const std::string cluster = services.clusterFile(dir).string(), out = (dir / "x.png").string(),
+                          json = (dir / "long.json").string();
+        std::freopen("/dev/null", "w", stdout);
+        std::freopen("/dev/null", "w", stderr);
+        execl(kErtvr.c_str(), kErtvr.c_str(), "render", json.c_str(), "--cluster", cluster.c_str(), "--blocks", "3x3x3",
+              "--tiles", "4x4", "--out", out.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::seconds(2));  // set up, some frames rendered
+    kill(launcher, SIGKILL);
+    int launcherStatus = 0;
+    waitpid(launcher, &launcherStatus, 0);
+    CHECK(WIFSIGNALED(launcherStatus));
+    const auto killed = std::chrono::steady_clock::now();
+    const std::vector<int> status = services.close();  // waits for every service to exit
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+    CHECK(seconds < 2 + 3);  // the launcher timeout, plus one receive slice and exit
+    for (int s : status) CHECK(WEXITSTATUS(s) == 1);  // "the launcher is gone", not a clean shutdown
+    fs::remove_all(dir);
+}
