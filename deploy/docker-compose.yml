@@ -17,6 +17,7 @@
 #   ERTVR_LOG_LEVEL      services: error, warn, info or debug                  info
 #   ERTVR_IDLE_TIMEOUT   services: exit after this many seconds without a message  300
 #   ERTVR_REPLY_TIMEOUT  services: seconds to wait for a peer's answer during a frame  60
+#   ERTVR_LAUNCHER_TIMEOUT services: once set up, exit when the launcher's heartbeat stops this long  10
 #   ERTVR_IMAGE          the image to run (build it, or a registry's)          ertvr
 #   ERTVR_UID, ERTVR_GID the launcher's user, who must be able to write deploy/out  1000
 #
@@ -42,6 +43,7 @@ services:
       ERTVR_LOG_LEVEL: "${ERTVR_LOG_LEVEL:-info}"
       ERTVR_IDLE_TIMEOUT: "${ERTVR_IDLE_TIMEOUT:-300}"
       ERTVR_REPLY_TIMEOUT: "${ERTVR_REPLY_TIMEOUT:-60}"
+      ERTVR_LAUNCHER_TIMEOUT: "${ERTVR_LAUNCHER_TIMEOUT:-10}"
 #curve       ERTVR_CURVE_KEY: /run/secrets/ertvr_service_key
 #curve       ERTVR_CURVE_ALLOWED: /run/secrets/ertvr_allowed_clients
 #curve     secrets:
@@ -70,6 +72,7 @@ services:
       ERTVR_LOG_LEVEL: "${ERTVR_LOG_LEVEL:-info}"
       ERTVR_IDLE_TIMEOUT: "${ERTVR_IDLE_TIMEOUT:-300}"
       ERTVR_REPLY_TIMEOUT: "${ERTVR_REPLY_TIMEOUT:-60}"
+      ERTVR_LAUNCHER_TIMEOUT: "${ERTVR_LAUNCHER_TIMEOUT:-10}"
 #curve       ERTVR_CURVE_KEY: /run/secrets/ertvr_service_key
 #curve       ERTVR_CURVE_ALLOWED: /run/secrets/ertvr_allowed_clients
 #curve     secrets:
