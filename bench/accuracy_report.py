@@ -224,6 +224,7 @@ def plot_pareto(out, meta, rows, matplotlib, plt):
     ax.text(0.01, floor, ZERO_LABEL, transform=ax.get_yaxis_transform(), va="bottom", fontsize=8, color="grey")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1, 2, 5)))
     ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("median CPU time per frame, all processes (ms)")
