@@ -60,6 +60,14 @@ Memory readMemory(pid_t pid) {
     return m;
 }
 
+// The 1-minute load average (/proc/loadavg): frame times mean little on a machine busy with other work.
+double loadAverage() {
+    std::ifstream in("/proc/loadavg");
+    double load = -1;
+    in >> load;
+    return load;
+}
+
 struct Process {
     std::string role;
     int rank = 0;
@@ -121,7 +129,9 @@ void writeReport(const std::filesystem::path& file, const nlohmann::json& r) {
        << ", tiles " << r["tiles"].get<std::string>() << "; the camera turns 360 degrees every "
        << r["turn_frames"].get<int>() << " frames. " << r["machine"]["cpu"].get<std::string>() << ", "
        << r["date"].get<std::string>() << ", commit " << r["commit"].get<std::string>() << ", "
-       << fixed(r["duration_s"].get<double>(), 0) << " s.\n\n";
+       << fixed(r["duration_s"].get<double>(), 0) << " s; 1-minute load average " << fixed(r["load_average"][0], 2)
+       << " at the start, " << fixed(r["load_average"][1], 2) << " at the end, on " << r["machine"]["hardware_threads"]
+       << " hardware threads.\n\n";
     md << "Command: `" << r["command"].get<std::string>() << "`\n\n";
     md << "## Resident memory\n\nStart: after frame " << r["warmup_frames"].get<int>() << " (warm); end: after frame "
        << r["frames_rendered"].get<int>() << ". VmRSS is the current resident set, VmHWM its peak.\n\n";
@@ -169,6 +179,7 @@ std::string commandLine(const SoakOptions& o, const Scene& scene) {
 
 void run(const SoakOptions& o) {
     const auto startTime = std::chrono::steady_clock::now();
+    const double loadAtStart = loadAverage();
     if (o.warmup >= o.frames)
         throw std::invalid_argument("--warmup: " + std::to_string(o.warmup) + " frames leave none of the " +
                                     std::to_string(o.frames) + " to measure; need --frames > --warmup");
@@ -309,6 +320,7 @@ void run(const SoakOptions& o) {
         {"error_count", errors.size()},
         {"recoveries", recoveries},
         {"repeat_first_view_max_abs_difference", repeatDifference},
+        {"load_average", {loadAtStart, loadAverage()}},
         {"duration_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - startTime).count()}};
     if (!out.parent_path().empty()) std::filesystem::create_directories(out.parent_path());
     writeJsonFile(out, result);
