@@ -16,6 +16,7 @@
 #include "local_cluster.hpp"
 #include "log.hpp"
 #include "machine_info.hpp"
+#include "process_stats.hpp"
 #include "render_stats.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
@@ -64,9 +65,9 @@ struct Case {
     std::unique_ptr<MacrocellGrid> grid;
     std::unique_ptr<RayCaster> caster;
     const Brick* brick = nullptr;
-    std::vector<double> ms;
+    std::vector<double> ms, cpuMs;  // wall and CPU time (all rendering threads) per frame
     RenderCounters counters;
-    double medianMs = 0, minMs = 0;
+    double medianMs = 0, minMs = 0, medianCpuMs = 0;
 };
 
 double median(std::vector<double> v) {
@@ -172,16 +173,23 @@ KernelResult measureKernel(const Scene& scene, const BenchEffectsOptions& o) {
     const PixelRect rect{0, 0, scene.image.width, scene.image.height};
     SubImage sub;
     const auto frame = [&](Case& c) {
+        const double cpu = service::cpuMilliseconds();
         const auto begin = std::chrono::steady_clock::now();
         c.counters = c.caster->render(*c.brick, c.grid->all(), camera, rect, nullptr, sub, o.threads);
-        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+        c.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count());
+        c.cpuMs.push_back(service::cpuMilliseconds() - cpu);
     };
-    for (Case& c : result.cases) frame(c);  // warm caches and pages
+    for (Case& c : result.cases) {  // warm caches and pages
+        frame(c);
+        c.ms.clear();
+        c.cpuMs.clear();
+    }
     for (int round = 0; round < o.frames; ++round)
-        for (Case& c : result.cases) c.ms.push_back(frame(c));
+        for (Case& c : result.cases) frame(c);
     for (Case& c : result.cases) {
         c.medianMs = median(c.ms);
         c.minMs = *std::min_element(c.ms.begin(), c.ms.end());
+        c.medianCpuMs = median(c.cpuMs);
     }
     return result;
 }
@@ -311,27 +319,31 @@ std::string offCostsNothing(const KernelResult& k, double step) {
             pairsAdding += n.samples == on.counters.samples + on.counters.samplesSkippedEmpty;
         }
     }
-    const auto ns = [](const Case& c) { return c.counters.samples ? c.medianMs * 1e6 / static_cast<double>(c.counters.samples) : 0.0; };
+    const auto ns = [](const Case& c) {
+        return c.counters.samples ? c.medianCpuMs * 1e6 / static_cast<double>(c.counters.samples) : 0.0;
+    };
     char text[2048];
     const Case &plain = find(false, 1.0, true, true), &shaded = find(true, 1.0, true, true), &halfStep = find(false, step, true, true),
                &noSkip = find(false, 1.0, false, true), &noWalk = find(false, 1.0, false, true, true),
                &noErt = find(false, 1.0, true, false);
+    const auto cpu = [](const Case& c) { return c.medianCpuMs; };
     std::snprintf(
         text, sizeof text,
-        "\nEffects off (shading off, step 1, ESS on, ERT on unless said):\n\n"
+        "\nEffects off (shading off, step 1, ESS on, ERT on unless said; median CPU ms, which the other load on "
+        "the machine disturbs less than wall time):\n\n"
         "- Shading off: 0 gradient evaluations in %d of %d rows; %.1f ms (%.2f ns/sample) against %.1f ms (%.2f "
         "ns/sample) with shading on: the unshaded kernel is compiled without the gradient code.\n"
         "- Opacity correction: built into the transfer table (4096 nodes) once, %.0f us at step 1 and %.0f us at step "
         "%g; per sample the kernel reads the table either way: %.2f ns/sample at step 1, %.2f at step %g (N %.2fx).\n"
         "- ESS off: no empty cell and no skipped sample in %d of %d rows; N(off) = N(on) + skipped in %d of %d pairs; "
         "%.1f ms against %.1f ms on. The grid walk left with ESS off: %.1f ms with macrocells of %d against %.1f ms "
-        "with one cell of %d (no walk).\n"
+        "with one cell of %d (no walk, same N).\n"
         "- ERT off: no ray terminated early in %d of %d rows; %.1f ms against %.1f ms with ERT on (one compare per "
         "sample stays either way).\n",
-        clean[0], offRows[0], plain.medianMs, ns(plain), shaded.medianMs, ns(shaded), k.tableUs1, k.tableUsStep, step,
+        clean[0], offRows[0], cpu(plain), ns(plain), cpu(shaded), ns(shaded), k.tableUs1, k.tableUsStep, step,
         ns(plain), ns(halfStep), step, static_cast<double>(halfStep.counters.samples) / static_cast<double>(plain.counters.samples),
-        clean[2], offRows[2], pairsAdding, pairs, noSkip.medianMs, plain.medianMs, noSkip.medianMs, noSkip.macrocell,
-        noWalk.medianMs, noWalk.macrocell, clean[3], offRows[3], noErt.medianMs, plain.medianMs);
+        clean[2], offRows[2], pairsAdding, pairs, cpu(noSkip), cpu(plain), cpu(noSkip), noSkip.macrocell,
+        cpu(noWalk), noWalk.macrocell, clean[3], offRows[3], cpu(noErt), cpu(plain));
     return text;
 }
 
@@ -358,7 +370,7 @@ void run(const BenchEffectsOptions& o) {
                         {"scenes", nlohmann::json::array()}};
 
     std::ofstream csv(dir / "effects.csv");
-    csv << "scene,shading,step,empty_space_skipping,ert,macrocell,as_scene,threads,median_ms,min_ms,ns_per_sample,samples,"
+    csv << "scene,shading,step,empty_space_skipping,ert,macrocell,as_scene,threads,median_ms,min_ms,cpu_ms,ns_per_sample,samples,"
            "samples_skipped_empty,empty_cells,rays_cast,rays_terminated_early,gradient_evaluations\n";
     std::ostringstream md;
     md << "# What each effect costs, and that an effect that is off costs nothing\n\n"
@@ -367,7 +379,8 @@ void run(const BenchEffectsOptions& o) {
        << " frames after one warm-up, the combinations measured round-robin in one run; view 0 of each scene, "
           "the sequential kernel over the whole image. Produced by `ertvr bench-effects`.\n\n"
        << "Columns: step in voxels (opacity corrected for it), ESS = empty-space skipping, ERT at the scene's "
-          "threshold or off (threshold 1.0); ns/sample = median time / N; min ms = the fastest frame, the least disturbed by other load; skipped = samples that fell in empty "
+          "threshold or off (threshold 1.0); median ms = wall time; min ms = the fastest frame; CPU ms = median CPU time of the rendering threads (the "
+          "machine is shared, and CPU time is what other load disturbs least); ns/sample = CPU ms / N; skipped = samples that fell in empty "
           "macrocells; terminated = rays stopped by ERT; * = the settings of the scene file.\n";
 
     for (const std::string& path : o.scenes) {
@@ -379,32 +392,33 @@ void run(const BenchEffectsOptions& o) {
         nlohmann::json sceneJson{{"scene", name}, {"file", path}, {"rows", nlohmann::json::array()},
                                  {"table_build_us", {{"step_1", k.tableUs1}, {"step_" + stepText(o.step), k.tableUsStep}}}};
         md << "\n## " << name << "\n\n"
-           << "| shading | step | ESS | ERT | macrocell | median ms | min ms | ns/sample | N (samples) | skipped | empty cells | "
-              "terminated | gradients |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+           << "| shading | step | ESS | ERT | macrocell | median ms | min ms | CPU ms | ns/sample | N (samples) | skipped | empty cells | "
+              "terminated | gradients |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
         for (const Case& c : k.cases) {
             const Effects& e = c.effects;
             const RenderCounters& n = c.counters;
-            const double ns = n.samples ? c.medianMs * 1e6 / static_cast<double>(n.samples) : 0.0;
-            std::printf("  shading %-3s step %-4s ESS %-3s ERT %-3s cell %3d  %8.1f ms  %5.2f ns/sample  N %10llu  "
-                        "skipped %10llu  terminated %7llu  gradients %10llu%s\n",
+            const double ns = n.samples ? c.medianCpuMs * 1e6 / static_cast<double>(n.samples) : 0.0;
+            std::printf("  shading %-3s step %-4s ESS %-3s ERT %-3s cell %3d  %8.1f ms  CPU %8.1f ms  %5.2f ns/sample  "
+                        "N %10llu  skipped %10llu  terminated %7llu  gradients %10llu%s\n",
                         onOff(e.shading), stepText(e.step).c_str(), onOff(e.skipping), onOff(e.ert), c.macrocell,
-                        c.medianMs, ns, static_cast<unsigned long long>(n.samples),
+                        c.medianMs, c.medianCpuMs, ns, static_cast<unsigned long long>(n.samples),
                         static_cast<unsigned long long>(n.samplesSkippedEmpty),
                         static_cast<unsigned long long>(n.raysTerminatedEarly),
                         static_cast<unsigned long long>(n.gradientEvaluations), c.asScene ? "  (scene)" : "");
             nlohmann::json row = countersJson(n);
             row.update({{"shading", e.shading}, {"step", e.step}, {"empty_space_skipping", e.skipping}, {"ert", e.ert},
                         {"macrocell", c.macrocell}, {"as_scene", c.asScene}, {"median_ms", c.medianMs}, {"min_ms", c.minMs},
-                        {"frame_ms", c.ms}, {"ns_per_sample", ns}, {"empty_cells", c.grid->emptyCellCount()}});
+                        {"cpu_ms", c.medianCpuMs}, {"frame_ms", c.ms}, {"frame_cpu_ms", c.cpuMs}, {"ns_per_sample", ns}, {"empty_cells", c.grid->emptyCellCount()}});
             sceneJson["rows"].push_back(row);
             csv << name << ',' << onOff(e.shading) << ',' << e.step << ',' << onOff(e.skipping) << ',' << onOff(e.ert)
-                << ',' << c.macrocell << ',' << (c.asScene ? 1 : 0) << ',' << o.threads << ',' << c.medianMs << ',' << c.minMs << ',' << ns
+                << ',' << c.macrocell << ',' << (c.asScene ? 1 : 0) << ',' << o.threads << ',' << c.medianMs << ',' << c.minMs << ','
+                << c.medianCpuMs << ',' << ns
                 << ',' << n.samples << ',' << n.samplesSkippedEmpty << ',' << c.grid->emptyCellCount() << ',' << n.raysCast
                 << ',' << n.raysTerminatedEarly << ',' << n.gradientEvaluations << '\n';
             char line[320];
-            std::snprintf(line, sizeof line, "| %s%s | %s | %s | %s | %d | %.1f | %.1f | %.2f | %llu | %llu | %lld | %llu | %llu |\n",
+            std::snprintf(line, sizeof line, "| %s%s | %s | %s | %s | %d | %.1f | %.1f | %.1f | %.2f | %llu | %llu | %lld | %llu | %llu |\n",
                           onOff(e.shading), c.asScene ? " *" : "", stepText(e.step).c_str(), onOff(e.skipping),
-                          onOff(e.ert), c.macrocell, c.medianMs, c.minMs, ns, static_cast<unsigned long long>(n.samples),
+                          onOff(e.ert), c.macrocell, c.medianMs, c.minMs, c.medianCpuMs, ns, static_cast<unsigned long long>(n.samples),
                           static_cast<unsigned long long>(n.samplesSkippedEmpty), c.grid->emptyCellCount(),
                           static_cast<unsigned long long>(n.raysTerminatedEarly),
                           static_cast<unsigned long long>(n.gradientEvaluations));
