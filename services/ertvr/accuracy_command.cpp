@@ -1,11 +1,12 @@
 // `ertvr accuracy`: what each knob costs in accuracy and what it buys in time. Renders a reference
 // (float64 accumulation, step 1/8 voxel, ERT off, trilinear) with the sequential renderer, then sweeps
 // one knob at a time away from the scene's settings and reports, per setting, the error against the
-// reference on linear premultiplied RGBA (RMSE, max abs, PSNR), N and the median frame time. The
-// settings of one knob are built together and rendered in turn, frame after frame, so machine noise
-// hits them alike. The distributed knobs (block count v, tile count s, subimage transport precision)
-// run the block-cyclic pipeline with global ERT on local services. Writes accuracy.csv, accuracy.json
-// and a false-colour diff-<knob>.png for the worst setting of each knob; bench/accuracy_report.py then
+// reference on linear premultiplied RGBA (RMSE, max abs, PSNR), N, and the median wall and CPU time of
+// a frame; beside it the knob's own error, from a frame with only that knob changed (see Variant).
+// All settings are built at once and rendered in turn, frame after frame, so machine noise hits them
+// alike. The distributed knobs (block count v, tile count s, subimage transport precision) run the
+// block-cyclic pipeline with global ERT on local services. Writes accuracy.csv, accuracy.json and a
+// false-colour diff-<knob>.png for the worst setting of each knob; bench/accuracy_report.py then
 // writes accuracy.md and pareto.png.
 #include "commands.hpp"
 
@@ -191,8 +192,7 @@ struct Knob {
 struct Row {
     std::string knob, setting, path;
     bool baseline = false;
-    ErrorMeasures error, errorToScene;
-    ErrorMeasures errorAlone;
+    ErrorMeasures error, errorToScene, errorAlone;
     std::uint64_t samples = 0;
     double medianMs = 0, medianCpuMs = 0;
     std::optional<std::uint64_t> subimageBytes, transparencyRequests;
