@@ -31,7 +31,7 @@ def shorten(text, build):
     text = text.replace(os.path.join(SOURCE, "tests/services") + "/", "")
     text = text.replace(os.path.join(SOURCE, "tests/services/bad-input"), "bad-input")
     text = re.sub(r"/tmp/tmp\.\w+", "out", text)
-    text = re.sub(r"127\.0\.0\.1:\d{3,}", "127.0.0.1:PORT", text)
+    text = re.sub(r"127\.0\.0\.1:\d{5}\b", "127.0.0.1:PORT", text)  # ephemeral ports only
     return text
 
 
