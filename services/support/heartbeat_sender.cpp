@@ -21,6 +21,7 @@ void HeartbeatSender::run(std::vector<std::string> endpoints, std::optional<Curv
     // The sockets are made and used in this thread only.
     ZmqTransport transport(log_);
     if (curve) transport.enableCurve(*curve);
+    transport.setLinger(std::chrono::milliseconds(0));  // a heartbeat nobody took is worth nothing at exit
     std::vector<int> sockets;
     for (const std::string& e : endpoints) sockets.push_back(transport.connectDealer(e));
     std::unique_lock lock(mutex_);

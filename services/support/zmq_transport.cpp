@@ -105,9 +105,9 @@ void ZmqTransport::configureCurve(zmq::socket_t& socket, bool server) const {
 }
 
 namespace {
-void configure(zmq::socket_t& socket) {
+void configure(zmq::socket_t& socket, std::chrono::milliseconds linger) {
     // Bounded shutdown: unsent messages are kept at most this long after close.
-    socket.set(zmq::sockopt::linger, 2000);
+    socket.set(zmq::sockopt::linger, static_cast<int>(linger.count()));
     // The transport refuses anything larger than the protocol allows before it is even buffered.
     socket.set(zmq::sockopt::maxmsgsize, static_cast<std::int64_t>(proto::kMaxMessageBytes));
 }
@@ -115,7 +115,7 @@ void configure(zmq::socket_t& socket) {
 
 int ZmqTransport::bindRouter(const std::string& endpoint, std::string& bound) {
     zmq::socket_t socket(context_, zmq::socket_type::router);
-    configure(socket);
+    configure(socket, linger_);
     configureCurve(socket, true);
     try {
         socket.bind(endpoint);
@@ -131,7 +131,7 @@ int ZmqTransport::bindRouter(const std::string& endpoint, std::string& bound) {
 
 int ZmqTransport::connectDealer(const std::string& endpoint) {
     zmq::socket_t socket(context_, zmq::socket_type::dealer);
-    configure(socket);
+    configure(socket, linger_);
     configureCurve(socket, false);
     const int index = static_cast<int>(sockets_.size());
     if (peerTimeout_) {

@@ -77,6 +77,9 @@ public:
     // ZMTP ping every timeout / 4, which the peer's I/O thread answers even while the peer computes)
     // and a monitor per socket; receive() throws PeerLost once such a connection that was up is down.
     void watchPeers(std::chrono::milliseconds timeout);
+    // How long the sockets made after this call keep undelivered messages once closed (default
+    // 500 ms: a Shutdown reaches a live peer in far less; one that is gone must not hold up the exit).
+    void setLinger(std::chrono::milliseconds linger) { linger_ = linger; }
 
     void send(int socket, const proto::Message& message);                           // on a DEALER
     void sendTo(int socket, const std::string& peer, const proto::Message& message);  // on a ROUTER
@@ -117,6 +120,7 @@ private:
     std::vector<bool> isRouter_;
     std::vector<std::string> endpoints_;
     std::optional<std::chrono::milliseconds> peerTimeout_;
+    std::chrono::milliseconds linger_{500};
     std::vector<Monitor> monitors_;
     std::chrono::steady_clock::time_point lastHeartbeat_ = std::chrono::steady_clock::now();
     TrafficByType sent_, received_;
