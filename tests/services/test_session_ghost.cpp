@@ -36,7 +36,6 @@ proto::Setup setupFor(bool shading, proto::Method method, int renderers, int ran
     s.role = proto::Role::Renderer;
     s.rank = static_cast<std::uint32_t>(rank);
     s.sceneJson = sceneJson(shading).dump();
-    s.sceneDir = ".";
     s.volumeDims = kDims;
     s.spacing = {1, 1, 1};
     s.cellSize = kCell;
