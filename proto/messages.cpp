@@ -365,6 +365,7 @@ void check(const Setup& s) {
         fail(type, "rank", std::to_string(s.rank) + " out of range [0, " + std::to_string(peers) + ")");
     checkEnum(type, "method", s.method, Method::Srclb);
     checkEnum(type, "subimageEncoding", s.subimageEncoding, PixelEncoding::Unorm8);
+    checkEnum(type, "schedule", s.schedule, Schedule::Ready);
     if (s.marginCells < 0) fail(type, "marginCells", "must be >= 0, got " + std::to_string(s.marginCells));
     if (s.method == Method::Cyclic) {
         checkOwners("blockOwner", s.blockOwner, gridSize(s.blockCounts), s.renderers);
@@ -419,10 +420,13 @@ void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffi
 void check(const RendererFinish& m) {
     checkTraffic("renderer_finish", m.traffic);
     checkFinite("renderer_finish", "cpuMs", m.cpuMs);
+    checkFinite("renderer_finish", "idleMs", m.idleMs);
 }
 void check(const CompositorFinish& m) {
     checkTraffic("compositor_finish", m.traffic);
     checkFinite("compositor_finish", "cpuMs", m.cpuMs);
+    checkFinite("compositor_finish", "stalenessServedSum", m.stalenessServedSum);
+    checkFinite("compositor_finish", "stalenessExactSum", m.stalenessExactSum);
 }
 void check(const Error&) {}
 void check(const Shutdown&) {}
@@ -509,6 +513,8 @@ void write(Writer& w, const Setup& s) {
     w.i32(s.marginCells);
     w.boolean(s.shipBlocks);
     w.u8(static_cast<std::uint8_t>(s.subimageEncoding));
+    w.u8(static_cast<std::uint8_t>(s.schedule));
+    w.u32(s.readyWaitMs);
 }
 
 void read(Reader& r, Setup& s) {
@@ -536,6 +542,8 @@ void read(Reader& r, Setup& s) {
     s.marginCells = r.i32("marginCells");
     s.shipBlocks = r.boolean("shipBlocks");
     s.subimageEncoding = static_cast<PixelEncoding>(r.u8("subimageEncoding"));
+    s.schedule = static_cast<Schedule>(r.u8("schedule"));
+    s.readyWaitMs = r.u32("readyWaitMs");
 }
 
 void write(Writer& w, const Ready& m) {
@@ -595,6 +603,7 @@ void write(Writer& w, const TransparencyRequest& m) {
     w.u32(m.blockId);
     w.u32(m.tileId);
     w.rect(m.rect);
+    w.boolean(m.holdUntilReady);
 }
 
 void read(Reader& r, TransparencyRequest& m) {
@@ -602,6 +611,7 @@ void read(Reader& r, TransparencyRequest& m) {
     m.blockId = r.u32("blockId");
     m.tileId = r.u32("tileId");
     m.rect = r.rect("rect");
+    m.holdUntilReady = r.boolean("holdUntilReady");
 }
 
 void write(Writer& w, const TransparencyReply& m) {
@@ -610,6 +620,7 @@ void write(Writer& w, const TransparencyReply& m) {
     w.u32(m.tileId);
     w.rect(m.rect);
     w.floats("transparency", m.transparency);
+    w.boolean(m.exact);
 }
 
 void read(Reader& r, TransparencyReply& m) {
@@ -618,6 +629,7 @@ void read(Reader& r, TransparencyReply& m) {
     m.tileId = r.u32("tileId");
     m.rect = r.rect("rect");
     m.transparency = r.floats("transparency");
+    m.exact = r.boolean("exact");
 }
 
 void write(Writer& w, const Subimage& m) {
@@ -654,6 +666,9 @@ void write(Writer& w, const RendererFinish& m) {
     w.u64(m.peakRssBytes);
     w.traffic("traffic", m.traffic);
     w.f64(m.cpuMs);
+    w.u32(m.blocksExact);
+    w.u32(m.blocksStale);
+    w.f64(m.idleMs);
 }
 
 void read(Reader& r, RendererFinish& m) {
@@ -669,6 +684,9 @@ void read(Reader& r, RendererFinish& m) {
     m.peakRssBytes = r.u64("peakRssBytes");
     m.traffic = r.traffic("traffic");
     m.cpuMs = r.f64("cpuMs");
+    m.blocksExact = r.u32("blocksExact");
+    m.blocksStale = r.u32("blocksStale");
+    m.idleMs = r.f64("idleMs");
 }
 
 void write(Writer& w, const TileResult& m) {
@@ -696,6 +714,10 @@ void write(Writer& w, const CompositorFinish& m) {
     w.u64(m.peakRssBytes);
     w.traffic("traffic", m.traffic);
     w.f64(m.cpuMs);
+    w.f64(m.stalenessServedSum);
+    w.f64(m.stalenessExactSum);
+    w.u64(m.stalenessCount);
+    w.u64(m.requestsHeld);
 }
 
 void read(Reader& r, CompositorFinish& m) {
@@ -709,6 +731,10 @@ void read(Reader& r, CompositorFinish& m) {
     m.peakRssBytes = r.u64("peakRssBytes");
     m.traffic = r.traffic("traffic");
     m.cpuMs = r.f64("cpuMs");
+    m.stalenessServedSum = r.f64("stalenessServedSum");
+    m.stalenessExactSum = r.f64("stalenessExactSum");
+    m.stalenessCount = r.u64("stalenessCount");
+    m.requestsHeld = r.u64("requestsHeld");
 }
 
 void write(Writer& w, const Error& m) {

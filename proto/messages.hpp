@@ -23,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 2;
+inline constexpr std::uint16_t kVersion = 3;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -49,6 +49,12 @@ enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
 // SRCLB (SRC whose block boundaries move within a margin to balance the render times).
 enum class Method : std::uint8_t { Cyclic = 0, Src = 1, Srclb = 2 };
 enum class ErtMode : std::uint8_t { Global = 0, Local = 1, None = 2 };
+// In which order a renderer renders its blocks with global ERT. Paper: list L (its blocks front to
+// back), each block's transparency fetched at its turn and answered at once, exact or not. Ready:
+// every block's transparency is requested at the frame's start, held by the compositors until it is
+// exact, and the renderer renders the first block (in list L) whose transparency is all in; after
+// readyWaitMs with none complete it fetches its front-most block's transparency as it stands.
+enum class Schedule : std::uint8_t { Paper = 0, Ready = 1 };
 
 // Launcher -> every RP and CP, once before the first frame.
 struct Setup {
@@ -80,6 +86,8 @@ struct Setup {
     bool shipBlocks = false;
     // The precision of the subimages renderers send (the compositors composite in float either way).
     PixelEncoding subimageEncoding = PixelEncoding::Float32;
+    Schedule schedule = Schedule::Paper;
+    std::uint32_t readyWaitMs = 20;  // Schedule::Ready: how long a renderer waits for exact transparency
 };
 
 // Service -> launcher, after Setup.
@@ -98,16 +106,22 @@ struct FrameStart {
 };
 
 // RP -> CP.
+// holdUntilReady: the compositor answers only once the block is ready for the tile (every block in
+// front of it in list M composited), instead of at once; a later request for the same (block, tile)
+// without it replaces the held one, so each (block, tile) gets one reply per frame.
 struct TransparencyRequest {
     std::uint32_t frameId = 0, blockId = 0, tileId = 0;
     PixelRect rect;
+    bool holdUntilReady = false;
 };
 
-// CP -> RP: one float per pixel of rect, row by row.
+// CP -> RP: one float per pixel of rect, row by row. exact: every block in front of this one in the
+// tile's list M was composited when the reply was made (otherwise the values are an upper bound).
 struct TransparencyReply {
     std::uint32_t frameId = 0, blockId = 0, tileId = 0;
     PixelRect rect;
     std::vector<float> transparency;
+    bool exact = false;
 };
 
 // RP -> CP: rect is the bounding rectangle of the non-blank pixels (may be empty); 4 floats per
@@ -137,6 +151,10 @@ struct RendererFinish {
     std::uint64_t transparencyRequests = 0, messagesSent = 0, bytesSent = 0, peakRssBytes = 0;
     std::vector<TrafficEntry> traffic;  // sent, per message type
     double cpuMs = 0;                   // CPU time of the renderer process during the frame
+    // Global ERT: blocks (rendered or culled) whose transparency replies were all exact, or not all;
+    // and the time spent waiting for transparency replies.
+    std::uint32_t blocksExact = 0, blocksStale = 0;
+    double idleMs = 0;
 };
 
 // CP -> launcher: 4 floats per pixel (r, g, b, T), row by row.
@@ -153,6 +171,12 @@ struct CompositorFinish {
                   messagesReceived = 0, bytesReceived = 0, peakRssBytes = 0;
     std::vector<TrafficEntry> traffic;  // received, per message type
     double cpuMs = 0;                   // CPU time of the compositor process during the frame
+    // Transparency staleness: over the replies whose block the prefix reached in this frame, the sum
+    // of the mean T served over each reply's rect and of the exact mean T there (the prefix's just
+    // before that block was composited); mean staleness = (served - exact) / count >= 0.
+    double stalenessServedSum = 0, stalenessExactSum = 0;
+    std::uint64_t stalenessCount = 0;
+    std::uint64_t requestsHeld = 0;  // requests answered only once their block was ready
 };
 
 struct Error {

@@ -29,6 +29,8 @@ void CompositorService::onSetup(const std::string& peer, const proto::Setup& set
     }
     frame_.reset();
     tiles_.clear();
+    held_.clear();
+    answeredHeld_.clear();
     session_ = std::make_unique<Session>(setup);
     log_.info("setup: %d tiles, %d blocks, %u renderers", session_->tiles.count(), session_->blocks.count(), setup.renderers);
     transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes()});
@@ -38,12 +40,21 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
     if (!session_) throw std::runtime_error("frame start before setup");
     const FramePlan plan = session_->plan(start.view);
     tiles_.clear();
+    held_.clear();
+    answeredHeld_.clear();
     for (int t = 0; t < session_->tiles.count(); ++t)
-        if (session_->tileOwner(t) == static_cast<int>(session_->setup.rank))
-            tiles_.emplace(t, TileCompositor(t, session_->tiles.rect(t), plan.blocksOverlapping(session_->tiles, t)));
+        if (session_->tileOwner(t) == static_cast<int>(session_->setup.rank)) {
+            std::vector<int> order = plan.blocksOverlapping(session_->tiles, t);
+            std::vector<PixelRect> pieces;
+            for (int block : order) pieces.push_back(plan.footprints[static_cast<std::size_t>(block)]);
+            auto& tile =
+                tiles_.emplace(t, TileCompositor(t, session_->tiles.rect(t), std::move(order), std::move(pieces))).first->second;
+            tile.onReady([this, t](int block) { answerHeld(t, block); });
+        }
     frame_ = start.frameId;
     renderersFinished_ = 0;
     requestsServed_ = 0;
+    requestsHeld_ = 0;
     receivedBefore_ = transport_.received();
     cpuBefore_ = cpuMilliseconds();
     log_.debug("frame %u: %zu tiles", start.frameId, tiles_.size());
@@ -77,11 +88,38 @@ void CompositorService::onTransparencyRequest(const std::string& peer, const pro
         log_.warn("dropped a transparency request whose rectangle leaves tile %u", request.tileId);
         return;
     }
+    const RequestKey key{request.tileId, request.blockId, peer};
+    if (request.holdUntilReady && !t->ready(static_cast<int>(request.blockId))) {
+        held_[key] = request;
+        return;
+    }
+    if (!request.holdUntilReady) {
+        // A renderer that stopped waiting for a held request: it gets the transparency as it stands,
+        // in place of the held reply; if that reply went out meanwhile, it is on its way already.
+        if (answeredHeld_.count(key)) return;
+        held_.erase(key);
+    }
+    reply(peer, *t, request);
+}
+
+void CompositorService::reply(const std::string& peer, TileCompositor& t, const proto::TransparencyRequest& request) {
     proto::TransparencyReply reply{request.frameId, request.blockId, request.tileId, request.rect, {}};
     reply.transparency.resize(static_cast<std::size_t>(request.rect.area()));
-    t->transparency(request.rect, reply.transparency.data());
+    reply.exact = t.serve(static_cast<int>(request.blockId), request.rect, reply.transparency.data());
     ++requestsServed_;
     transport_.sendTo(router_, peer, reply);
+}
+
+void CompositorService::answerHeld(int tileId, int blockId) {
+    TileCompositor& t = tiles_.at(tileId);
+    const auto tile = static_cast<std::uint32_t>(tileId), block = static_cast<std::uint32_t>(blockId);
+    for (auto it = held_.lower_bound({tile, block, std::string()});
+         it != held_.end() && std::get<0>(it->first) == tile && std::get<1>(it->first) == block;) {
+        reply(std::get<2>(it->first), t, it->second);
+        ++requestsHeld_;
+        answeredHeld_.insert(it->first);
+        it = held_.erase(it);
+    }
 }
 
 void CompositorService::onSubimage(const proto::Subimage& sub) {
@@ -117,10 +155,16 @@ void CompositorService::finishFrame() {
     for (const auto& [id, t] : tiles_)
         transport_.sendTo(router_, launcher_, proto::TileResult{*frame_, static_cast<std::uint32_t>(id), t.rect(), t.pixels()});
     const TrafficByType received = transport_.received().since(receivedBefore_);
-    transport_.sendTo(router_, launcher_,
-                      proto::CompositorFinish{*frame_, session_->setup.rank, composited, early, requestsServed_,
-                                              received.total().messages, received.total().bytes, peakRssBytes(),
-                                              received.entries(), cpuMilliseconds() - cpuBefore_});
+    proto::CompositorFinish finish{*frame_, session_->setup.rank, composited, early, requestsServed_,
+                                   received.total().messages, received.total().bytes, peakRssBytes(),
+                                   received.entries(), cpuMilliseconds() - cpuBefore_};
+    for (const auto& [id, t] : tiles_) {
+        finish.stalenessServedSum += t.staleness().servedSum;
+        finish.stalenessExactSum += t.staleness().exactSum;
+        finish.stalenessCount += t.staleness().count;
+    }
+    finish.requestsHeld = requestsHeld_;
+    transport_.sendTo(router_, launcher_, finish);
     frame_.reset();
 }
 

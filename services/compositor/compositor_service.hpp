@@ -1,7 +1,9 @@
 // The compositing process (CP), paper 3.3 phases a-e: owns a set of screen tiles; per frame it builds
 // list M for each tile, answers the renderers' transparency requests from the composited prefix,
 // composites their subimages in M order (buffering early ones, TileCompositor), and when every
-// renderer has finished sends its tiles' final pixels to the launcher.
+// renderer has finished sends its tiles' final pixels to the launcher. A request marked
+// holdUntilReady is kept until its block is ready for the tile (TileCompositor::ready) and answered
+// then, exact.
 #pragma once
 
 #include "fault_injection.hpp"
@@ -15,7 +17,9 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
+#include <tuple>
 
 namespace ertvr::service {
 
@@ -33,12 +37,20 @@ private:
     void onRendererFinish(const proto::RendererFinish& finish);
     void finishFrame();
     TileCompositor* tile(std::uint32_t frameId, std::uint32_t tileId, const char* what);
+    void reply(const std::string& peer, TileCompositor& t, const proto::TransparencyRequest& request);
+    // The prefix of `tileId` reached `blockId`: the requests held for it are answered, now exact.
+    void answerHeld(int tileId, int blockId);
 
     std::unique_ptr<Session> session_;
     std::optional<std::uint32_t> frame_;
     std::map<int, TileCompositor> tiles_;  // this compositor's tiles in the current frame
     std::uint32_t renderersFinished_ = 0;
-    std::uint64_t requestsServed_ = 0;
+    std::uint64_t requestsServed_ = 0, requestsHeld_ = 0;
+    // (tile, block, peer) -> the request held until the block is ready for the tile; and those held
+    // ones already answered, whose duplicate (a renderer that stopped waiting) needs no second reply.
+    using RequestKey = std::tuple<std::uint32_t, std::uint32_t, std::string>;
+    std::map<RequestKey, proto::TransparencyRequest> held_;
+    std::set<RequestKey> answeredHeld_;
     TrafficByType receivedBefore_;  // at the frame's start
     FaultInjection fault_;
     std::optional<std::uint32_t> abandoned_;  // the frame a setup interrupted, whose stragglers are expected

@@ -106,6 +106,8 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     setup.ert = options.ert;
     setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
     setup.prefetch = options.prefetch;
+    setup.schedule = options.schedule;
+    setup.readyWaitMs = static_cast<std::uint32_t>(options.readyWaitMs);
     setup.method = options.method;
     setup.subimageEncoding = options.subimageEncoding;
     setup.shipBlocks = options.shipBlocks;
@@ -208,6 +210,8 @@ void DistributedRenderer::configure() {
     setupStats_["tiles"] = options_.tiles;
     setupStats_["margin_cells"] = marginCells_;
     setupStats_["prefetch"] = options_.prefetch;
+    setupStats_["schedule"] = options_.schedule == proto::Schedule::Ready ? "ready" : "paper";
+    setupStats_["ready_wait_ms"] = options_.readyWaitMs;
     setupStats_["subimage_encoding"] = proto::pixelEncodingName(options_.subimageEncoding);
     setupStats_["block_owner"] = setup.blockOwner;
     setupStats_["tile_owner"] = setup.tileOwner;
@@ -372,6 +376,9 @@ DistributedFrame DistributedRenderer::renderOnce(int viewIndex) {
             entry["peak_rss_bytes"] = f->peakRssBytes;
             entry["sent"] = trafficJson(f->traffic);
             entry["cpu_ms"] = f->cpuMs;
+            entry["blocks_exact"] = f->blocksExact;
+            entry["blocks_stale"] = f->blocksStale;
+            entry["idle_ms"] = f->idleMs;
             perRenderer.push_back(entry);
             ++renderersDone;
         } else if (const auto* d = std::get_if<proto::CompositorFinish>(&in.message)) {
@@ -384,7 +391,11 @@ DistributedFrame DistributedRenderer::renderOnce(int viewIndex) {
                                      {"bytes_received", d->bytesReceived},
                                      {"peak_rss_bytes", d->peakRssBytes},
                                      {"received", trafficJson(d->traffic)},
-                                     {"cpu_ms", d->cpuMs}});
+                                     {"cpu_ms", d->cpuMs},
+                                     {"requests_held", d->requestsHeld},
+                                     {"staleness_served_sum", d->stalenessServedSum},
+                                     {"staleness_exact_sum", d->stalenessExactSum},
+                                     {"staleness_count", d->stalenessCount}});
             ++compositorsDone;
         }
     }
@@ -396,6 +407,24 @@ DistributedFrame DistributedRenderer::renderOnce(int viewIndex) {
     std::uint64_t culled = 0;
     for (const auto& e : perRenderer) culled += e["blocks_culled"].get<std::uint64_t>();
     frame.stats["blocks_culled"] = culled;
+    // Global ERT: how many blocks had exact transparency, and how much too high the rest was on average.
+    std::uint64_t exact = 0, stale = 0, served = 0;
+    double servedSum = 0, exactSum = 0, idle = 0;
+    for (const auto& e : perRenderer) {
+        exact += e["blocks_exact"].get<std::uint64_t>();
+        stale += e["blocks_stale"].get<std::uint64_t>();
+        idle = std::max(idle, e["idle_ms"].get<double>());
+    }
+    for (const auto& c : perCompositor) {
+        servedSum += c["staleness_served_sum"].get<double>();
+        exactSum += c["staleness_exact_sum"].get<double>();
+        served += c["staleness_count"].get<std::uint64_t>();
+    }
+    frame.stats["blocks_exact"] = exact;
+    frame.stats["blocks_stale"] = stale;
+    frame.stats["idle_ms_max"] = idle;
+    frame.stats["transparency_replies_measured"] = served;
+    frame.stats["staleness_mean"] = served > 0 ? (servedSum - exactSum) / static_cast<double>(served) : 0.0;
     frame.stats["renderers"] = perRenderer;
     frame.stats["compositors"] = perCompositor;
     if (tree_ && marginCells_ > 0) {

@@ -38,6 +38,10 @@ struct DistributedOptions {
     proto::ErtMode ert = proto::ErtMode::Global;
     int serviceThreads = 1;
     bool prefetch = false;  // renderers request the next block's transparency before rendering this one
+    // Global ERT: the order renderers take their blocks in (proto::Schedule), and how long one waits
+    // for exact transparency before it renders its front-most block with what it can get.
+    proto::Schedule schedule = proto::Schedule::Paper;
+    int readyWaitMs = 20;
     bool shipBlocks = false;  // send every renderer its voxels (paper phase 1) instead of letting it read them
     proto::PixelEncoding subimageEncoding = proto::PixelEncoding::Float32;  // precision of subimages on the wire
     std::chrono::seconds timeout{60};  // for every answer the launcher waits for

@@ -47,6 +47,8 @@ struct RenderOptions {
     int timeout = 60;
     bool compareSequential = false;
     bool prefetch = false;
+    std::string schedule = "paper";
+    int readyWaitMs = 20;
     bool shipBlocks = false;
     std::string subimagePrecision = "float";
     double peerTimeout = 5;
@@ -149,6 +151,8 @@ void run(const RenderOptions& o) {
         d.serviceThreads = o.threads > 0 ? o.threads : 1;
         d.timeout = std::chrono::seconds(o.timeout);
         d.prefetch = o.prefetch;
+        d.schedule = o.schedule == "ready" ? proto::Schedule::Ready : proto::Schedule::Paper;
+        d.readyWaitMs = o.readyWaitMs;
         d.shipBlocks = o.shipBlocks;
         d.subimageEncoding = proto::parsePixelEncoding(o.subimagePrecision);
         d.peerTimeout = std::chrono::milliseconds(static_cast<long long>(o.peerTimeout * 1000));
@@ -323,6 +327,16 @@ void addRenderCommand(CLI::App& app) {
     cmd->add_flag("--prefetch", options->prefetch,
                   "Renderers request the next block's transparency before rendering the current one (overlaps "
                   "communication with rendering; the transparency then misses the current block)");
+    cmd->add_option("--schedule", options->schedule,
+                    "Global ERT: the order renderers take their blocks in. paper: front to back, each block's "
+                    "transparency fetched at its turn as it stands; ready: every block's transparency asked for at "
+                    "once, held by the compositors until exact, and the first block whose transparency is all in "
+                    "rendered first (default paper)")
+        ->check(CLI::IsMember({"paper", "ready"}));
+    cmd->add_option("--ready-wait", options->readyWaitMs,
+                    "Schedule ready: milliseconds a renderer waits for exact transparency before it renders its "
+                    "front-most block with the transparency as it stands (default 20)")
+        ->check(CLI::Range(0, 600000));
     cmd->add_flag("--ship-blocks", options->shipBlocks,
                   "Send every renderer its blocks from here at setup, so renderers need no access to the data (the "
                   "default in docker compose); otherwise each renderer reads its blocks from the scene's path");

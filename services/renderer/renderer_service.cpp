@@ -39,6 +39,7 @@ void RendererService::onSetup(const std::string& peer, const proto::Setup& setup
     launcher_ = peer;
     if (setup.role != proto::Role::Renderer) throw std::invalid_argument("setup: sent to a renderer for another role");
     fault_.onSetup(setup.rank);
+    delay_.onSetup(setup.rank);
     log_.setName("ertvr-render " + std::to_string(setup.rank));
     // A new setup replaces whatever an earlier one (complete or failed) left.
     caster_.reset();
@@ -129,7 +130,6 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
     const double cpuBefore = cpuMilliseconds();
     const FramePlan plan = session_->plan(start.view);
     const proto::ErtMode ert = session_->setup.ert;
-    const int threads = static_cast<int>(std::max(1u, session_->setup.threads));
 
     // List L: this renderer's blocks in the frame's front-to-back order.
     std::vector<const OwnedBlock*> list;
@@ -138,11 +138,6 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
             if (b.id == id) list.push_back(&b);
 
     // Blocks off screen are in no tile's list M: nothing to render or send.
-    struct Work {
-        const OwnedBlock* block;
-        PixelRect footprint;
-        std::vector<int> tiles;
-    };
     std::vector<Work> work;
     for (const OwnedBlock* block : list) {
         std::vector<int> tiles = plan.tilesOf(session_->tiles, block->id);
@@ -150,30 +145,21 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
     }
 
     FrameTotals totals;
-    SubImage sub;
     fetches_.clear();
-    for (std::size_t i = 0; i < work.size(); ++i) {
-        const Work& w = work[i];
-        std::vector<float> tIn;
-        if (ert == proto::ErtMode::Global) {
-            if (!fetches_.count(w.block->id)) requestTransparency(start.frameId, w.block->id, w.footprint, w.tiles, totals);
-            tIn = awaitTransparency(start.frameId, w.block->id);
-            if (session_->setup.prefetch && i + 1 < work.size())
-                requestTransparency(start.frameId, work[i + 1].block->id, work[i + 1].footprint, work[i + 1].tiles, totals);
-            const float eps = caster_->epsilon();
-            if (std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; })) {
-                // Everything in front is already opaque: the block is culled whole.
-                ++totals.blocksCulled;
-                totals.counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(w.footprint.area());
-                sendPieces(start.frameId, w.block->id, w.footprint, w.tiles, nullptr);
-                continue;
+    if (ert == proto::ErtMode::Global && session_->setup.schedule == proto::Schedule::Ready) {
+        renderReady(start.frameId, work, plan, totals);
+    } else {
+        for (std::size_t i = 0; i < work.size(); ++i) {
+            const Work& w = work[i];
+            std::vector<float> tIn;
+            if (ert == proto::ErtMode::Global) {
+                if (!fetches_.count(w.block->id)) requestTransparency(start.frameId, w, false, totals);
+                tIn = awaitTransparency(start.frameId, w.block->id, totals);
+                if (session_->setup.prefetch && i + 1 < work.size())
+                    requestTransparency(start.frameId, work[i + 1], false, totals);
             }
+            renderBlock(start.frameId, w, tIn, plan, totals);
         }
-        totals.counters += caster_->render(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera,
-                                           w.footprint, tIn.empty() ? nullptr : tIn.data(), sub, threads);
-        ++totals.blocksRendered;
-        fault_.countWork();
-        sendPieces(start.frameId, w.block->id, w.footprint, w.tiles, &sub);
     }
 
     const proto::RendererFinish finish = finishMessage(
@@ -181,6 +167,154 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
         sentBefore, cpuBefore);
     for (int socket : compositorSockets_) transport_.send(socket, finish);
     transport_.sendTo(router_, launcher_, finish);
+}
+
+void RendererService::renderReady(std::uint32_t frameId, const std::vector<Work>& work, const FramePlan& plan,
+                                  FrameTotals& totals) {
+    // One held request per (block, tile), all at once: a compositor answers each the moment the
+    // blocks in front of that piece are composited there, so every held reply is exact. The unit of
+    // work is the piece (a block's footprint in one tile): pieces of one block become ready at
+    // different times, and each is rendered (same rays, same samples) and sent as soon as it is.
+    for (const Work& w : work) requestTransparency(frameId, w, true, totals);
+    struct Piece {
+        std::size_t work;
+        int tile;
+        PixelRect rect;
+    };
+    std::vector<Piece> pieces;  // list L, then tile id
+    for (std::size_t i = 0; i < work.size(); ++i)
+        for (int t : work[i].tiles)
+            pieces.push_back({i, t, TileGrid::intersect(work[i].footprint, session_->tiles.rect(t))});
+    struct BlockProgress {
+        std::size_t piecesLeft = 0;
+        bool rendered = false, exact = true;
+    };
+    std::vector<BlockProgress> progress(work.size());
+    for (const Piece& p : pieces) ++progress[p.work].piecesLeft;
+
+    std::map<std::pair<int, int>, std::size_t> pieceOf;  // (block, tile) -> index in pieces
+    for (std::size_t i = 0; i < pieces.size(); ++i) pieceOf[{work[pieces[i].work].block->id, pieces[i].tile}] = i;
+
+    const float eps = caster_->epsilon();
+    const int threads = static_cast<int>(std::max(1u, session_->setup.threads));
+    const std::chrono::milliseconds readyWait(session_->setup.readyWaitMs);
+    std::set<std::size_t> arrived;                 // pieces whose transparency is in, not yet done
+    std::vector<std::pair<int, int>> arrivals;     // (block, tile) of the replies receiveReply took
+    std::size_t left = pieces.size();
+    const auto fetchOf = [&](const Piece& p) -> TransparencyFetch& { return fetches_.at(work[p.work].block->id); };
+    // The piece's transparency, row by row.
+    const auto tInOf = [&](const Piece& p) {
+        const TransparencyFetch& f = fetchOf(p);
+        std::vector<float> t;
+        t.reserve(static_cast<std::size_t>(p.rect.area()));
+        for (int y = p.rect.y0; y < p.rect.y1; ++y) {
+            const float* row = &f.transparency[static_cast<std::size_t>(y - f.footprint.y0) * f.footprint.width() +
+                                               (p.rect.x0 - f.footprint.x0)];
+            t.insert(t.end(), row, row + p.rect.width());
+        }
+        return t;
+    };
+    const auto finishPiece = [&](std::size_t i, const std::vector<float>& tIn) {
+        const Piece& p = pieces[i];
+        const Work& w = work[p.work];
+        BlockProgress& b = progress[p.work];
+        b.exact = b.exact && fetchOf(p).arrived.at(p.tile);
+        const std::vector<int> tile{p.tile};
+        if (p.rect.isEmpty() || std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; })) {
+            totals.counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(p.rect.area());
+            sendPieces(frameId, w.block->id, p.rect, tile, nullptr);
+        } else {
+            if (!b.rendered) {
+                b.rendered = true;
+                delay_.beforeBlock();
+                fault_.countWork();
+            }
+            SubImage sub;
+            totals.counters += caster_->render(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera,
+                                               p.rect, tIn.data(), sub, threads);
+            sendPieces(frameId, w.block->id, p.rect, tile, &sub);
+        }
+        arrived.erase(i);
+        --left;
+        if (--b.piecesLeft == 0) {
+            ++(b.rendered ? totals.blocksRendered : totals.blocksCulled);
+            ++(b.exact ? totals.blocksExact : totals.blocksStale);
+            fetches_.erase(w.block->id);
+        }
+    };
+    // New replies: a piece already opaque in front is sent as culled at once (it costs nothing here
+    // and lets the compositor move on); the others wait their turn.
+    const auto takeArrivals = [&] {
+        for (const auto& key : arrivals) {
+            const std::size_t i = pieceOf.at(key);
+            const std::vector<float> tIn = tInOf(pieces[i]);
+            arrived.insert(i);
+            if (std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; })) finishPiece(i, tIn);
+        }
+        arrivals.clear();
+    };
+    std::vector<bool> forced(work.size(), false);  // by block: its missing pieces were asked for at once
+    std::size_t front = 0;                          // every piece before it is done
+
+    while (left > 0) {
+        // The front-most piece whose transparency is in; none within readyWait: the front-most
+        // piece, with its transparency as it stands. (Replies are read only when no piece is known
+        // to be ready: a zero-timeout receive would poll for a whole millisecond.)
+        const auto deadline = std::chrono::steady_clock::now() + readyWait;
+        while (arrived.empty()) {
+            const auto wait =
+                std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+            if (wait.count() <= 0 || !receiveReply(frameId, wait, totals, &arrivals)) break;
+            takeArrivals();
+        }
+        if (left == 0) break;
+        if (arrived.empty()) {
+            // The front-most block with a piece left: every piece of it still waiting is asked for
+            // again, to be answered at once (once per block, so a slow peer costs readyWait per block).
+            while (front < pieces.size() && (!fetches_.count(work[pieces[front].work].block->id) ||
+                                             fetchOf(pieces[front]).arrived.count(pieces[front].tile)))
+                ++front;
+            const std::size_t w = pieces[front].work;
+            const int block = work[w].block->id;
+            if (!forced[w]) {
+                forced[w] = true;
+                for (int t : std::vector<int>(fetches_.at(block).missing.begin(), fetches_.at(block).missing.end()))
+                    requestNow(frameId, block, t, totals);
+            }
+            // Until a piece can go, or the forced block's replies are all in (its pieces may all
+            // have been culled on arrival, the last pieces of the frame among them).
+            while (arrived.empty() && fetches_.count(block) && !fetches_.at(block).missing.empty())
+                if (receiveReply(frameId, options_.replyTimeout, totals, &arrivals)) takeArrivals();
+                else
+                    throw std::runtime_error("frame " + std::to_string(frameId) + ": no transparency reply for block " +
+                                             std::to_string(block) + " within " +
+                                             std::to_string(options_.replyTimeout.count() / 1000) +
+                                             " s; a compositor is gone");
+            if (arrived.empty()) continue;
+        }
+        const std::size_t pick = *arrived.begin();
+        finishPiece(pick, tInOf(pieces[pick]));
+    }
+}
+
+void RendererService::renderBlock(std::uint32_t frameId, const Work& w, const std::vector<float>& tIn,
+                                  const FramePlan& plan, FrameTotals& totals) {
+    const float eps = caster_->epsilon();
+    if (!tIn.empty() && std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; })) {
+        // Everything in front is already opaque: the block is culled whole.
+        ++totals.blocksCulled;
+        totals.counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(w.footprint.area());
+        sendPieces(frameId, w.block->id, w.footprint, w.tiles, nullptr);
+        return;
+    }
+    delay_.beforeBlock();
+    SubImage sub;
+    totals.counters += caster_->render(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera, w.footprint,
+                                       tIn.empty() ? nullptr : tIn.data(), sub,
+                                       static_cast<int>(std::max(1u, session_->setup.threads)));
+    ++totals.blocksRendered;
+    fault_.countWork();
+    sendPieces(frameId, w.block->id, w.footprint, w.tiles, &sub);
 }
 
 proto::RendererFinish RendererService::finishMessage(std::uint32_t frameId, const FrameTotals& totals, double renderMs,
@@ -200,53 +334,84 @@ proto::RendererFinish RendererService::finishMessage(std::uint32_t frameId, cons
     finish.traffic = sent.entries();
     finish.peakRssBytes = peakRssBytes();
     finish.cpuMs = cpuMilliseconds() - cpuBefore;
+    finish.blocksExact = totals.blocksExact;
+    finish.blocksStale = totals.blocksStale;
+    finish.idleMs = totals.idleMs;
     return finish;
 }
 
-void RendererService::requestTransparency(std::uint32_t frameId, int block, const PixelRect& footprint,
-                                          const std::vector<int>& tiles, FrameTotals& totals) {
-    TransparencyFetch& fetch = fetches_[block];
-    fetch.footprint = footprint;
-    fetch.transparency.assign(static_cast<std::size_t>(footprint.area()), 1.0f);
-    fetch.pending = tiles.size();
-    for (int t : tiles) {
-        const PixelRect piece = TileGrid::intersect(footprint, session_->tiles.rect(t));
+void RendererService::requestTransparency(std::uint32_t frameId, const Work& w, bool hold, FrameTotals& totals) {
+    TransparencyFetch& fetch = fetches_[w.block->id];
+    fetch.footprint = w.footprint;
+    fetch.transparency.assign(static_cast<std::size_t>(w.footprint.area()), 1.0f);
+    fetch.missing = std::set<int>(w.tiles.begin(), w.tiles.end());
+    fetch.arrived.clear();
+    for (int t : w.tiles) {
+        const PixelRect piece = TileGrid::intersect(w.footprint, session_->tiles.rect(t));
         transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))],
-                        proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(block), static_cast<std::uint32_t>(t), piece});
+                        proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(w.block->id),
+                                                   static_cast<std::uint32_t>(t), piece, hold});
         ++totals.transparencyRequests;
     }
 }
 
-std::vector<float> RendererService::awaitTransparency(std::uint32_t frameId, int block) {
-    while (fetches_.at(block).pending > 0) {
-        auto in = transport_.receive(options_.replyTimeout);
-        if (!in)
+void RendererService::requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals) {
+    const TransparencyFetch& fetch = fetches_.at(block);
+    const PixelRect piece = TileGrid::intersect(fetch.footprint, session_->tiles.rect(tile));
+    transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(tile))],
+                    proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(block), static_cast<std::uint32_t>(tile),
+                                               piece, false});
+    ++totals.transparencyRequests;
+}
+
+bool RendererService::receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,
+                                   std::vector<std::pair<int, int>>* arrivals) {
+    const auto before = std::chrono::steady_clock::now();
+    auto in = transport_.receive(timeout);
+    totals.idleMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - before).count();
+    if (!in) return false;
+    const auto* reply = std::get_if<proto::TransparencyReply>(&in->message);
+    if (!reply) {
+        unexpectedDuringFrame(*in, " while waiting for transparency");
+        return true;
+    }
+    const auto found = fetches_.find(static_cast<int>(reply->blockId));
+    const PixelRect& r = reply->rect;
+    if (reply->frameId != frameId || found == fetches_.end() ||
+        !found->second.missing.count(static_cast<int>(reply->tileId)) ||
+        TileGrid::intersect(r, found->second.footprint).area() != r.area()) {
+        if (reply->frameId < frameId)  // from a frame abandoned at a new setup
+            log_.debug("ignored a transparency reply of earlier frame %u", reply->frameId);
+        else
+            log_.warn("ignored a stale or foreign transparency reply (frame %u block %u tile %u)", reply->frameId,
+                      reply->blockId, reply->tileId);
+        return true;
+    }
+    TransparencyFetch& fetch = found->second;
+    for (int y = r.y0; y < r.y1; ++y)
+        std::copy_n(&reply->transparency[static_cast<std::size_t>(y - r.y0) * r.width()], r.width(),
+                    &fetch.transparency[static_cast<std::size_t>(y - fetch.footprint.y0) * fetch.footprint.width() +
+                                        (r.x0 - fetch.footprint.x0)]);
+    fetch.missing.erase(static_cast<int>(reply->tileId));
+    fetch.arrived[static_cast<int>(reply->tileId)] = reply->exact;
+    if (arrivals) arrivals->emplace_back(static_cast<int>(reply->blockId), static_cast<int>(reply->tileId));
+    return true;
+}
+
+std::vector<float> RendererService::awaitTransparency(std::uint32_t frameId, int block, FrameTotals& totals) {
+    while (!fetches_.at(block).missing.empty())
+        if (!receiveReply(frameId, options_.replyTimeout, totals))
             throw std::runtime_error("frame " + std::to_string(frameId) + ": no transparency reply for block " +
                                      std::to_string(block) + " within " +
                                      std::to_string(options_.replyTimeout.count() / 1000) + " s; a compositor is gone");
-        const auto* reply = std::get_if<proto::TransparencyReply>(&in->message);
-        if (!reply) {
-            unexpectedDuringFrame(*in, " while waiting for transparency");
-            continue;
-        }
-        const auto found = fetches_.find(static_cast<int>(reply->blockId));
-        const PixelRect& r = reply->rect;
-        if (reply->frameId != frameId || found == fetches_.end() || found->second.pending == 0 ||
-            TileGrid::intersect(r, found->second.footprint).area() != r.area()) {
-            if (reply->frameId < frameId)  // from a frame abandoned at a new setup
-                log_.debug("ignored a transparency reply of earlier frame %u", reply->frameId);
-            else
-                log_.warn("ignored a stale or foreign transparency reply (frame %u block %u)", reply->frameId, reply->blockId);
-            continue;
-        }
-        TransparencyFetch& fetch = found->second;
-        for (int y = r.y0; y < r.y1; ++y)
-            std::copy_n(&reply->transparency[static_cast<std::size_t>(y - r.y0) * r.width()], r.width(),
-                        &fetch.transparency[static_cast<std::size_t>(y - fetch.footprint.y0) * fetch.footprint.width() +
-                                            (r.x0 - fetch.footprint.x0)]);
-        --fetch.pending;
-    }
-    std::vector<float> transparency = std::move(fetches_.at(block).transparency);
+    return takeTransparency(block, totals);
+}
+
+std::vector<float> RendererService::takeTransparency(int block, FrameTotals& totals) {
+    TransparencyFetch& fetch = fetches_.at(block);
+    const bool exact = std::all_of(fetch.arrived.begin(), fetch.arrived.end(), [](const auto& a) { return a.second; });
+    ++(exact ? totals.blocksExact : totals.blocksStale);
+    std::vector<float> transparency = std::move(fetch.transparency);
     fetches_.erase(block);
     return transparency;
 }

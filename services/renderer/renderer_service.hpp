@@ -3,6 +3,10 @@
 // for each block fetches the transparency of the block's footprint from the compositors that own
 // those tiles, casts the pixels not yet opaque from that transparency on (global ERT), sends the
 // subimage pieces to the tiles' owners, and finally reports that it has finished.
+// Schedule paper takes the blocks in list L and fetches each one's transparency at its turn (answered
+// at once, exact or not). Schedule ready asks for every block's transparency at the frame's start,
+// held by the compositors until exact, and renders the first block of L whose replies are all in;
+// when none is complete within readyWaitMs it fetches its front-most block's transparency as it stands.
 // With the baselines SRC and SRCLB (renderer_src.cpp): it holds one box of a block-block
 // decomposition (plus SRCLB's margin), renders it with local ERT, and composites with the other
 // renderers by binary swap.
@@ -14,6 +18,7 @@
 #include "log.hpp"
 #include "macrocell_grid.hpp"
 #include "ray_caster.hpp"
+#include "render_delay.hpp"
 #include "service.hpp"
 #include "session.hpp"
 #include "transfer_function.hpp"
@@ -22,6 +27,7 @@
 #include <chrono>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -50,8 +56,15 @@ private:
     };
     struct FrameTotals {
         RenderCounters counters;
-        std::uint32_t blocksRendered = 0, blocksCulled = 0;
+        std::uint32_t blocksRendered = 0, blocksCulled = 0, blocksExact = 0, blocksStale = 0;
         std::uint64_t transparencyRequests = 0;
+        double idleMs = 0;  // waiting for transparency replies
+    };
+    // A block of list L that is on screen, and the tiles its footprint overlaps.
+    struct Work {
+        const OwnedBlock* block;
+        PixelRect footprint;
+        std::vector<int> tiles;
     };
 
     void onSetup(const std::string& peer, const proto::Setup& setup);
@@ -60,12 +73,28 @@ private:
     // The launcher's BlockData pieces of `boxes` (setup with shipBlocks).
     std::vector<Volume> receiveShippedRegions(const std::vector<VoxelBox>& boxes);
     void renderFrame(const proto::FrameStart& start);
-    // Asks the owners of `tiles` for the transparency in front of `block` over its footprint.
-    void requestTransparency(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
-                             FrameTotals& totals);
+    // Global ERT, schedule ready: renders the pieces (block x tile) of `work` as their exact
+    // transparency arrives.
+    void renderReady(std::uint32_t frameId, const std::vector<Work>& work, const FramePlan& plan, FrameTotals& totals);
+    // Culls the block (every pixel of tIn below epsilon) or renders it from tIn (empty: from T = 1)
+    // and sends its pieces.
+    void renderBlock(std::uint32_t frameId, const Work& w, const std::vector<float>& tIn, const FramePlan& plan,
+                     FrameTotals& totals);
+    // Asks the owners of `tiles` for the transparency in front of `block` over its footprint; `hold`:
+    // to be answered once exact.
+    void requestTransparency(std::uint32_t frameId, const Work& w, bool hold, FrameTotals& totals);
+    // Asks again for `block`'s transparency in `tile`, to be answered at once (it replaces the held
+    // request, or finds its reply already on the way).
+    void requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals);
+    // Waits up to `timeout` for one message; a transparency reply goes to its block's fetch (and its
+    // (block, tile) to `arrivals` if given). Returns false when nothing came. The wait counts as idle.
+    bool receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,
+                      std::vector<std::pair<int, int>>* arrivals = nullptr);
     // Waits for every reply to `block`'s requests (replies to other blocks' requests are kept for
     // them) and returns the transparency, one value per pixel of its footprint.
-    std::vector<float> awaitTransparency(std::uint32_t frameId, int block);
+    std::vector<float> awaitTransparency(std::uint32_t frameId, int block, FrameTotals& totals);
+    // The complete fetch of `block`, counted as exact or stale; the fetch is gone afterwards.
+    std::vector<float> takeTransparency(int block, FrameTotals& totals);
     // SRC and SRCLB.
     void renderSrcFrame(const proto::FrameStart& start);
     proto::SwapPiece awaitSwapPiece(std::uint32_t frameId, int round);
@@ -82,7 +111,8 @@ private:
     struct TransparencyFetch {
         PixelRect footprint;
         std::vector<float> transparency;
-        std::size_t pending = 0;
+        std::set<int> missing;       // tiles whose reply has not come
+        std::map<int, bool> arrived;  // tile -> whether its reply was exact
     };
     std::map<int, TransparencyFetch> fetches_;  // by block id, in the current frame
     std::unique_ptr<KdDecomposition> tree_;     // SRC and SRCLB: the nominal decomposition
@@ -94,6 +124,7 @@ private:
     std::unique_ptr<MacrocellGrid> grid_;
     std::unique_ptr<RayCaster> caster_;
     FaultInjection fault_;
+    RenderDelay delay_;
 };
 
 }  // namespace ertvr::service

@@ -91,3 +91,84 @@ TEST_CASE("a subimage from a block outside M, twice, or outside the tile is refu
     CHECK_THROWS_WITH(c.accept(1, {0, 0, 1, 1}, one.data()), Catch::Contains("second subimage"));
     CHECK_THROWS_WITH(c.accept(0, {3, 3, 5, 4}, one.data()), Catch::Contains("outside the tile"));
 }
+
+TEST_CASE("with footprints, shuffled arrival gives the same bits as a strict walk of M", "[tile_compositor]") {
+    // Blocks whose footprints do not overlap are composited in any order; the pixels must still be
+    // those of compositing every subimage in M order.
+    std::mt19937 rng(11);
+    const PixelRect tile{0, 0, 30, 20};
+    const std::vector<int> order{4, 1, 6, 0, 3, 5, 2, 7};
+    const std::vector<Piece> pieces = randomPieces(tile, order, rng);
+    std::vector<PixelRect> footprints;
+    for (const Piece& p : pieces) footprints.push_back(p.rect);  // each subimage fills its footprint
+    TileCompositor strict(0, tile, order);
+    for (const Piece& p : pieces) strict.accept(p.block, p.rect, p.pixels.data());
+    for (int trial = 0; trial < 20; ++trial) {
+        std::vector<Piece> shuffled = pieces;
+        std::shuffle(shuffled.begin(), shuffled.end(), rng);
+        TileCompositor t(0, tile, order, footprints);
+        for (const Piece& p : shuffled) t.accept(p.block, p.rect, p.pixels.data());
+        REQUIRE(t.complete());
+        CHECK(t.pixels() == strict.pixels());
+    }
+}
+
+TEST_CASE("readiness: a block is ready once every overlapping block in front of it is composited", "[tile_compositor]") {
+    const PixelRect tile{0, 0, 10, 10};
+    // M = 7, 3, 5: 7 covers the left half, 3 the right half, 5 the whole tile.
+    const std::vector<PixelRect> footprints{{0, 0, 5, 10}, {5, 0, 10, 10}, {0, 0, 10, 10}};
+    TileCompositor t(0, tile, {7, 3, 5}, footprints);
+    std::vector<int> heard;
+    t.onReady([&](int block) { heard.push_back(block); });
+    CHECK(t.ready(7));
+    CHECK(t.ready(3));  // nothing in front of it overlaps it
+    CHECK_FALSE(t.ready(5));
+    CHECK_FALSE(t.ready(99));  // not in M
+
+    const std::vector<float> half(4 * 50, 0.0f);  // opaque black: T = 0
+    std::vector<float> clear(4 * 50, 0.0f);
+    for (std::size_t i = 3; i < clear.size(); i += 4) clear[i] = 0.5f;  // T = 0.5
+    std::vector<float> out(100);
+    CHECK_FALSE(t.serve(5, tile, out.data()));  // served T = 1 everywhere, not exact
+    t.accept(3, {5, 0, 10, 10}, clear.data());
+    CHECK(heard.empty());
+    CHECK_FALSE(t.ready(5));
+    t.accept(7, {0, 0, 5, 10}, half.data());
+    CHECK(heard == std::vector<int>{5});
+    CHECK(t.ready(5));
+    // Staleness of the early reply: served mean 1, exact mean (0 + 0.5) / 2.
+    CHECK(t.staleness().count == 1);
+    CHECK(t.staleness().servedSum == Approx(1.0));
+    CHECK(t.staleness().exactSum == Approx(0.25));
+    // Served now: exact, and counted with no staleness.
+    CHECK(t.serve(5, tile, out.data()));
+    CHECK(out[0] == 0.0f);
+    CHECK(out[9] == 0.5f);
+    CHECK(t.staleness().count == 2);
+    CHECK(t.staleness().servedSum - t.staleness().exactSum == Approx(0.75));
+}
+
+TEST_CASE("without footprints readiness is the composited prefix of M", "[tile_compositor]") {
+    const PixelRect tile{0, 0, 4, 4};
+    TileCompositor t(0, tile, {2, 0, 1});
+    std::vector<int> heard;
+    t.onReady([&](int block) { heard.push_back(block); });
+    CHECK(t.ready(2));
+    CHECK_FALSE(t.ready(0));
+    CHECK_FALSE(t.ready(1));
+    t.accept(1, {}, nullptr);  // early: buffered, nothing becomes ready
+    CHECK(heard.empty());
+    t.accept(2, {}, nullptr);  // 0 becomes ready; 1 still waits for 0
+    CHECK(heard == std::vector<int>{0});
+    CHECK_FALSE(t.ready(1));
+    t.accept(0, {}, nullptr);  // 1 becomes ready, and its buffered subimage goes in
+    CHECK(heard == std::vector<int>{0, 1});
+    CHECK(t.complete());
+}
+
+TEST_CASE("a subimage outside its block's footprint is refused", "[tile_compositor]") {
+    TileCompositor t(0, {0, 0, 10, 10}, {1, 2}, {{0, 0, 5, 10}, {5, 0, 10, 10}});
+    const std::vector<float> px(4 * 4, 0.5f);
+    CHECK_THROWS_WITH(t.accept(1, {4, 0, 6, 2}, px.data()), Catch::Contains("outside its footprint"));
+    CHECK_THROWS_AS(TileCompositor(0, {0, 0, 10, 10}, {1, 2}, {{0, 0, 5, 10}}), std::invalid_argument);
+}

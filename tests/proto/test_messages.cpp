@@ -49,7 +49,7 @@ bool same(const Setup& a, const Setup& b) {
         return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
                         s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
                         s.tileOwner, s.compositorEndpoints, s.ert, s.threads, s.prefetch, s.method, s.peerEndpoints,
-                        s.marginCells, s.shipBlocks, s.subimageEncoding);
+                        s.marginCells, s.shipBlocks, s.subimageEncoding, s.schedule, s.readyWaitMs);
     };
     return fields(a) == fields(b);
 }
@@ -63,11 +63,12 @@ bool same(const SwapPiece& a, const SwapPiece& b) {
     return a.frameId == b.frameId && a.round == b.round && same(a.rect, b.rect) && same(a.pixels, b.pixels);
 }
 bool same(const TransparencyRequest& a, const TransparencyRequest& b) {
-    return std::tie(a.frameId, a.blockId, a.tileId) == std::tie(b.frameId, b.blockId, b.tileId) && same(a.rect, b.rect);
+    return std::tie(a.frameId, a.blockId, a.tileId, a.holdUntilReady) == std::tie(b.frameId, b.blockId, b.tileId, b.holdUntilReady) &&
+           same(a.rect, b.rect);
 }
 bool same(const TransparencyReply& a, const TransparencyReply& b) {
     return std::tie(a.frameId, a.blockId, a.tileId) == std::tie(b.frameId, b.blockId, b.tileId) &&
-           same(a.rect, b.rect) && same(a.transparency, b.transparency);
+           same(a.rect, b.rect) && same(a.transparency, b.transparency) && a.exact == b.exact;
 }
 bool same(const Subimage& a, const Subimage& b) {
     return std::tie(a.frameId, a.blockId, a.tileId, a.culled, a.encoding) == std::tie(b.frameId, b.blockId, b.tileId, b.culled, b.encoding) &&
@@ -82,7 +83,7 @@ bool same(const std::vector<TrafficEntry>& a, const std::vector<TrafficEntry>& b
 bool same(const RendererFinish& a, const RendererFinish& b) {
     const auto fields = [](const RendererFinish& m) {
         return std::tie(m.frameId, m.rank, m.renderMs, m.blocksRendered, m.blocksCulled, m.transparencyRequests,
-                        m.messagesSent, m.bytesSent, m.peakRssBytes);
+                        m.messagesSent, m.bytesSent, m.peakRssBytes, m.blocksExact, m.blocksStale, m.idleMs);
     };
     return fields(a) == fields(b) && same(a.counters, b.counters) && same(a.traffic, b.traffic) && a.cpuMs == b.cpuMs;
 }
@@ -93,7 +94,8 @@ bool same(const TileResult& a, const TileResult& b) {
 bool same(const CompositorFinish& a, const CompositorFinish& b) {
     const auto fields = [](const CompositorFinish& m) {
         return std::tie(m.frameId, m.rank, m.subimagesComposited, m.subimagesBufferedEarly,
-                        m.transparencyRequestsServed, m.messagesReceived, m.bytesReceived, m.peakRssBytes);
+                        m.transparencyRequestsServed, m.messagesReceived, m.bytesReceived, m.peakRssBytes,
+                        m.stalenessServedSum, m.stalenessExactSum, m.stalenessCount, m.requestsHeld);
     };
     return fields(a) == fields(b) && same(a.traffic, b.traffic) && a.cpuMs == b.cpuMs;
 }
@@ -143,6 +145,8 @@ Setup sampleSetup() {
     s.ert = ErtMode::Local;
     s.threads = 2;
     s.prefetch = true;
+    s.schedule = Schedule::Ready;
+    s.readyWaitMs = 35;
     return s;
 }
 
@@ -256,13 +260,26 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK_FALSE(back.view.distance.has_value());
     }
     SECTION("transparency_request") {
-        const TransparencyRequest t{9, 8, 7, {1, 2, 65536, 65536}};
-        CHECK(same(t, roundTrip(t)));
+        for (bool hold : {false, true}) {
+            const TransparencyRequest t{9, 8, 7, {1, 2, 65536, 65536}, hold};
+            const TransparencyRequest back = roundTrip(t);
+            CHECK(same(t, back));
+            CHECK(back.holdUntilReady == hold);
+        }
     }
     SECTION("transparency_reply") {
-        TransparencyReply t{1, 2, 3, {10, 20, 13, 22}, {}};
-        for (int i = 0; i < 6; ++i) t.transparency.push_back(1.0f / static_cast<float>(i + 1));
-        CHECK(same(t, roundTrip(t)));
+        for (bool exact : {false, true}) {
+            TransparencyReply t{1, 2, 3, {10, 20, 13, 22}, {}, exact};
+            for (int i = 0; i < 6; ++i) t.transparency.push_back(1.0f / static_cast<float>(i + 1));
+            const TransparencyReply back = roundTrip(t);
+            CHECK(same(t, back));
+            CHECK(back.exact == exact);
+        }
+    }
+    SECTION("transparency_request: holdUntilReady must be 0 or 1") {
+        Bytes bytes = encode(TransparencyRequest{1, 2, 3, {1, 2, 3, 4}, true});
+        bytes.back() = 2;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("holdUntilReady"));
     }
     SECTION("subimage") {
         const Subimage s = sampleSubimage();
@@ -284,6 +301,9 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         r.peakRssBytes = 123456789;
         r.traffic = {{MessageType::Subimage, 40, 1 << 20}, {MessageType::TransparencyRequest, 41, 1100}};
         r.cpuMs = 12.5;
+        r.blocksExact = 13;
+        r.blocksStale = 8;
+        r.idleMs = 3.75;
         CHECK(same(r, roundTrip(r)));
     }
     SECTION("tile_result") {
@@ -292,7 +312,7 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK(same(t, roundTrip(t)));
     }
     SECTION("compositor_finish") {
-        const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8, {{MessageType::RendererFinish, 3, 300}}, 4.25};
+        const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8, {{MessageType::RendererFinish, 3, 300}}, 4.25, 10.5, 9.25, 11, 12};
         CHECK(same(c, roundTrip(c)));
         CompositorFinish bad = c;
         bad.traffic[0].type = static_cast<MessageType>(99);
@@ -370,9 +390,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x02, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x03, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x02, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x03, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
@@ -412,7 +432,7 @@ TEST_CASE("header errors", "[proto]") {
     SECTION("other version") {
         Bytes bytes = valid;
         bytes[4] = 1;
-        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("version 1") && Contains("speaks 2"));
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("version 1") && Contains("speaks 3"));
     }
     SECTION("unknown type") {
         Bytes bytes = valid;
@@ -516,23 +536,33 @@ TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
     }
     SECTION("ert mode 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 17] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells, shipBlocks, subimageEncoding
+        bytes[bytes.size() - 22] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells, shipBlocks, subimageEncoding, schedule, readyWaitMs
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: ert"));
     }
     SECTION("prefetch byte 2") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 12] = 2;
+        bytes[bytes.size() - 17] = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: prefetch: invalid bool byte 2"));
     }
     SECTION("method 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 11] = 3;
+        bytes[bytes.size() - 16] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: method"));
     }
     SECTION("subimage encoding 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 1] = 3;
+        bytes[bytes.size() - 6] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: subimageEncoding"));
+    }
+    SECTION("schedule 2") {
+        Bytes bytes = encode(sampleSetup());
+        bytes[bytes.size() - 5] = 2;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: schedule"));
+    }
+    SECTION("exact byte 2") {
+        Bytes bytes = encode(TransparencyReply{1, 2, 3, {0, 0, 1, 1}, {0.5f}, true});
+        bytes.back() = 2;
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("transparency_reply: exact: invalid bool byte 2"));
     }
     SECTION("view kind 2") {
         Bytes bytes = encode(sampleFrameStart());

@@ -67,14 +67,17 @@ inline nlohmann::json sceneJson(const Config& k, double threshold) {
 struct Run {
     Image image;
     std::uint64_t samples = 0;
+    nlohmann::json frame;  // the frame's stats
 };
 
-inline Run runDistributed(const fs::path& dir, const fs::path& scene, const Config& k, const std::string& ert) {
+// `extra`: more options for ertvr render; `environment`: VAR=value assignments for its command line.
+inline Run runDistributed(const fs::path& dir, const fs::path& scene, const Config& k, const std::string& ert,
+                          const std::string& extra = "", const std::string& environment = "") {
     const fs::path out = dir / ("d-" + ert + ".exr"), stats = dir / ("d-" + ert + ".json");
-    const std::string command = kErtvr + " render " + scene.string() + " --renderers " + std::to_string(k.r) +
-                                " --compositors " + std::to_string(k.c) + " --blocks " + k.blocks + " --tiles " + k.tiles +
-                                " --ert " + ert + " --timeout 30 --out " + out.string() + " --stats " + stats.string() +
-                                " > " + (dir / "log.txt").string() + " 2>&1";
+    const std::string command = environment + " " + kErtvr + " render " + scene.string() + " --renderers " +
+                                std::to_string(k.r) + " --compositors " + std::to_string(k.c) + " --blocks " + k.blocks +
+                                " --tiles " + k.tiles + " --ert " + ert + " --timeout 30 " + extra + " --out " +
+                                out.string() + " --stats " + stats.string() + " > " + (dir / "log.txt").string() + " 2>&1";
     const int rc = std::system(command.c_str());
     if (rc != 0) {
         std::ifstream log(dir / "log.txt");
@@ -82,19 +85,41 @@ inline Run runDistributed(const fs::path& dir, const fs::path& scene, const Conf
     }
     std::ifstream in(stats);
     const auto json = nlohmann::json::parse(in);
-    return {readImage(out), json.at("frames")[0].at("samples").get<std::uint64_t>()};
+    return {readImage(out), json.at("frames")[0].at("samples").get<std::uint64_t>(), json.at("frames")[0]};
 }
 
 inline Run runSequential(const fs::path& scene) {
     const Scene s = loadScene(scene);
     SequentialRenderer renderer(s, loadVolume(s.volume), 2);
     FrameResult f = renderer.render(0);
-    return {std::move(f.image), f.counters.samples};
+    return {std::move(f.image), f.counters.samples, {}};
 }
 
 inline const std::string kBall = R"({"generator": "sphere", "size": [20, 17, 14], "radius": 0.9, "spacing": [1, 1.2, 1.5]})";
 inline const std::string kNoise = R"({"generator": "noise", "size": [24, 20, 18], "feature": 5, "seed": 3})";
 inline const std::string kHydrogen = R"({"generator": "hydrogen", "size": 28, "extent": 20})";
+
+// The configuration grid of the distributed tests: r = 1..5, c = 1..3, v from 1x1x1 to 8x8x8
+// including v = r (v < r is refused), tiles 1x1 to 64x1, axis, diagonal and perspective views,
+// shading on and off.
+inline const std::vector<Config> kGrid{
+    {1, 1, "1x1x1", "1x1", 0, 0, false, false, kNoise},
+    {2, 1, "2x2x2", "8x8", 90, 0, false, false, kNoise},
+    {3, 1, "3x1x1", "2x3", 30, 20, false, false, kHydrogen},  // v = r
+    {3, 2, "4x4x4", "8x8", 45, 35.264389682754654, false, false, kNoise},  // exactly along the diagonal
+    {5, 3, "3x2x2", "32x32", 200, -40, true, false, kNoise},  // v not a multiple of r
+    {2, 3, "5x4x4", "64x1", 0, 90, false, false, kBall},      // more tiles than pixels in a row
+    {3, 1, "6x5x4", "16x16", 120, 60, true, true, kHydrogen},
+    {5, 2, "5x1x1", "4x4", 270, 0, false, true, kNoise},      // v = r
+    {2, 2, "5x4x3", "7x5", 315, -20, true, false, kBall},
+    {3, 3, "3x3x3", "3x3", 180, 10, false, true, kBall},
+    {1, 2, "4x2x3", "5x8", 60, -70, true, true, kNoise},
+    {5, 1, "6x5x4", "12x10", 10, 5, true, false, kHydrogen},
+    {3, 2, "8x8x8", "10x10", 75, 30, false, false, R"({"generator": "noise", "size": 33, "feature": 4})"},
+    {2, 1, "8x8x8", "6x6", 135, -35.264389682754654, true, true, R"({"generator": "sphere", "size": 32})"},
+    // Blocks of one voxel: macrocells of one voxel, as many blocks as voxels.
+    {3, 2, "5x4x3", "9x7", 25, 15, false, false, R"({"generator": "noise", "size": [5, 4, 3], "feature": 2})", 1},
+};
 
 // Services started by hand, as an operator would, each on a free port; closing waits for each to exit.
 struct RunningServices {

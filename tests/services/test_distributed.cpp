@@ -29,29 +29,6 @@ using namespace ertvr;
 using namespace ertvr::test;
 namespace fs = std::filesystem;
 
-namespace {
-
-const std::vector<Config> kGrid{
-    {1, 1, "1x1x1", "1x1", 0, 0, false, false, kNoise},
-    {2, 1, "2x2x2", "8x8", 90, 0, false, false, kNoise},
-    {3, 1, "1x1x1", "2x3", 30, 20, false, false, kHydrogen},  // v < r
-    {3, 2, "4x4x4", "8x8", 45, 35.264389682754654, false, false, kNoise},  // exactly along the diagonal
-    {5, 3, "3x2x2", "32x32", 200, -40, true, false, kNoise},  // v not a multiple of r
-    {2, 3, "5x4x4", "64x1", 0, 90, false, false, kBall},      // more tiles than pixels in a row
-    {3, 1, "6x5x4", "16x16", 120, 60, true, true, kHydrogen},
-    {5, 2, "2x1x1", "4x4", 270, 0, false, true, kNoise},      // v < r
-    {2, 2, "5x4x3", "7x5", 315, -20, true, false, kBall},
-    {3, 3, "3x3x3", "3x3", 180, 10, false, true, kBall},
-    {1, 2, "4x2x3", "5x8", 60, -70, true, true, kNoise},
-    {5, 1, "6x5x4", "12x10", 10, 5, true, false, kHydrogen},
-    {3, 2, "8x8x8", "10x10", 75, 30, false, false, R"({"generator": "noise", "size": 33, "feature": 4})"},
-    {2, 1, "8x8x8", "6x6", 135, -35.264389682754654, true, true, R"({"generator": "sphere", "size": 32})"},
-    // Blocks of one voxel: macrocells of one voxel, as many blocks as voxels.
-    {3, 2, "5x4x3", "9x7", 25, 15, false, false, R"({"generator": "noise", "size": [5, 4, 3], "feature": 2})", 1},
-};
-
-}  // namespace
-
 TEST_CASE("the distributed image equals the sequential one; global ERT renders between N_s and N_local",
           "[distributed]") {
     for (const Config& k : kGrid) {
