@@ -21,12 +21,13 @@ import statistics
 import subprocess
 import sys
 
-METHODS = ["sequential", "src", "srclb", "cyclic-local", "cyclic-global"]
+METHODS = ["sequential", "src", "srclb", "cyclic-local", "cyclic-global", "cyclic-ready"]
 LABEL = {"sequential": "sequential", "src": "SRC", "srclb": "SRCLB",
-         "cyclic-local": "cyclic, local ERT", "cyclic-global": "cyclic, global ERT (proposed)"}
+         "cyclic-local": "cyclic, local ERT", "cyclic-global": "cyclic, global ERT (proposed)",
+         "cyclic-ready": "cyclic, global ERT, ready schedule"}
 COLOUR = {"sequential": "black", "src": "tab:blue", "srclb": "tab:orange",
-          "cyclic-local": "tab:green", "cyclic-global": "tab:red"}
-MARKER = {"sequential": "o", "src": "s", "srclb": "^", "cyclic-local": "v", "cyclic-global": "D"}
+          "cyclic-local": "tab:green", "cyclic-global": "tab:red", "cyclic-ready": "tab:purple"}
+MARKER = {"sequential": "o", "src": "s", "srclb": "^", "cyclic-local": "v", "cyclic-global": "D", "cyclic-ready": "P"}
 PAPER_JSON = os.path.join(os.path.dirname(os.path.abspath(__file__)), "paper_table1.json")
 DASH = "-"
 
@@ -179,6 +180,9 @@ class Bench:
              "critical_path_ms": mean(col("critical_path_ms")),
              "cpu_ms": mean(col("cpu_ms")),
              "max_abs_diff_mean": mean(col("max_abs_diff")),
+             "idle_ms_max": mean(col("idle_ms_max")), "idle_ms_mean": mean(col("idle_ms_mean")),
+             "staleness_mean": mean(col("staleness_mean")),
+             "blocks_exact": mean(col("blocks_exact")), "blocks_stale": mean(col("blocks_stale")),
              "max_abs_diff_max": vmax(col("max_abs_diff")),
              "renderers": as_int(first("renderers")), "compositors": as_int(first("compositors")),
              "blocks": first("blocks"), "tiles": first("tiles")}
@@ -697,6 +701,79 @@ def plot_samples(b, plt):
                   "Rendered samples against the sequential renderer with ERT (markers: the paper at the same p)")
 
 
+def write_schedule(b):
+    """schedule.md and schedule.csv: the paper schedule against the ready schedule (only when run)."""
+    if not any(k[2] == "cyclic-ready" for k in b.frames):
+        return None
+    g = lambda ds, p, m, f: b.get(ds, p, m, f)
+    rows_csv = []
+    o = ["# Schedules of the block-cyclic method with global ERT: paper against ready (`ertvr bench --schedules paper,ready`)\n",
+         f"- {machine(b.meta)}",
+         f"- Date: {b.meta.get('date', DASH)}; commit: `{b.meta.get('commit', DASH)}`; duration: {duration(b.meta.get('duration_s'))}; "
+         f"views per run: {b.meta.get('views', DASH)}; ready wait: {b.meta.get('ready_wait_ms', DASH)} ms",
+         "- paper = the paper's order (list L, each block's transparency fetched at its turn and answered at once); "
+         "ready = every (block, tile) requested at the frame's start and held by the compositor until exact, pieces "
+         "rendered as their exact transparency arrives, the front-most block forced after the bounded wait.",
+         "- Columns, means over the views: N / N_s for SRC, paper and ready; wall ms per frame (this 2-core machine, all "
+         "processes sharing it); critical path = the longest renderer's frame time (includes its idle time); idle = time "
+         "a renderer waited for transparency replies (mean over renderers; max in brackets); staleness = mean over "
+         "the replies of (T served - T exact) over the reply's rectangle; stale = blocks rendered with "
+         "transparency that was not exact, per frame.\n"]
+    header = ["data set", "p", "r", "c", "N_s (M)", "N_SRC / N_s", "N_paper / N_s", "N_ready / N_s",
+              "wall paper", "wall ready", "crit. paper", "crit. ready", "idle paper", "idle ready",
+              "staleness paper", "staleness ready", "stale blocks paper", "stale blocks ready"]
+    rows = []
+    for ds in b.datasets:
+        for p in b.ps[ds]:
+            if (ds, p, "cyclic-ready") not in b.frames:
+                continue
+            pa, re_ = "cyclic-global", "cyclic-ready"
+            idle = lambda m: (f"{f_ms(g(ds, p, m, 'idle_ms_mean'))} ({f_ms(g(ds, p, m, 'idle_ms_max'))})")
+            st = lambda m: DASH if g(ds, p, m, "staleness_mean") is None else f"{g(ds, p, m, 'staleness_mean'):.4f}"
+            rows.append([ds, p, g(ds, p, pa, "renderers"), g(ds, p, pa, "compositors"), f_M(b.n_s(ds, p)),
+                         f_r(g(ds, p, "src", "ratio")), f_r(g(ds, p, pa, "ratio"), 3), f_r(g(ds, p, re_, "ratio"), 3),
+                         f_ms(g(ds, p, pa, "wall_ms")), f_ms(g(ds, p, re_, "wall_ms")),
+                         f_ms(g(ds, p, pa, "critical_path_ms")), f_ms(g(ds, p, re_, "critical_path_ms")),
+                         idle(pa), idle(re_), st(pa), st(re_),
+                         f_r(g(ds, p, pa, "blocks_stale"), 1), f_r(g(ds, p, re_, "blocks_stale"), 1)])
+            rows_csv.append({"dataset": ds, "p": p, "n_s": b.n_s(ds, p),
+                             **{f"{k}_{m}": g(ds, p, full, k2) for m, full in (("src", "src"), ("paper", pa), ("ready", re_))
+                                for k, k2 in (("ratio", "ratio"), ("wall_ms", "wall_ms"), ("critical_path_ms", "critical_path_ms"),
+                                              ("idle_ms_mean", "idle_ms_mean"), ("idle_ms_max", "idle_ms_max"),
+                                              ("staleness", "staleness_mean"), ("blocks_stale", "blocks_stale"))}})
+    o.append(table(header, rows))
+    path = os.path.join(b.out, "schedule.md")
+    with open(path, "w") as f:
+        f.write("\n".join(o) + "\n")
+    if rows_csv:
+        with open(os.path.join(b.out, "schedule.csv"), "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows_csv[0].keys()))
+            w.writeheader()
+            w.writerows(rows_csv)
+    return path
+
+
+def plot_schedule(b, plt):
+    dss = [ds for ds in b.datasets if any((ds, p, "cyclic-ready") in b.frames for p in b.ps[ds])]
+    if not dss:
+        return None
+    fig, axes = grid_axes(plt, len(dss))
+    for ax, ds in zip(axes, dss):
+        ps = b.ps[ds]
+        ax.axhline(1.0, color="black", linewidth=1, label="sequential (N_s)")
+        ax.axhline(1.10, color="grey", linewidth=1, linestyle=":", label="goal: 1.10 N_s")
+        for m, lab in (("src", "SRC"), ("cyclic-global", "cyclic, paper schedule"), ("cyclic-ready", "cyclic, ready schedule")):
+            pts = [(p, b.get(ds, p, m, "ratio")) for p in ps if b.get(ds, p, m, "ratio") is not None]
+            if pts:
+                ax.plot(*zip(*pts), marker=MARKER.get(m, "o"), color=COLOUR.get(m), label=lab)
+        p_axis(ax, ps)
+        ax.set_ylim(bottom=0.9)
+        ax.set_ylabel("N / N_s")
+        ax.set_title(ds)
+    return finish(fig, plt, os.path.join(b.out, "schedule.png"), collect_legend(axes),
+                  "Rendered samples against the sequential renderer: paper and ready schedules")
+
+
 def plot_memory(b, plt):
     if not b.datasets:
         return None
@@ -769,9 +846,12 @@ def main(argv):
         return 2
     b = Bench(out)
     written = [write_table1(b), write_table2(b), write_summary(b)]
+    sched = write_schedule(b)
+    if sched:
+        written.append(sched)
     plt = import_pyplot()
     if plt is not None:
-        for fn in (plot_time, plot_samples, plot_memory):
+        for fn in (plot_time, plot_samples, plot_memory, plot_schedule):
             try:
                 p = fn(b, plt)
                 if p:

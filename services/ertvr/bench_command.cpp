@@ -33,6 +33,8 @@ struct BenchOptions {
     int marginVoxels = 16;
     std::string outDir;
     std::string tiles = "16x16";
+    std::vector<std::string> schedules{"paper"};  // of the block-cyclic method with global ERT
+    int readyWaitMs = 20;
 };
 
 struct Dataset {
@@ -101,11 +103,12 @@ void run(const BenchOptions& o) {
 
     std::ofstream frames(out / "frames.csv");
     frames << "dataset,p,method,view,wall_ms,samples,critical_path_ms,cpu_ms,renderers,compositors,blocks,tiles,"
-              "max_abs_diff,peak_rss_max_bytes\n";
+              "max_abs_diff,peak_rss_max_bytes,idle_ms_max,idle_ms_mean,blocks_exact,blocks_stale,staleness_mean\n";
     std::ofstream processes(out / "processes.csv");
     processes << "dataset,p,method,role,rank,peak_rss_bytes,volume_bytes\n";
     nlohmann::json meta{{"machine", machineJson()}, {"date", today()}, {"started", utcNow()}, {"commit", sourceCommit()},
-                        {"views", views}, {"processes", ps}, {"quick", o.quick},
+                        {"views", views}, {"processes", ps}, {"quick", o.quick}, {"schedules", o.schedules},
+                        {"ready_wait_ms", o.readyWaitMs},
                         {"costs", {{"w1_seconds", costs.w1}, {"w2_seconds", costs.w2}}},
                         {"datasets", nlohmann::json::array()}, {"parameters", nlohmann::json::array()}};
     service::Logger log("ertvr-bench", service::LogLevel::Warn);
@@ -134,12 +137,15 @@ void run(const BenchOptions& o) {
             const ProcessSplit split = splitProcesses(std::max(p, 2), costs, std::cbrt(voxels),
                                                       std::sqrt(1.0 * scene.image.width * scene.image.height));
             std::vector<Pipeline> pipelines;
-            const auto add = [&](const std::string& method, proto::Method m, proto::ErtMode ert) {
+            const auto add = [&](const std::string& method, proto::Method m, proto::ErtMode ert,
+                                 proto::Schedule schedule = proto::Schedule::Paper) {
                 Pipeline pipe;
                 pipe.method = method;
                 DistributedOptions d;
                 d.method = m;
                 d.ert = ert;
+                d.schedule = schedule;
+                d.readyWaitMs = o.readyWaitMs;
                 d.marginVoxels = o.marginVoxels;
                 if (m == proto::Method::Cyclic) {
                     pipe.renderers = split.renderers;
@@ -155,13 +161,18 @@ void run(const BenchOptions& o) {
                 pipe.renderer = std::make_unique<DistributedRenderer>(scene, pipe.cluster->endpoints(), d, log);
                 meta["parameters"].push_back({{"dataset", name}, {"p", p}, {"method", method}, {"renderers", pipe.renderers},
                                               {"compositors", pipe.compositors}, {"blocks", pipe.blocks},
-                                              {"tiles", pipe.tiles}, {"margin_voxels", m == proto::Method::Srclb ? o.marginVoxels : 0}});
+                                              {"tiles", pipe.tiles}, {"margin_voxels", m == proto::Method::Srclb ? o.marginVoxels : 0},
+                                              {"schedule", schedule == proto::Schedule::Ready ? "ready" : "paper"},
+                                              {"ready_wait_ms", o.readyWaitMs}});
                 pipelines.push_back(std::move(pipe));
             };
             add("src", proto::Method::Src, proto::ErtMode::Local);
             add("srclb", proto::Method::Srclb, proto::ErtMode::Local);
             add("cyclic-local", proto::Method::Cyclic, proto::ErtMode::Local);
-            add("cyclic-global", proto::Method::Cyclic, proto::ErtMode::Global);
+            // One pipeline per schedule: cyclic-global is the paper's, cyclic-ready the ready schedule.
+            for (const std::string& schedule : o.schedules)
+                add(schedule == "ready" ? "cyclic-ready" : "cyclic-global", proto::Method::Cyclic, proto::ErtMode::Global,
+                    schedule == "ready" ? proto::Schedule::Ready : proto::Schedule::Paper);
             std::map<std::pair<std::string, std::string>, std::uint64_t> peak;  // (method, role#rank) -> bytes
 
             for (int view = 0; view < views; ++view) {
@@ -169,17 +180,20 @@ void run(const BenchOptions& o) {
                 const FrameResult s = sequential.render(view);
                 frames << name << ',' << p << ",sequential," << view << ',' << s.wallMs << ',' << s.counters.samples << ','
                        << s.wallMs << ',' << service::cpuMilliseconds() - cpu0 << ",1,0,-,-,0," << service::peakRssBytes()
-                       << '\n';
+                       << ",0,0,0,0,0\n";
                 const bool keepImage = view == 0 && p == ps.back();
                 if (keepImage) writeImage(s.image, out / "images" / (name + "_sequential.png"), scene.image.background);
                 std::printf("  p %2d view %2d: sequential %.0f ms N %.2fM", p, view, s.wallMs, s.counters.samples / 1e6);
                 for (Pipeline& pipe : pipelines) {
                     const double launcherCpu0 = service::cpuMilliseconds();
                     const DistributedFrame f = pipe.renderer->render(view);
-                    double cpu = service::cpuMilliseconds() - launcherCpu0, critical = 0;
+                    double cpu = service::cpuMilliseconds() - launcherCpu0, critical = 0, idleMax = 0, idleSum = 0;
                     std::uint64_t rss = 0;
                     for (const auto& r : f.stats["renderers"]) {
                         cpu += r["cpu_ms"].get<double>();
+                        const double idle = r.value("idle_ms", 0.0);
+                        idleMax = std::max(idleMax, idle);
+                        idleSum += idle;
                         critical = std::max(critical, r["render_ms"].get<double>());
                         rss = std::max(rss, r["peak_rss_bytes"].get<std::uint64_t>());
                         auto& slot = peak[{pipe.method, "renderer#" + std::to_string(r["rank"].get<int>())}];
@@ -192,7 +206,11 @@ void run(const BenchOptions& o) {
                     }
                     frames << name << ',' << p << ',' << pipe.method << ',' << view << ',' << f.wallMs << ',' << f.samples
                            << ',' << critical << ',' << cpu << ',' << pipe.renderers << ',' << pipe.compositors << ','
-                           << pipe.blocks << ',' << pipe.tiles << ',' << maxDifference(f.image, s.image) << ',' << rss << '\n';
+                           << pipe.blocks << ',' << pipe.tiles << ',' << maxDifference(f.image, s.image) << ',' << rss << ','
+                           << idleMax << ',' << idleSum / std::max<std::size_t>(1, f.stats["renderers"].size()) << ','
+                           << f.stats.value("blocks_exact", std::uint64_t{0}) << ','
+                           << f.stats.value("blocks_stale", std::uint64_t{0}) << ','
+                           << f.stats.value("staleness_mean", 0.0) << '\n';
                     if (keepImage) writeImage(f.image, out / "images" / (name + "_" + pipe.method + ".png"), scene.image.background);
                     std::printf(" | %s %.0f ms N %.2fM", pipe.method.c_str(), f.wallMs, f.samples / 1e6);
                 }
@@ -235,6 +253,13 @@ void addBenchCommand(CLI::App& app) {
     cmd->add_flag("--quick", options->quick, "A short run: two data sets, p = 2 and 4, 4 views (a few minutes)");
     cmd->add_option("--margin", options->marginVoxels, "SRCLB's marginal region in voxels (default 16)");
     cmd->add_option("--tiles", options->tiles, "Screen tiles of the block-cyclic method (default 16x16)");
+    cmd->add_option("--schedules", options->schedules,
+                    "Schedules of the block-cyclic method with global ERT, each run as its own pipeline: paper "
+                    "(method cyclic-global) and/or ready (cyclic-ready) (default paper)")
+        ->delimiter(',')
+        ->check(CLI::IsMember({"paper", "ready"}));
+    cmd->add_option("--ready-wait", options->readyWaitMs, "Schedule ready: the bounded wait in ms (default 20)")
+        ->check(CLI::Range(0, 600000));
     cmd->add_option("--out-dir", options->outDir, "Where to write (default bench/results/<date>)");
     cmd->callback([options] { run(*options); });
 }
