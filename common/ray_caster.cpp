@@ -108,7 +108,9 @@ struct GridRay {
     }
 };
 
-template <bool kShaded, Interpolation kInterp, class Accum>
+// kSkipping: walk the macrocells and step over empty ones. Without it the ray takes its samples over
+// [ta, tb) in one run: the same samples (the per-cell ranges add up to the whole), no cell walk.
+template <bool kShaded, Interpolation kInterp, class Accum, bool kSkipping>
 void castPixel(const KernelContext& c, int px, int py, float tInFront, float* outPixel, RenderCounters& n) {
     const MacrocellGrid& g = *c.grid;
     const Ray ray = c.camera->ray(px + 0.5, py + 0.5);
@@ -125,31 +127,6 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
     if (ta >= tb) return;
     ++n.raysCast;
 
-    // The macrocell the ray is in at ta, per axis: the last cell whose front plane it has passed.
-    int cell[3], stepDir[3];
-    double tNext[3];
-    for (int a = 0; a < 3; ++a) {
-        if (r.d[a] > 0) {
-            int ci = c.region.lo[a];
-            while (ci + 1 < c.region.hi[a] && r.tAt(g, a, ci + 1) <= ta) ++ci;
-            cell[a] = ci;
-            stepDir[a] = 1;
-            tNext[a] = r.tAt(g, a, ci + 1);
-        } else if (r.d[a] < 0) {
-            int ci = c.region.hi[a] - 1;
-            while (ci - 1 >= c.region.lo[a] && r.tAt(g, a, ci) <= ta) --ci;
-            cell[a] = ci;
-            stepDir[a] = -1;
-            tNext[a] = r.tAt(g, a, ci);
-        } else {
-            int ci = c.region.lo[a];
-            while (ci + 1 < c.region.hi[a] && g.plane(a, ci + 1) <= r.o[a]) ++ci;
-            cell[a] = ci;
-            stepDir[a] = 0;
-            tNext[a] = kInfinity;
-        }
-    }
-
     const auto sampleIndex = [&](double t) { return static_cast<long long>(std::ceil((t - t0) / c.dt)); };
     // Brick-local ray: sample k sits at local + (t0 + k dt) * d.
     double local[3];
@@ -164,69 +141,99 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
 
     const Accum stopBelow = static_cast<Accum>(c.epsilon) / static_cast<Accum>(tInFront);
     Accum cr = 0, cg = 0, cb = 0, T = 1;
-    const std::uint8_t* empty = g.emptyFlags();
-    long long kBegin = sampleIndex(ta);
     bool terminated = false;
-    while (!terminated) {
-        const double tCellEnd = std::min({tNext[0], tNext[1], tNext[2], tb});
-        const long long kEnd = sampleIndex(tCellEnd);
-        if (kEnd > kBegin) {
-            if (empty[g.cellIndex(cell[0], cell[1], cell[2])]) {
-                n.samplesSkippedEmpty += static_cast<std::uint64_t>(kEnd - kBegin);
-            } else {
-                const double tStart = t0 + static_cast<double>(kBegin) * c.dt;
-                const float x0 = static_cast<float>(local[0] + tStart * r.d[0]);
-                const float y0 = static_cast<float>(local[1] + tStart * r.d[1]);
-                const float z0 = static_cast<float>(local[2] + tStart * r.d[2]);
-                const long long count = kEnd - kBegin;
-                long long k = 0;
-                for (; k < count; ++k) {
-                    const float fk = static_cast<float>(k);
-                    const float x = x0 + fk * stepX, y = y0 + fk * stepY, z = z0 + fk * stepZ;
-                    Rgba s = c.table->lookup(sampleAt<kInterp>(c, x, y, z));
-                    if constexpr (kShaded) {
-                        if (s.a > 0.0f) {
-                            const float gx = (sampleAt<kInterp>(c, x + 1, y, z) - sampleAt<kInterp>(c, x - 1, y, z)) * gradScaleX;
-                            const float gy = (sampleAt<kInterp>(c, x, y + 1, z) - sampleAt<kInterp>(c, x, y - 1, z)) * gradScaleY;
-                            const float gz = (sampleAt<kInterp>(c, x, y, z + 1) - sampleAt<kInterp>(c, x, y, z - 1)) * gradScaleZ;
-                            ++n.gradientEvaluations;
-                            const float g2 = gx * gx + gy * gy + gz * gz;
-                            // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
-                            float shade = 1.0f, highlight = 0.0f;
-                            if (g2 > 1e-20f) {
-                                const float ndotl = std::abs(gx * lx + gy * ly + gz * lz) / std::sqrt(g2);
-                                shade = c.shading.ambient + c.shading.diffuse * ndotl;
-                                highlight = c.shading.specular * std::pow(ndotl, c.shading.shininess) * s.a;
-                            }
-                            s.r = s.r * shade + highlight;
-                            s.g = s.g * shade + highlight;
-                            s.b = s.b * shade + highlight;
-                        }
+    // Samples kBegin..kEnd-1 of a run through non-empty space; sets `terminated` at the threshold.
+    const auto march = [&](long long kBegin, long long kEnd) {
+        const double tStart = t0 + static_cast<double>(kBegin) * c.dt;
+        const float x0 = static_cast<float>(local[0] + tStart * r.d[0]);
+        const float y0 = static_cast<float>(local[1] + tStart * r.d[1]);
+        const float z0 = static_cast<float>(local[2] + tStart * r.d[2]);
+        const long long count = kEnd - kBegin;
+        long long k = 0;
+        for (; k < count; ++k) {
+            const float fk = static_cast<float>(k);
+            const float x = x0 + fk * stepX, y = y0 + fk * stepY, z = z0 + fk * stepZ;
+            Rgba s = c.table->lookup(sampleAt<kInterp>(c, x, y, z));
+            if constexpr (kShaded) {
+                if (s.a > 0.0f) {
+                    const float gx = (sampleAt<kInterp>(c, x + 1, y, z) - sampleAt<kInterp>(c, x - 1, y, z)) * gradScaleX;
+                    const float gy = (sampleAt<kInterp>(c, x, y + 1, z) - sampleAt<kInterp>(c, x, y - 1, z)) * gradScaleY;
+                    const float gz = (sampleAt<kInterp>(c, x, y, z + 1) - sampleAt<kInterp>(c, x, y, z - 1)) * gradScaleZ;
+                    ++n.gradientEvaluations;
+                    const float g2 = gx * gx + gy * gy + gz * gz;
+                    // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
+                    float shade = 1.0f, highlight = 0.0f;
+                    if (g2 > 1e-20f) {
+                        const float ndotl = std::abs(gx * lx + gy * ly + gz * lz) / std::sqrt(g2);
+                        shade = c.shading.ambient + c.shading.diffuse * ndotl;
+                        highlight = c.shading.specular * std::pow(ndotl, c.shading.shininess) * s.a;
                     }
-                    cr += T * static_cast<Accum>(s.r);
-                    cg += T * static_cast<Accum>(s.g);
-                    cb += T * static_cast<Accum>(s.b);
-                    T *= Accum(1) - static_cast<Accum>(s.a);
-                    if (T < stopBelow) {
-                        terminated = true;
-                        ++k;
-                        break;
-                    }
+                    s.r = s.r * shade + highlight;
+                    s.g = s.g * shade + highlight;
+                    s.b = s.b * shade + highlight;
                 }
-                n.samples += static_cast<std::uint64_t>(k);
+            }
+            cr += T * static_cast<Accum>(s.r);
+            cg += T * static_cast<Accum>(s.g);
+            cb += T * static_cast<Accum>(s.b);
+            T *= Accum(1) - static_cast<Accum>(s.a);
+            if (T < stopBelow) {
+                terminated = true;
+                ++k;
+                break;
             }
         }
-        if (terminated || tCellEnd >= tb) break;
-        // Step into the next cell on every axis whose plane the ray crosses at tCellEnd.
-        bool left = false;
+        n.samples += static_cast<std::uint64_t>(k);
+    };
+    if constexpr (!kSkipping) {
+        march(sampleIndex(ta), sampleIndex(tb));
+    } else {
+        // The macrocell the ray is in at ta, per axis: the last cell whose front plane it has passed.
+        int cell[3], stepDir[3];
+        double tNext[3];
         for (int a = 0; a < 3; ++a) {
-            if (tNext[a] != tCellEnd) continue;
-            cell[a] += stepDir[a];
-            if (cell[a] < c.region.lo[a] || cell[a] >= c.region.hi[a]) left = true;
-            else tNext[a] = r.tAt(g, a, stepDir[a] > 0 ? cell[a] + 1 : cell[a]);
+            if (r.d[a] > 0) {
+                int ci = c.region.lo[a];
+                while (ci + 1 < c.region.hi[a] && r.tAt(g, a, ci + 1) <= ta) ++ci;
+                cell[a] = ci;
+                stepDir[a] = 1;
+                tNext[a] = r.tAt(g, a, ci + 1);
+            } else if (r.d[a] < 0) {
+                int ci = c.region.hi[a] - 1;
+                while (ci - 1 >= c.region.lo[a] && r.tAt(g, a, ci) <= ta) --ci;
+                cell[a] = ci;
+                stepDir[a] = -1;
+                tNext[a] = r.tAt(g, a, ci);
+            } else {
+                int ci = c.region.lo[a];
+                while (ci + 1 < c.region.hi[a] && g.plane(a, ci + 1) <= r.o[a]) ++ci;
+                cell[a] = ci;
+                stepDir[a] = 0;
+                tNext[a] = kInfinity;
+            }
         }
-        if (left) break;
-        kBegin = kEnd;
+
+        const std::uint8_t* empty = g.emptyFlags();
+        long long kBegin = sampleIndex(ta);
+        while (!terminated) {
+            const double tCellEnd = std::min({tNext[0], tNext[1], tNext[2], tb});
+            const long long kEnd = sampleIndex(tCellEnd);
+            if (kEnd > kBegin) {
+                if (empty[g.cellIndex(cell[0], cell[1], cell[2])]) n.samplesSkippedEmpty += static_cast<std::uint64_t>(kEnd - kBegin);
+                else march(kBegin, kEnd);
+            }
+            if (terminated || tCellEnd >= tb) break;
+            // Step into the next cell on every axis whose plane the ray crosses at tCellEnd.
+            bool left = false;
+            for (int a = 0; a < 3; ++a) {
+                if (tNext[a] != tCellEnd) continue;
+                cell[a] += stepDir[a];
+                if (cell[a] < c.region.lo[a] || cell[a] >= c.region.hi[a]) left = true;
+                else tNext[a] = r.tAt(g, a, stepDir[a] > 0 ? cell[a] + 1 : cell[a]);
+            }
+            if (left) break;
+            kBegin = kEnd;
+        }
     }
     if (terminated) ++n.raysTerminatedEarly;
     outPixel[0] = static_cast<float>(cr);
@@ -235,7 +242,7 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
     outPixel[3] = static_cast<float>(T);
 }
 
-template <bool kShaded, Interpolation kInterp, class Accum>
+template <bool kShaded, Interpolation kInterp, class Accum, bool kSkipping>
 void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounters& n) {
     for (int y = nextRow.fetch_add(1); y < c.rect.y1; y = nextRow.fetch_add(1)) {
         for (int x = c.rect.x0; x < c.rect.x1; ++x) {
@@ -246,7 +253,7 @@ void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounter
                 ++n.pixelsSkippedOpaque;
                 continue;
             }
-            castPixel<kShaded, kInterp, Accum>(c, x, y, tIn, c.out->at(x, y), n);
+            castPixel<kShaded, kInterp, Accum, kSkipping>(c, x, y, tIn, c.out->at(x, y), n);
         }
     }
 }
@@ -272,13 +279,18 @@ void runKernel(RowKernel kernel, const KernelContext& c, std::atomic<int>& nextR
     kernel(c, nextRow, n);
 }
 
-template <class Accum>
+template <class Accum, bool kSkipping>
 RowKernel selectKernel(bool shaded, Interpolation interp) {
     if (shaded)
-        return interp == Interpolation::Nearest ? &renderRows<true, Interpolation::Nearest, Accum>
-                                                : &renderRows<true, Interpolation::Trilinear, Accum>;
-    return interp == Interpolation::Nearest ? &renderRows<false, Interpolation::Nearest, Accum>
-                                            : &renderRows<false, Interpolation::Trilinear, Accum>;
+        return interp == Interpolation::Nearest ? &renderRows<true, Interpolation::Nearest, Accum, kSkipping>
+                                                : &renderRows<true, Interpolation::Trilinear, Accum, kSkipping>;
+    return interp == Interpolation::Nearest ? &renderRows<false, Interpolation::Nearest, Accum, kSkipping>
+                                            : &renderRows<false, Interpolation::Trilinear, Accum, kSkipping>;
+}
+
+template <class Accum>
+RowKernel selectKernel(bool shaded, Interpolation interp, bool skipping) {
+    return skipping ? selectKernel<Accum, true>(shaded, interp) : selectKernel<Accum, false>(shaded, interp);
 }
 
 }  // namespace
@@ -307,8 +319,8 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     c.shading = spec_.shading;
 
     const RowKernel kernel = spec_.precision == Precision::Float64
-                                 ? selectKernel<double>(spec_.shading.enabled, spec_.interpolation)
-                                 : selectKernel<float>(spec_.shading.enabled, spec_.interpolation);
+                                 ? selectKernel<double>(spec_.shading.enabled, spec_.interpolation, spec_.emptySpaceSkipping)
+                                 : selectKernel<float>(spec_.shading.enabled, spec_.interpolation, spec_.emptySpaceSkipping);
     std::atomic<int> nextRow{rect.y0};
     threads = std::clamp(threads, 1, std::max(1, rect.height()));
     std::vector<RenderCounters> counters(static_cast<std::size_t>(threads));
