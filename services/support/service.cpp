@@ -1,5 +1,7 @@
 #include "service.hpp"
 
+#include "cli_checks.hpp"
+
 #include <CLI/CLI.hpp>
 
 #include <sys/prctl.h>
@@ -68,12 +70,12 @@ int serviceMain(int argc, char** argv, const std::string& name, const std::strin
     double launcherSeconds = 10;
     bool dieWithParent = false;
     app.add_option("--bind", options.bind, "ZeroMQ endpoint to bind (port * picks a free one)")->envname("ERTVR_BIND");
-    app.add_option("--idle-timeout", idleSeconds, "Exit after this many seconds without a message")
+    app.add_option("--idle-timeout", idleSeconds, "Before any setup, exit after this many seconds without a message")
         ->envname("ERTVR_IDLE_TIMEOUT")
-        ->check(CLI::PositiveNumber);
+        ->check(integerAtLeast(1));
     app.add_option("--reply-timeout", replySeconds, "Seconds to wait for an answer from a peer during a frame")
         ->envname("ERTVR_REPLY_TIMEOUT")
-        ->check(CLI::PositiveNumber);
+        ->check(integerAtLeast(1));
     app.add_option("--launcher-timeout", launcherSeconds,
                    "Once set up, exit when the launcher (which sends a heartbeat every second) is silent this many seconds")
         ->envname("ERTVR_LAUNCHER_TIMEOUT")
