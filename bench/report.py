@@ -742,6 +742,16 @@ def write_schedule(b):
                                               ("idle_ms_mean", "idle_ms_mean"), ("idle_ms_max", "idle_ms_max"),
                                               ("staleness", "staleness_mean"), ("blocks_stale", "blocks_stale"))}})
     o.append(table(header, rows))
+    # Against the goal N / N_s <= 1.10 on the CT data sets.
+    o.append("\n## Against the goal N / N_s <= 1.10\n")
+    for m, name in (("cyclic-global", "paper"), ("cyclic-ready", "ready")):
+        worst = [(g(ds, p, m, "ratio"), ds, p) for ds in b.datasets for p in b.ps[ds]
+                 if g(ds, p, m, "ratio") is not None and ds in ("ct-head", "chest-ct")]
+        if not worst:
+            continue
+        r, ds, p = max(worst)
+        met = "meets it" if r <= 1.10 else f"misses it by {r - 1.10:.2f}"
+        o.append(f"- {name}: worst N / N_s on the CT head and the chest CT is {r:.3f} ({ds}, p = {p}): {met}.")
     path = os.path.join(b.out, "schedule.md")
     with open(path, "w") as f:
         f.write("\n".join(o) + "\n")

@@ -89,11 +89,13 @@ void CompositorService::onTransparencyRequest(const std::string& peer, const pro
         return;
     }
     const RequestKey key{request.tileId, request.blockId, peer};
-    if (request.holdUntilReady && !t->ready(static_cast<int>(request.blockId))) {
-        held_[key] = request;
-        return;
-    }
-    if (!request.holdUntilReady) {
+    if (request.holdUntilReady) {
+        if (!t->ready(static_cast<int>(request.blockId))) {
+            held_[key] = request;
+            return;
+        }
+        answeredHeld_.insert(key);  // ready already: answered at once, but it was a held request
+    } else {
         // A renderer that stopped waiting for a held request: it gets the transparency as it stands,
         // in place of the held reply; if that reply went out meanwhile, it is on its way already.
         if (answeredHeld_.count(key)) return;

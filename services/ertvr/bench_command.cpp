@@ -33,7 +33,7 @@ struct BenchOptions {
     int marginVoxels = 16;
     std::string outDir;
     std::string tiles = "16x16";
-    std::vector<std::string> schedules{"paper"};  // of the block-cyclic method with global ERT
+    std::vector<std::string> schedules{"paper", "ready"};  // of the block-cyclic method with global ERT
     int readyWaitMs = 20;
 };
 
@@ -255,7 +255,7 @@ void addBenchCommand(CLI::App& app) {
     cmd->add_option("--tiles", options->tiles, "Screen tiles of the block-cyclic method (default 16x16)");
     cmd->add_option("--schedules", options->schedules,
                     "Schedules of the block-cyclic method with global ERT, each run as its own pipeline: paper "
-                    "(method cyclic-global) and/or ready (cyclic-ready) (default paper)")
+                    "(method cyclic-global, the paper's) and/or ready (cyclic-ready) (default both)")
         ->delimiter(',')
         ->check(CLI::IsMember({"paper", "ready"}));
     cmd->add_option("--ready-wait", options->readyWaitMs, "Schedule ready: the bounded wait in ms (default 20)")

@@ -39,8 +39,10 @@ struct DistributedOptions {
     int serviceThreads = 1;
     bool prefetch = false;  // renderers request the next block's transparency before rendering this one
     // Global ERT: the order renderers take their blocks in (proto::Schedule), and how long one waits
-    // for exact transparency before it renders its front-most block with what it can get.
-    proto::Schedule schedule = proto::Schedule::Paper;
+    // for exact transparency before it renders its front-most block with what it can get. Ready is
+    // the default: N / N_s <= 1.004 against up to 1.28 with paper, at the same frame time here
+    // (bench/results/2026-12-14/schedule.md).
+    proto::Schedule schedule = proto::Schedule::Ready;
     int readyWaitMs = 20;
     bool shipBlocks = false;  // send every renderer its voxels (paper phase 1) instead of letting it read them
     proto::PixelEncoding subimageEncoding = proto::PixelEncoding::Float32;  // precision of subimages on the wire

@@ -47,7 +47,7 @@ struct RenderOptions {
     int timeout = 60;
     bool compareSequential = false;
     bool prefetch = false;
-    std::string schedule = "paper";
+    std::string schedule = "ready";
     int readyWaitMs = 20;
     bool shipBlocks = false;
     std::string subimagePrecision = "float";
@@ -331,7 +331,7 @@ void addRenderCommand(CLI::App& app) {
                     "Global ERT: the order renderers take their blocks in. paper: front to back, each block's "
                     "transparency fetched at its turn as it stands; ready: every block's transparency asked for at "
                     "once, held by the compositors until exact, and the first block whose transparency is all in "
-                    "rendered first (default paper)")
+                    "rendered first (default ready)")
         ->check(CLI::IsMember({"paper", "ready"}));
     cmd->add_option("--ready-wait", options->readyWaitMs,
                     "Schedule ready: milliseconds a renderer waits for exact transparency before it renders its "
