@@ -103,8 +103,24 @@ void readExactly(std::istream& in, unsigned char* out, std::uint64_t n, const fs
     if (static_cast<std::uint64_t>(in.gcount()) != n) fail(file, "read", "the file ended early or could not be read");
 }
 
-std::uint64_t voxelBytes(const std::array<int, 3>& dims, VoxelType type) {
-    return static_cast<std::uint64_t>(dims[0]) * dims[1] * dims[2] * voxelSize(type);
+// The data size a header describes. Three dims up to 2^31 can multiply past 2^64, and a product that
+// wrapped around could match a small file (found by tests/fuzz), so that is refused, as is a skip
+// that adds up past 2^64.
+std::uint64_t voxelBytes(const fs::path& file, std::string_view field, const std::array<int, 3>& dims, VoxelType type) {
+    std::uint64_t bytes = voxelSize(type);
+    for (const int d : dims)
+        if (__builtin_mul_overflow(bytes, static_cast<std::uint64_t>(d), &bytes))
+            fail(file, field, std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) +
+                                  " voxels make more than 2^64 bytes");
+    return bytes;
+}
+
+std::uint64_t skipPlusData(const fs::path& file, std::string_view field, std::uint64_t skip, std::uint64_t data) {
+    std::uint64_t sum = 0;
+    if (__builtin_add_overflow(skip, data, &sum))
+        fail(file, field, std::to_string(skip) + " skipped bytes and " + std::to_string(data) +
+                              " data bytes make more than 2^64 bytes");
+    return sum;
 }
 
 std::string describeData(const std::array<int, 3>& dims, VoxelType type) {
@@ -428,8 +444,8 @@ std::string formatDouble(double v) {
 OpenVolume openRaw(const fs::path& file, const RawLayout& layout) {
     for (const int d : layout.dims)
         if (d < 1) fail(file, "raw layout", "dims must all be at least 1");
-    const std::uint64_t needed = voxelBytes(layout.dims, layout.type);
-    const std::uint64_t expected = layout.headerBytes + needed;
+    const std::uint64_t needed = voxelBytes(file, "raw layout", layout.dims, layout.type);
+    const std::uint64_t expected = skipPlusData(file, "raw layout", layout.headerBytes, needed);
     const std::uint64_t actual = sizeOfFile(file);
     if (actual != expected)
         fail(file, "size", "expected " + std::to_string(expected) + " bytes (" + std::to_string(layout.headerBytes) +
@@ -641,6 +657,10 @@ OpenVolume openNrrd(const fs::path& file) {
         in.open(dataPath, std::ios::binary);
         if (!in) fail(file, dataField, "cannot open " + dataPath.string() + ": " + (errno ? std::strerror(errno) : "unreadable"));
     }
+    // A device or pipe has no size to check, and "line skip" on /dev/zero would wait for a newline
+    // forever (seen while writing the NRRD fuzz harness).
+    if (std::error_code ec; !fs::is_regular_file(dataPath, ec))
+        fail(file, dataField, dataPath.string() + " is not a regular file");
     in.seekg(static_cast<std::streamoff>(start));
     for (std::uint64_t l = 0; l < lineSkip; ++l) {
         in.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
@@ -648,18 +668,19 @@ OpenVolume openNrrd(const fs::path& file) {
     }
     const std::uint64_t dataBegin = static_cast<std::uint64_t>(in.tellg());
     const std::uint64_t available = sizeOfFile(dataPath, dataField) - dataBegin;
-    const std::uint64_t needed = voxelBytes(dims, type);
+    const std::uint64_t needed = voxelBytes(file, "sizes", dims, type);
+    const std::uint64_t expected = skipPlusData(file, "byte skip", byteSkip, needed);
     const VolumeHeader volumeHeader{dims, spacing, type};
 
     if (!gzip) {
-        if (available != byteSkip + needed)
+        if (available != expected)
             fail(file, dataField, dataPath.string() + " holds " + std::to_string(available) +
-                                      " data bytes, expected " + std::to_string(byteSkip + needed) + " (" +
+                                      " data bytes, expected " + std::to_string(expected) + " (" +
                                       std::to_string(byteSkip) + " byte skip + " + describeData(dims, type) + ")");
         return {volumeHeader, {bigEndian, std::nullopt}, SeekableSamples{std::move(in), dataPath, dataBegin + byteSkip}};
     }
     // With a compressed encoding the byte skip counts decompressed bytes (as teem does).
-    auto stream = std::make_unique<InflateStream>(std::move(in), dataPath, available, byteSkip + needed, file, dataField);
+    auto stream = std::make_unique<InflateStream>(std::move(in), dataPath, available, expected, file, dataField);
     return {volumeHeader, {bigEndian, std::nullopt}, StreamedSamples{std::move(stream), byteSkip}};
 }
 
@@ -815,7 +836,7 @@ OpenVolume openNifti(const fs::path& file) {
         spacing[a] = p;
     }
 
-    const std::uint64_t needed = voxelBytes(dims, nt->type);
+    const std::uint64_t needed = voxelBytes(file, "dim", dims, nt->type);
     if (!compressed && fileSize != voxOffset + needed)
         fail(file, "data", "expected " + std::to_string(needed) + " bytes after vox_offset " + std::to_string(voxOffset) +
                                " (" + describeData(dims, nt->type) + "), got " +
