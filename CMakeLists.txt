@@ -17,6 +17,35 @@ if(ERTVR_NATIVE)
   add_compile_options(-march=native)
 endif()
 
+# Sanitizer builds (deploy/test.sh --sanitize): "address" is ASan + UBSan, where any undefined behaviour
+# aborts like a memory error does, so no report can scroll by unnoticed; "thread" is TSan. Frame
+# pointers and line tables make the reports' stacks readable. -O1 (the level the sanitizers' manuals
+# suggest) instead of -O3 compiles in less than half the time (scene.cpp with GCC and ASan: 21 s
+# against 51 s), which is most of what a sanitizer run costs in CI.
+set(ERTVR_SANITIZE "" CACHE STRING "Sanitizers to build with: address (ASan + UBSan), thread (TSan) or empty")
+set_property(CACHE ERTVR_SANITIZE PROPERTY STRINGS "" address thread)
+if(ERTVR_SANITIZE STREQUAL "address")
+  set(ERTVR_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+elseif(ERTVR_SANITIZE STREQUAL "thread")
+  set(ERTVR_SANITIZER_FLAGS -fsanitize=thread)
+elseif(NOT ERTVR_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "ERTVR_SANITIZE is '${ERTVR_SANITIZE}'; expected address, thread or empty")
+endif()
+if(ERTVR_SANITIZER_FLAGS)
+  add_compile_options(${ERTVR_SANITIZER_FLAGS} -O1 -fno-omit-frame-pointer -g1)
+  add_link_options(${ERTVR_SANITIZER_FLAGS})
+endif()
+
+# libFuzzer harnesses (tests/fuzz, run by tests/fuzz/run.sh): every library gets libFuzzer's coverage
+# instrumentation; only the harnesses link its driver. Usually combined with ERTVR_SANITIZE=address.
+option(ERTVR_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
+if(ERTVR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ERTVR_FUZZ needs clang (libFuzzer); configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -34,4 +63,7 @@ include(CTest)
 if(BUILD_TESTING)
   find_package(Catch2 REQUIRED)
   add_subdirectory(tests)
+endif()
+if(ERTVR_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -13,9 +13,14 @@ ERTVR_PACKAGES=(
   python3 iproute2
 )
 
+# What tests/fuzz/run.sh needs besides: clang and its libFuzzer runtime (kept out of ERTVR_PACKAGES,
+# which the Docker image installs too).
+ERTVR_FUZZ_PACKAGES=(clang libclang-rt-14-dev)
+
+# ertvr_install_packages [more packages...]: installs what is missing of ERTVR_PACKAGES and the others.
 ertvr_install_packages() {
   local missing=()
-  for p in "${ERTVR_PACKAGES[@]}"; do
+  for p in "${ERTVR_PACKAGES[@]}" "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
@@ -26,9 +31,12 @@ ertvr_install_packages() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
-# ertvr_build [targets...]: configure (Release) and build into $ERTVR_BUILD.
+# Further cmake options for ertvr_build, for example (-DERTVR_SANITIZE=address).
+[[ -v ERTVR_CMAKE_ARGS ]] || ERTVR_CMAKE_ARGS=()
+
+# ertvr_build [targets...]: configure (Release, plus ERTVR_CMAKE_ARGS) and build into $ERTVR_BUILD.
 ertvr_build() {
-  cmake -S "$ERTVR_ROOT" -B "$ERTVR_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake -S "$ERTVR_ROOT" -B "$ERTVR_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release "${ERTVR_CMAKE_ARGS[@]}" >/dev/null
   if [ $# -gt 0 ]; then
     cmake --build "$ERTVR_BUILD" --parallel "$(nproc)" --target "$@"
   else

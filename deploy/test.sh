@@ -1,8 +1,55 @@
 #!/usr/bin/env bash
 # The README's test command: installs what is missing, builds from scratch if needed, runs every
 # test through ctest. Extra arguments go to ctest (for example -R stability or -L multihost).
+#
+# deploy/test.sh --sanitize [address|thread] [ctest arguments...] builds into build-asan/ (ASan +
+# UBSan, the default) or build-tsan/ (TSan) and runs the same tests there; the services the tests
+# start come from that tree, so they run sanitized too. Every sanitizer report of every process goes
+# to a log file, and any report fails the run (after ctest, whatever the tests made of it).
 set -euo pipefail
 source "$(dirname "$0")/common.sh"
+
+sanitize=""
+if [ "${1:-}" = "--sanitize" ]; then
+  shift
+  sanitize=address
+  case "${1:-}" in
+    address | thread) sanitize=$1; shift ;;
+  esac
+fi
+
 ertvr_install_packages
+if [ -z "$sanitize" ]; then
+  ertvr_build
+  exec ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" "$@"
+fi
+
+if [ "$sanitize" = address ]; then
+  ERTVR_BUILD=$ERTVR_ROOT/build-asan
+else
+  ERTVR_BUILD=$ERTVR_ROOT/build-tsan
+fi
+ERTVR_CMAKE_ARGS=(-DERTVR_SANITIZE="$sanitize")
 ertvr_build
-ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" "$@"
+
+reports=$ERTVR_BUILD/sanitizer-reports
+rm -rf "$reports"
+mkdir -p "$reports"
+# log_path: one file per reporting process (children included), checked below, so a report counts
+# even when the test that started the process only looked at its exit status or not at all.
+common="halt_on_error=1:print_stacktrace=1:log_path=$reports/report"
+export ASAN_OPTIONS="$common:detect_leaks=1"
+export UBSAN_OPTIONS="$common"
+export TSAN_OPTIONS="$common:second_deadlock_stack=1"
+
+status=0
+ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" "$@" || status=$?
+if compgen -G "$reports/report*" >/dev/null; then
+  echo "sanitizer reports ($sanitize), one file per process, in $reports:" >&2
+  for f in "$reports"/report*; do
+    echo "=== $f" >&2
+    cat "$f" >&2
+  done
+  exit 1
+fi
+exit "$status"
