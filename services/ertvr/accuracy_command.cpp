@@ -8,6 +8,7 @@
 // block-cyclic pipeline with global ERT on local services. Writes accuracy.csv, accuracy.json and a
 // false-colour diff-<knob>.png for the worst setting of each knob; bench/accuracy_report.py then
 // writes accuracy.md and pareto.png.
+#include "cli_checks.hpp"
 #include "commands.hpp"
 
 #include "distributed_render.hpp"
@@ -609,9 +610,9 @@ void addAccuracyCommand(CLI::App& app) {
     cmd->add_option("--out", options->out, "Folder for accuracy.{csv,json,md}, pareto.png and diff-<knob>.png")
         ->required();
     cmd->add_option("--frames", options->frames, "Timed frames per setting; the median is reported (default 3)")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--threads", options->threads, "Threads of the sequential renderer (default all cores)")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_flag("--quick", options->quick, "Fewer settings and one timed frame each (a smoke run)");
     cmd->add_flag("--no-distributed", options->noDistributed,
                   "Skip the distributed knobs (block count, tile count, transport precision): no services started");

@@ -3,6 +3,7 @@
 // a ring of viewpoints, interleaved view by view so that machine noise hits all methods alike, and
 // writes every frame (frames.csv), every process's peak memory (processes.csv) and what was run
 // (meta.json); bench/report.py turns them into table1.md, table2.md and plots.
+#include "cli_checks.hpp"
 #include "commands.hpp"
 
 #include "distributed_render.hpp"
@@ -249,7 +250,7 @@ void addBenchCommand(CLI::App& app) {
                     "hydrogen-256 ct-head). Missing data files are skipped with a message")
         ->delimiter(',');
     cmd->add_option("--processes", options->processes, "Values of p (default 2,4,8,16; --quick: 2,4)")->delimiter(',');
-    cmd->add_option("--views", options->views, "Viewpoints on the ring (default 24; --quick: 4)")->check(CLI::PositiveNumber);
+    cmd->add_option("--views", options->views, "Viewpoints on the ring (default 24; --quick: 4)")->check(service::integerAtLeast(1));
     cmd->add_flag("--quick", options->quick, "A short run: two data sets, p = 2 and 4, 4 views (a few minutes)");
     cmd->add_option("--margin", options->marginVoxels, "SRCLB's marginal region in voxels (default 16)");
     cmd->add_option("--tiles", options->tiles, "Screen tiles of the block-cyclic method (default 16x16)");

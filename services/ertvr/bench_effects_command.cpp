@@ -9,6 +9,7 @@
 // bricks (ghost 1 and 2) shared between them so that all fit in memory at once; their frames are
 // measured round-robin, one frame of each combination per round, so that a change in the machine's
 // load falls on all of them alike.
+#include "cli_checks.hpp"
 #include "commands.hpp"
 
 #include "block_assignment.hpp"
@@ -488,15 +489,15 @@ void addBenchEffectsCommand(CLI::App& app) {
     cmd->add_option("scenes", options->scenes, "Scene files (default: deploy/scenes/hydrogen.json)")
         ->default_val(std::vector<std::string>{"deploy/scenes/hydrogen.json"});
     cmd->add_option("--threads", options->threads, "Rendering threads (default 1: per-core figures)")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--frames", options->frames, "Timed frames per combination; the median is reported")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--step", options->step, "The sample step other than 1, in voxels (default 0.5)")
         ->check(CLI::Range(1.0 / 64, 64.0));
     cmd->add_option("--renderers", options->renderers, "Renderers for the distributed part (default 4)")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--compositors", options->compositors, "Compositors for the distributed part (default 2)")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--blocks", options->blocks, "Blocks AxBxC for the distributed part (default 4x4x4)");
     cmd->add_option("--tiles", options->tiles, "Tiles AxB for the distributed part (default 4x4)");
     cmd->add_option("--out-dir", options->outDir, "Where to write effects.{json,csv,md} (default bench/results/<date>)");

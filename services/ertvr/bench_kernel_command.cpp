@@ -1,5 +1,6 @@
 // `ertvr bench-kernel`: throughput of the sequential kernel (samples per second per thread) on
 // scenes, with shading off and on, written as JSON, CSV and a Markdown table with the machine and date.
+#include "cli_checks.hpp"
 #include "commands.hpp"
 
 #include "machine_info.hpp"
@@ -125,9 +126,9 @@ void addBenchKernelCommand(CLI::App& app) {
     cmd->add_option("scenes", options->scenes, "Scene files (default: deploy/scenes/hydrogen.json)")
         ->default_val(std::vector<std::string>{"deploy/scenes/hydrogen.json"});
     cmd->add_option("--threads", options->threads, "Rendering threads (default 1: per-core figures)")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--frames", options->frames, "Timed frames per case; the median is reported")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--out-dir", options->outDir, "Where to write kernel.{json,csv,md} (default bench/results/<date>)");
     cmd->callback([options] { run(*options); });
 }

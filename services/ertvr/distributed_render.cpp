@@ -145,16 +145,25 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     everyone.insert(everyone.end(), endpoints.renderers.begin(), endpoints.renderers.end());
     heartbeat_ = std::make_unique<service::HeartbeatSender>(everyone, options.curve, std::chrono::seconds(1), log);
     try {
-        configure();
-    } catch (const service::PeerLost& lost) {
-        (void)recover(lost);  // a service lost during the first setup: start with the others
+        try {
+            configure();
+        } catch (const service::PeerLost& lost) {
+            (void)recover(lost);  // a service lost during the first setup: start with the others
+        }
+    } catch (...) {
+        // No destructor runs for a half-built object: tell the services that answered to go now,
+        // rather than leave them to the launcher timeout.
+        shutdownServices();
+        throw;
     }
     setupStats_["volume_bytes"] = header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * 4u;
 }
 
-DistributedRenderer::~DistributedRenderer() {
-    for (const Peer& p : compositors_) transport_.send(p.socket, proto::Shutdown{});
-    for (const Peer& p : renderers_) transport_.send(p.socket, proto::Shutdown{});
+DistributedRenderer::~DistributedRenderer() { shutdownServices(); }
+
+void DistributedRenderer::shutdownServices() {
+    for (const Peer& p : compositors_) (void)transport_.trySend(p.socket, proto::Shutdown{});
+    for (const Peer& p : renderers_) (void)transport_.trySend(p.socket, proto::Shutdown{});
 }
 
 void DistributedRenderer::configure() {

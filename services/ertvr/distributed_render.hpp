@@ -82,6 +82,8 @@ private:
     };
     // Sends every live service its setup for the current assignment and waits until all are ready.
     void configure();
+    // Shutdown to every live service, without blocking on one that is gone.
+    void shutdownServices();
     // One attempt at a frame; throws service::PeerLost when a live service is lost meanwhile.
     DistributedFrame renderOnce(int viewIndex);
     // Removes the lost service, deals its blocks or tiles to the survivors and sets everyone up again;

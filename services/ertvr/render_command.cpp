@@ -2,6 +2,8 @@
 // pipeline (renderers and compositors over ZeroMQ, the default) or the sequential renderer.
 #include "commands.hpp"
 
+#include "cli_checks.hpp"
+
 #include "distributed_render.hpp"
 #include "guideline.hpp"
 #include "tune.hpp"
@@ -68,20 +70,6 @@ proto::ErtMode parseErt(const std::string& text) {
     if (text == "global") return proto::ErtMode::Global;
     if (text == "local") return proto::ErtMode::Local;
     return proto::ErtMode::None;
-}
-
-// An integer option's lower bound. CLI::PositiveNumber would print its range up to 1.8e308; this
-// says what is expected: "--renderers: expected an integer >= 1, got '0'".
-CLI::Validator integerAtLeast(int lo) {
-    return CLI::Validator(
-        [lo](std::string& text) {
-            int value = 0;
-            const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-            if (error != std::errc() || end != text.data() + text.size() || value < lo)
-                return "expected an integer >= " + std::to_string(lo) + ", got '" + text + "'";
-            return std::string();
-        },
-        "INT >= " + std::to_string(lo));
 }
 
 // Every renderer of the block-cyclic method needs a block, as every compositor needs a tile (s >= c).
@@ -286,11 +274,11 @@ void addRenderCommand(CLI::App& app) {
                     "views, <stem>_<NN><ext> per view. Default out/<scene name>.png");
     cmd->add_option("--stats", options->stats, "Stats file (JSON). Default <out stem>.stats.json beside the image");
     cmd->add_option("--views", options->views, "Render only the first K views of the scene (default all)")
-        ->check(integerAtLeast(1));
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--threads", options->threads,
                     "Rendering threads: of the sequential renderer (default all cores), or of each renderer process "
                     "(default 1)")
-        ->check(integerAtLeast(1));
+        ->check(service::integerAtLeast(1));
     cmd->add_flag("--sequential", options->sequential,
                   "Use the sequential ray caster in this process (the reference; same as --method sequential)");
     cmd->add_option("--method", options->method,
@@ -301,16 +289,16 @@ void addRenderCommand(CLI::App& app) {
     cmd->add_option("--processes", options->processes,
                     "Processes p: for src and srclb p renderers; for cyclic r + c = p, split by the guideline "
                     "(equations 1 and 2, w1 and w2 measured here) unless --renderers or --compositors are given")
-        ->check(integerAtLeast(1));
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--margin", options->marginVoxels, "srclb: the marginal region in voxels (default 16)")
-        ->check(integerAtLeast(0));
+        ->check(service::integerAtLeast(0));
     cmd->add_option("--png-encoding", options->pngEncoding,
                     "How PNG stores linear colour: srgb (default) or linear (as VTK and ParaView write it)")
         ->check(CLI::IsMember({"srgb", "linear"}));
     cmd->add_option("--renderers", options->renderers, "Renderer processes r (with --local; default 3)")
-        ->check(integerAtLeast(1));
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--compositors", options->compositors, "Compositor processes c (with --local; default 1)")
-        ->check(integerAtLeast(1));
+        ->check(service::integerAtLeast(1));
     cmd->add_flag("--auto", options->autoTune,
                   "Choose r, c, v and s with the paper's guideline for --processes p (default 4), as ertvr tune does");
     cmd->add_option("--blocks", options->blocks, "Volume blocks VXxVYxVZ, dealt cyclically to the renderers (default 4x4x4)");
@@ -323,7 +311,7 @@ void addRenderCommand(CLI::App& app) {
     cmd->add_option("--cluster", options->cluster,
                     "Use services already running at the endpoints of this file (deploy/cluster.example.json)");
     cmd->add_option("--timeout", options->timeout, "Seconds to wait for any answer from a service (default 60)")
-        ->check(integerAtLeast(1));
+        ->check(service::integerAtLeast(1));
     cmd->add_flag("--prefetch", options->prefetch,
                   "Renderers request the next block's transparency before rendering the current one (overlaps "
                   "communication with rendering; the transparency then misses the current block)");

@@ -1,6 +1,7 @@
 // `ertvr tune`: the paper's guideline (section 4.2) on this machine for one scene. Measures w1 and
 // w2, derives r and c, raises v from r and then s from c until the frame time stops falling, and
 // writes every measurement with the machine and date as JSON.
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "tune.hpp"
 
@@ -226,7 +227,7 @@ void addTuneCommand(CLI::App& app) {
     cmd->add_option("--processes", options->processes, "Processes p = r + c to split (at least 2)")->required();
     cmd->add_option("--views", options->views,
                     "Frames timed per candidate, over the scene's views in turn (default 4)")
-        ->check(CLI::PositiveNumber);
+        ->check(service::integerAtLeast(1));
     cmd->add_option("--out", options->out, "Results file (JSON). Default out/tune-<scene name>.json");
     cmd->callback([options] { run(*options); });
 }

@@ -204,10 +204,12 @@ std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout)
     std::vector<zmq::pollitem_t> items;
     for (auto& s : sockets_) items.push_back({s.handle(), 0, ZMQ_POLLIN, 0});
     for (auto& m : monitors_) items.push_back({m.pair.handle(), 0, ZMQ_POLLIN, 0});
-    for (;;) {
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-        if (left.count() < 0) return std::nullopt;
-        zmq::poll(items, left);
+    // Polls at least once (timeout 0 is a check without waiting), rounding the time left up to whole
+    // milliseconds so that no poll spins on a zero timeout until the deadline.
+    for (bool first = true;; first = false) {
+        const auto now = std::chrono::steady_clock::now();
+        if (!first && now >= deadline) return std::nullopt;
+        zmq::poll(items, std::max(std::chrono::ceil<std::chrono::milliseconds>(deadline - now), std::chrono::milliseconds(0)));
         for (std::size_t m = 0; m < monitors_.size(); ++m)
             if ((items[sockets_.size() + m].revents & ZMQ_POLLIN) && connectionLost(m)) {
                 const int socket = monitors_[m].socket;

@@ -308,30 +308,41 @@ TEST_CASE("with --ship-blocks renderers that cannot see the data still render it
     nlohmann::json scene = sceneJson({2, 1, "2x2x2", "4x4", 30, 20, false, false, kNoise}, 0.99);
     scene["volume"] = {{"file", "data/v.nrrd"}};
     std::ofstream(dir / "on.json") << scene.dump();
-    // Each renderer runs in its own mount namespace in which the data folder is an empty tmpfs.
-    RunningServices services(0);
-    for (int i = 0; i < 2; ++i) {
-        const std::string command = "unshare -m bash -c 'mount -t tmpfs tmpfs " + (dir / "data").string() + " && exec " +
-                                    ERTVR_BINARY_DIR + "/bin/ertvr-render --bind tcp://127.0.0.1:* --idle-timeout 60 "
-                                    "--log-level error'";
-        FILE* p = popen(command.c_str(), "r");
-        REQUIRE(p);
-        char line[256] = {};
-        REQUIRE(std::fgets(line, sizeof line, p));
-        const std::string text(line);
-        REQUIRE(text.rfind("ENDPOINT ", 0) == 0);
-        services.endpoints.push_back(text.substr(9, text.find('\n') - 9));
-        services.pipes.push_back(p);
+    // Each renderer runs in its own mount namespace in which the data folder is an empty tmpfs. A
+    // launcher whose setup fails shuts its services down, so each run gets fresh ones.
+    const auto hiddenRenderers = [&] {
+        RunningServices services(0);
+        for (int i = 0; i < 2; ++i) {
+            const std::string command = "unshare -m bash -c 'mount -t tmpfs tmpfs " + (dir / "data").string() +
+                                        " && exec " + ERTVR_BINARY_DIR +
+                                        "/bin/ertvr-render --bind tcp://127.0.0.1:* --idle-timeout 60 --log-level error'";
+            FILE* p = popen(command.c_str(), "r");
+            REQUIRE(p);
+            char line[256] = {};
+            REQUIRE(std::fgets(line, sizeof line, p));
+            const std::string text(line);
+            REQUIRE(text.rfind("ENDPOINT ", 0) == 0);
+            services.endpoints.push_back(text.substr(9, text.find('\n') - 9));
+            services.pipes.push_back(p);
+        }
+        return services;
+    };
+    const auto render = [&](RunningServices& services) {
+        return kErtvr + " render " + (dir / "on.json").string() + " --cluster " + services.clusterFile(dir).string() +
+               " --blocks 2x2x2 --tiles 4x4 --timeout 10 --out " + (dir / "c.exr").string();
+    };
+    {
+        // Reading the data themselves, the renderers fail and say which file they could not open.
+        RunningServices services = hiddenRenderers();
+        CHECK(std::system((render(services) + " > /dev/null 2> " + (dir / "err.txt").string()).c_str()) != 0);
+        std::ifstream err(dir / "err.txt");
+        CHECK_THAT(std::string(std::istreambuf_iterator<char>(err), {}), Catch::Contains("v.nrrd"));
+        for (int status : services.close()) CHECK(status == 0);  // told to shut down by the failed launcher
+        CHECK_FALSE(fs::exists(dir / "c.exr"));
     }
-    const fs::path cluster = services.clusterFile(dir);
-    const std::string render = kErtvr + " render " + (dir / "on.json").string() + " --cluster " + cluster.string() +
-                               " --blocks 2x2x2 --tiles 4x4 --timeout 10 --out " + (dir / "c.exr").string();
-    // Reading the data themselves, the renderers fail and say which file they could not open.
-    CHECK(std::system((render + " > /dev/null 2> " + (dir / "err.txt").string()).c_str()) != 0);
-    std::ifstream err(dir / "err.txt");
-    CHECK_THAT(std::string(std::istreambuf_iterator<char>(err), {}), Catch::Contains("v.nrrd"));
     // Shipped by the launcher, the blocks arrive and the image is right.
-    REQUIRE(std::system((render + " --ship-blocks > /dev/null 2>&1").c_str()) == 0);
+    RunningServices services = hiddenRenderers();
+    REQUIRE(std::system((render(services) + " --ship-blocks > /dev/null 2>&1").c_str()) == 0);
     CHECK(maxDifference(readImage(dir / "c.exr"), runSequential(dir / "on.json").image) <= 0.01 + 1e-5);
     for (int status : services.close()) CHECK(status == 0);
     fs::remove_all(dir);
