@@ -40,7 +40,7 @@ mkdir -p "$reports"
 common="halt_on_error=1:print_stacktrace=1:log_path=$reports/report"
 export ASAN_OPTIONS="$common:detect_leaks=1"
 export UBSAN_OPTIONS="$common"
-export TSAN_OPTIONS="$common:second_deadlock_stack=1"
+export TSAN_OPTIONS="$common:second_deadlock_stack=1:suppressions=$ERTVR_ROOT/deploy/tsan-suppressions.txt"
 
 status=0
 ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" "$@" || status=$?
