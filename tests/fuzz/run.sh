@@ -51,13 +51,15 @@ export ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:print_stacktrace=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 
 run_one() {
-  local name=$1 seeds=()
+  local name=$1 seeds=() dict=()
   mkdir -p "$work/$name/new" "$findings/$name"
   [ -d "$corpus/$name" ] && seeds+=("$corpus/$name")
   [ -d "$work/generated/$name" ] && seeds+=("$work/generated/$name")
+  # The format's keywords, so mutations spell field names as often as they flip bits.
+  [ -f "$ERTVR_ROOT/tests/fuzz/$name.dict" ] && dict=(-dict="$ERTVR_ROOT/tests/fuzz/$name.dict")
   # -timeout: one input taking 10 s is a hang; -rss_limit_mb bounds what a forged size can allocate.
   if "$bin/fuzz_$name" -max_total_time="$per" -timeout=10 -rss_limit_mb=2048 -max_len=4096 \
-      -print_final_stats=1 -artifact_prefix="$findings/$name/" "$work/$name/new" "${seeds[@]}" \
+      -print_final_stats=1 -artifact_prefix="$findings/$name/" "${dict[@]}" "$work/$name/new" "${seeds[@]}" \
       </dev/null >"$work/$name.log" 2>&1; then
     echo "$name: ok, $(grep -m1 -o 'number_of_executed_units: *[0-9]*' "$work/$name.log" | grep -o '[0-9]*$') executions"
   else
