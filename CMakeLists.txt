@@ -17,15 +17,16 @@ if(ERTVR_NATIVE)
   add_compile_options(-march=native)
 endif()
 
-# Sanitizer builds (deploy/test.sh --sanitize): "address" is ASan + UBSan, where any undefined behaviour
-# aborts like a memory error does, so no report can scroll by unnoticed; "thread" is TSan. Frame
+# Sanitizer builds (deploy/test.sh --sanitize): "address" is ASan + UBSan, plus float-to-integer
+# conversions that overflow (outside GCC's "undefined" group, and the way a NaN coordinate becomes a
+# wild index), where any report aborts like a memory error does; "thread" is TSan. Frame
 # pointers and line tables make the reports' stacks readable. -O1 (the level the sanitizers' manuals
 # suggest) instead of -O3 compiles in less than half the time (scene.cpp with GCC and ASan: 21 s
 # against 51 s), which is most of what a sanitizer run costs in CI.
 set(ERTVR_SANITIZE "" CACHE STRING "Sanitizers to build with: address (ASan + UBSan), thread (TSan) or empty")
 set_property(CACHE ERTVR_SANITIZE PROPERTY STRINGS "" address thread)
 if(ERTVR_SANITIZE STREQUAL "address")
-  set(ERTVR_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  set(ERTVR_SANITIZER_FLAGS -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all)
 elseif(ERTVR_SANITIZE STREQUAL "thread")
   set(ERTVR_SANITIZER_FLAGS -fsanitize=thread)
 elseif(NOT ERTVR_SANITIZE STREQUAL "")

@@ -42,8 +42,12 @@ export ASAN_OPTIONS="$common:detect_leaks=1"
 export UBSAN_OPTIONS="$common"
 export TSAN_OPTIONS="$common:second_deadlock_stack=1:suppressions=$ERTVR_ROOT/deploy/tsan-suppressions.txt"
 
+# The one test that measures peak RSS is left out: a sanitizer's allocator (redzones, quarantine)
+# changes what it measures (under ASan the 8^3 box read grew RSS by 4152 KiB against its 4096 KiB
+# bound). A -E given on the command line replaces this one.
 status=0
-ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" "$@" || status=$?
+ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" \
+  -E "does not hold the volume" "$@" || status=$?
 if compgen -G "$reports/report*" >/dev/null; then
   echo "sanitizer reports ($sanitize), one file per process, in $reports:" >&2
   for f in "$reports"/report*; do
