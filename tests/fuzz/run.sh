@@ -17,7 +17,8 @@ shift || true
 ertvr_install_packages "${ERTVR_FUZZ_PACKAGES[@]}"
 ERTVR_BUILD=${ERTVR_FUZZ_BUILD:-$ERTVR_ROOT/build-fuzz}
 ERTVR_CMAKE_ARGS=(-DCMAKE_CXX_COMPILER=clang++ -DERTVR_FUZZ=ON -DERTVR_SANITIZE=address -DBUILD_TESTING=OFF)
-ertvr_build fuzzers >/dev/null
+mkdir -p "$ERTVR_BUILD"
+ertvr_build fuzzers >"$ERTVR_BUILD/fuzz-build.log" 2>&1 || { cat "$ERTVR_BUILD/fuzz-build.log"; exit 1; }
 
 bin=$ERTVR_BUILD/bin
 corpus=$ERTVR_ROOT/tests/fuzz/corpus
