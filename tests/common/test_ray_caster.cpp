@@ -129,7 +129,10 @@ TEST_CASE("empty-space skipping keeps the image and takes fewer samples", "[ray_
         SequentialRenderer skipping(scene, ballVolume({30, 26, 22}, 0.6), 1);
         const FrameResult a = full.render(0), b = skipping.render(0);
         INFO("macrocell " << macrocell);
-        CHECK(maxDifference(a.image, b.image) <= 1e-6);
+        // The same samples, but the kernel without skipping steps to them from the ray's entry and the
+        // skipping one from each cell's entry: positions differ by float rounding (about 1e-6 of a
+        // voxel per step), colours by about that much.
+        CHECK(maxDifference(a.image, b.image) <= 1e-5);
         CHECK(b.counters.samples < a.counters.samples);
         CHECK(b.counters.samples + b.counters.samplesSkippedEmpty == a.counters.samples);
     }
