@@ -199,16 +199,9 @@ KernelResult measureKernel(const Scene& scene, const BenchEffectsOptions& o) {
 // builds it), from which Session derives what that renderer reads.
 proto::Setup rendererSetup(const Scene& scene, const VolumeHeader& header, proto::Method method,
                            const BenchEffectsOptions& o, int rank) {
-    proto::Setup s;
+    proto::Setup s = sceneSetup(scene, header);
     s.role = proto::Role::Renderer;
     s.rank = static_cast<std::uint32_t>(rank);
-    s.sceneJson = scene.echo.dump();
-    s.sceneDir = std::filesystem::absolute(scene.source).parent_path().string();
-    s.volumeDims = header.dims;
-    s.spacing = header.spacing;
-    s.cellSize = scene.render.macrocellSize;
-    s.imageWidth = scene.image.width;
-    s.imageHeight = scene.image.height;
     s.renderers = static_cast<std::uint32_t>(o.renderers);
     s.method = method;
     if (method == proto::Method::Cyclic) {

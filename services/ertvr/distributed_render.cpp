@@ -85,6 +85,18 @@ nlohmann::json trafficJson(const std::vector<proto::TrafficEntry>& traffic) {
 }
 }  // namespace
 
+proto::Setup sceneSetup(const Scene& scene, const VolumeHeader& header) {
+    proto::Setup setup;
+    setup.sceneJson = scene.echo.dump();
+    setup.sceneDir = std::filesystem::absolute(scene.source).parent_path().string();
+    setup.volumeDims = header.dims;
+    setup.spacing = header.spacing;
+    setup.cellSize = scene.render.macrocellSize;
+    setup.imageWidth = scene.image.width;
+    setup.imageHeight = scene.image.height;
+    return setup;
+}
+
 DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
                                          const DistributedOptions& options, service::Logger& log)
     : scene_(scene), options_(options), log_(log), transport_(log) {
@@ -95,14 +107,8 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     const bool cyclic = options.method == proto::Method::Cyclic;
     if (!cyclic && c != 0) throw std::invalid_argument("SRC and SRCLB take no compositors");
 
+    setup_ = sceneSetup(scene, header);
     proto::Setup& setup = setup_;
-    setup.sceneJson = scene.echo.dump();
-    setup.sceneDir = std::filesystem::absolute(scene.source).parent_path().string();
-    setup.volumeDims = header.dims;
-    setup.spacing = header.spacing;
-    setup.cellSize = scene.render.macrocellSize;
-    setup.imageWidth = scene.image.width;
-    setup.imageHeight = scene.image.height;
     setup.ert = options.ert;
     setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
     setup.prefetch = options.prefetch;

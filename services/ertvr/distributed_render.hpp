@@ -13,6 +13,7 @@
 #include "log.hpp"
 #include "messages.hpp"
 #include "scene.hpp"
+#include "volume_io.hpp"
 #include "zmq_transport.hpp"
 
 #include <nlohmann/json.hpp>
@@ -29,6 +30,10 @@ namespace ertvr::cli {
 // Reads a cluster file: {"renderers": ["tcp://host:port", ...], "compositors": [...]}. An entry
 // "dns://NAME:PORT" stands for every address NAME resolves to (sorted), e.g. a scaled compose service.
 ClusterEndpoints readClusterFile(const std::string& file);
+
+// The fields of a Setup that come from the scene and its volume's header (the launcher fills in the
+// decomposition, owners and options); shared with tools that reason about what a renderer holds.
+proto::Setup sceneSetup(const Scene& scene, const VolumeHeader& header);
 
 struct DistributedOptions {
     proto::Method method = proto::Method::Cyclic;
