@@ -6,6 +6,8 @@
 # build-fuzz/fuzz-work/, never into the source tree.
 #
 # Usage: tests/fuzz/run.sh [SECONDS] [harness...]   (default 60 s; harness names as in corpus/, e.g. scene)
+# With ERTVR_FUZZ_MERGE=1 the inputs that reached new code are merged into tests/fuzz/corpus/ (libFuzzer
+# -merge=1 keeps only those that add coverage), to be committed: how the corpus grows.
 # Any crash, leak, timeout, out-of-memory or sanitizer report fails the run; the input that caused it
 # is kept in build-fuzz/fuzz-findings/<harness>/ and its report in build-fuzz/fuzz-work/<harness>.log.
 # Replay one: build-fuzz/bin/fuzz_<harness> FILE
@@ -63,6 +65,10 @@ run_one() {
       -print_final_stats=1 -artifact_prefix="$findings/$name/" "${dict[@]}" "$work/$name/new" "${seeds[@]}" \
       </dev/null >"$work/$name.log" 2>&1; then
     echo "$name: ok, $(grep -m1 -o 'number_of_executed_units: *[0-9]*' "$work/$name.log" | grep -o '[0-9]*$') executions"
+    if [ "${ERTVR_FUZZ_MERGE:-0}" = 1 ]; then
+      mkdir -p "$corpus/$name"
+      "$bin/fuzz_$name" -merge=1 "$corpus/$name" "$work/$name/new" </dev/null >>"$work/$name.log" 2>&1
+    fi
   else
     echo "$name: FAILED (report: $work/$name.log, input: $findings/$name/)"
     tail -n 40 "$work/$name.log"
