@@ -55,7 +55,8 @@ TEST_CASE("opacity correction: halving the step keeps the slab's opacity", "[ray
         Scene scene = slabScene(33);
         scene.render.step = step;
         SequentialRenderer renderer(scene, constantVolume({16, 8, 8}, {1, 1, 1}, 1.0f), 1);
-        const float* p = centre(renderer.render(0));
+        const FrameResult frame = renderer.render(0);  // the image must outlive the pointer into it
+        const float* p = centre(frame);
         INFO("step " << step);
         CHECK(p[3] == Approx(1.0 - std::pow(1.0 - kA0, 16.0)).margin(1e-4));
     }
