@@ -2,7 +2,6 @@
 
 #include "process_stats.hpp"
 
-
 namespace ertvr::service {
 
 bool CompositorService::handle(Incoming& in) {
@@ -56,7 +55,7 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
     requestsServed_ = 0;
     requestsHeld_ = 0;
     receivedBefore_ = transport_.received();
-    cpuBefore_ = cpuMilliseconds();
+    cpuBefore_ = transport_.cpuMilliseconds();
     log_.debug("frame %u: %zu tiles", start.frameId, tiles_.size());
     // The launcher starts the renderers only after every compositor has acknowledged the frame, so
     // no request or subimage of this frame can arrive before the frame's lists exist.
@@ -129,6 +128,7 @@ void CompositorService::onSubimage(const proto::Subimage& sub) {
     if (!t) return;
     try {
         t->accept(static_cast<int>(sub.blockId), sub.rect, sub.pixels.data());
+        transport_.spent({0, 0, static_cast<std::uint64_t>(sub.rect.area())});
         fault_.countWork();
     } catch (const std::invalid_argument& e) {
         log_.warn("dropped a subimage: %s", e.what());
@@ -159,7 +159,7 @@ void CompositorService::finishFrame() {
     const TrafficByType received = transport_.received().since(receivedBefore_);
     proto::CompositorFinish finish{*frame_, session_->setup.rank, composited, early, requestsServed_,
                                    received.total().messages, received.total().bytes, peakRssBytes(),
-                                   received.entries(), cpuMilliseconds() - cpuBefore_};
+                                   received.entries(), transport_.cpuMilliseconds() - cpuBefore_};
     for (const auto& [id, t] : tiles_) {
         finish.stalenessServedSum += t.staleness().servedSum;
         finish.stalenessExactSum += t.staleness().exactSum;

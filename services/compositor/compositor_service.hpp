@@ -11,7 +11,6 @@
 #include "service.hpp"
 #include "session.hpp"
 #include "tile_compositor.hpp"
-#include "zmq_transport.hpp"
 
 #include <chrono>
 #include <map>
@@ -25,8 +24,8 @@ namespace ertvr::service {
 
 class CompositorService : public Service {
 public:
-    CompositorService(const ServiceOptions& options, Logger& log)
-        : Service(options, log), fault_(proto::Role::Compositor) {}
+    CompositorService(const ServiceOptions& options, Logger& log, Transport& transport)
+        : Service(options, log, transport), fault_(proto::Role::Compositor) {}
 
 private:
     bool handle(Incoming& in) override;

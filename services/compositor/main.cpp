@@ -5,8 +5,9 @@
 int main(int argc, char** argv) {
     return ertvr::service::serviceMain(
         argc, argv, "ertvr-composite", "owns screen tiles, composites subimages front to back, serves transparency",
-        [](const ertvr::service::ServiceOptions& options, ertvr::service::Logger& log) {
-            ertvr::service::CompositorService service(options, log);
+        [](const ertvr::service::ServiceOptions& options, ertvr::service::Logger& log,
+           ertvr::service::Transport& transport) {
+            ertvr::service::CompositorService service(options, log, transport);
             return service.run();
         });
 }

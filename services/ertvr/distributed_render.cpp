@@ -99,7 +99,21 @@ proto::Setup sceneSetup(const Scene& scene, const VolumeHeader& header) {
 
 DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
                                          const DistributedOptions& options, service::Logger& log)
-    : scene_(scene), options_(options), log_(log), transport_(log) {
+    : DistributedRenderer(scene, endpoints, options, log, nullptr) {}
+
+DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
+                                         const DistributedOptions& options, service::Logger& log,
+                                         service::Transport& transport)
+    : DistributedRenderer(scene, endpoints, options, log, &transport) {}
+
+DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
+                                         const DistributedOptions& options, service::Logger& log,
+                                         service::Transport* external)
+    : scene_(scene),
+      options_(options),
+      log_(log),
+      zmq_(external ? nullptr : std::make_unique<service::ZmqTransport>(log)),
+      transport_(external ? *external : *zmq_) {
     const int r = static_cast<int>(endpoints.renderers.size()), c = static_cast<int>(endpoints.compositors.size());
     const VolumeHeader header = describeVolume(scene.volume);
     volumeDims_ = header.dims;
@@ -143,13 +157,15 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
                           (marginCells_ > 0 ? ", margin " + std::to_string(marginCells_) + " macrocells" : "") + "\n";
     }
 
-    if (options.curve) transport_.enableCurve(*options.curve);
-    transport_.watchPeers(options.peerTimeout);
+    if (zmq_) {
+        if (options.curve) zmq_->enableCurve(*options.curve);
+        zmq_->watchPeers(options.peerTimeout);
+    }
     for (const auto& e : endpoints.compositors) compositors_.push_back({transport_.connectDealer(e), e});
     for (const auto& e : endpoints.renderers) renderers_.push_back({transport_.connectDealer(e), e});
     std::vector<std::string> everyone = endpoints.compositors;
     everyone.insert(everyone.end(), endpoints.renderers.begin(), endpoints.renderers.end());
-    heartbeat_ = std::make_unique<service::HeartbeatSender>(everyone, options.curve, std::chrono::seconds(1), log);
+    if (zmq_) heartbeat_ = std::make_unique<service::HeartbeatSender>(everyone, options.curve, std::chrono::seconds(1), log);
     try {
         try {
             configure();
@@ -234,7 +250,7 @@ void DistributedRenderer::configure() {
 }
 
 nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
-    const auto detected = std::chrono::steady_clock::now();
+    const auto detected = transport_.now();
     const auto find = [&](std::vector<Peer>& peers) {
         return std::find_if(peers.begin(), peers.end(), [&](const Peer& p) { return p.socket == lost.socket; });
     };
@@ -272,7 +288,7 @@ nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
         lostMeanwhile.push_back(recover(again));
     }
     return {{"lost", role}, {"rank", rank}, {"endpoint", endpoint}, {"moved", moved}, {"survivors", survivors}, {"also_lost", lostMeanwhile},
-            {"setup_ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - detected).count()}};
+            {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - detected).count()}};
 }
 
 void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
@@ -298,9 +314,9 @@ void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
 }
 
 service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waitingFor) {
-    const auto deadline = std::chrono::steady_clock::now() + options_.timeout;
+    const auto deadline = transport_.now() + options_.timeout;
     for (;;) {
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - transport_.now());
         std::optional<service::Incoming> in;
         try {
             in = transport_.receive(std::max(left, std::chrono::milliseconds(0)));
@@ -322,19 +338,19 @@ service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waiting
 
 DistributedFrame DistributedRenderer::render(int viewIndex) {
     using Ms = std::chrono::duration<double, std::milli>;
-    const auto begin = std::chrono::steady_clock::now();
+    const auto begin = transport_.now();
     nlohmann::json recoveries = nlohmann::json::array();
     for (;;) {
-        const auto attempt = std::chrono::steady_clock::now();
+        const auto attempt = transport_.now();
         try {
             DistributedFrame frame = renderOnce(viewIndex);
             if (!recoveries.empty()) {
                 frame.stats["recoveries"] = recoveries;
-                frame.stats["wall_ms_including_recoveries"] = Ms(std::chrono::steady_clock::now() - begin).count();
+                frame.stats["wall_ms_including_recoveries"] = Ms(transport_.now() - begin).count();
             }
             return frame;
         } catch (const service::PeerLost& lost) {
-            const double detectedAfter = Ms(std::chrono::steady_clock::now() - attempt).count();
+            const double detectedAfter = Ms(transport_.now() - attempt).count();
             recoveries.push_back(recover(lost));
             recoveries.back()["detected_after_ms"] = detectedAfter;  // from the start of the failed attempt
         }
@@ -345,7 +361,7 @@ DistributedFrame DistributedRenderer::renderOnce(int viewIndex) {
     const std::uint32_t frameId = nextFrame_++;
     const proto::FrameStart start{frameId, scene_.camera.views.at(static_cast<std::size_t>(viewIndex)),
                                   std::vector<std::int32_t>(splits_.begin(), splits_.end())};
-    const auto begin = std::chrono::steady_clock::now();
+    const auto begin = transport_.now();
 
     for (const Peer& p : compositors_) transport_.send(p.socket, start);
     for (std::size_t acked = 0; acked < compositors_.size();) {
@@ -414,7 +430,7 @@ DistributedFrame DistributedRenderer::renderOnce(int viewIndex) {
             ++compositorsDone;
         }
     }
-    frame.wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+    frame.wallMs = std::chrono::duration<double, std::milli>(transport_.now() - begin).count();
     frame.samples = total.samples;
     frame.stats = countersJson(total);
     frame.stats["view"] = viewIndex;

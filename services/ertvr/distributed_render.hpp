@@ -71,9 +71,14 @@ struct DistributedFrame {
 // no compositor left, render() throws.
 class DistributedRenderer {
 public:
-    // Connects to the services and sends them their Setup; waits until all are ready.
+    // Connects to the services over ZeroMQ (CURVE and peer watching as the options say, a heartbeat
+    // thread) and sends them their Setup; waits until all are ready.
     DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints, const DistributedOptions& options,
                         service::Logger& log);
+    // The same over `transport` (the simulation's): no heartbeat thread, CURVE or peer watching, and
+    // every time in the stats on the transport's clock.
+    DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints, const DistributedOptions& options,
+                        service::Logger& log, service::Transport& transport);
     ~DistributedRenderer();
 
     DistributedFrame render(int viewIndex);
@@ -81,6 +86,8 @@ public:
     const std::string& assignmentText() const { return assignmentText_; }
 
 private:
+    DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints, const DistributedOptions& options,
+                        service::Logger& log, service::Transport* external);
     struct Peer {
         int socket;            // DEALER
         std::string endpoint;
@@ -103,7 +110,8 @@ private:
     const Scene& scene_;
     DistributedOptions options_;
     service::Logger& log_;
-    service::ZmqTransport transport_;
+    std::unique_ptr<service::ZmqTransport> zmq_;  // unless another transport was given
+    service::Transport& transport_;
     std::unique_ptr<service::HeartbeatSender> heartbeat_;
     std::vector<Peer> renderers_, compositors_;  // the live services, in rank order
     proto::Setup setup_;                         // what every setup shares; owners and ranks per service

@@ -6,8 +6,9 @@
 int main(int argc, char** argv) {
     return ertvr::service::serviceMain(
         argc, argv, "ertvr-render", "renders its blocks of the volume with global early ray termination",
-        [](const ertvr::service::ServiceOptions& options, ertvr::service::Logger& log) {
-            ertvr::service::RendererService service(options, log);
+        [](const ertvr::service::ServiceOptions& options, ertvr::service::Logger& log,
+           ertvr::service::Transport& transport) {
+            ertvr::service::RendererService service(options, log, transport);
             return service.run();
         });
 }

@@ -125,9 +125,9 @@ std::vector<Volume> RendererService::receiveShippedRegions(const std::vector<Vox
 
 void RendererService::renderFrame(const proto::FrameStart& start) {
     if (!caster_) throw std::runtime_error("frame start before setup");
-    const auto begin = std::chrono::steady_clock::now();
+    const auto begin = transport_.now();
     const TrafficByType sentBefore = transport_.sent();
-    const double cpuBefore = cpuMilliseconds();
+    const double cpuBefore = transport_.cpuMilliseconds();
     const FramePlan plan = session_->plan(start.view);
     const proto::ErtMode ert = session_->setup.ert;
 
@@ -163,7 +163,7 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
     }
 
     const proto::RendererFinish finish = finishMessage(
-        start.frameId, totals, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count(),
+        start.frameId, totals, std::chrono::duration<double, std::milli>(transport_.now() - begin).count(),
         sentBefore, cpuBefore);
     for (int socket : compositorSockets_) transport_.send(socket, finish);
     transport_.sendTo(router_, launcher_, finish);
@@ -196,7 +196,6 @@ void RendererService::renderReady(std::uint32_t frameId, const std::vector<Work>
     for (std::size_t i = 0; i < pieces.size(); ++i) pieceOf[{work[pieces[i].work].block->id, pieces[i].tile}] = i;
 
     const float eps = caster_->epsilon();
-    const int threads = static_cast<int>(std::max(1u, session_->setup.threads));
     const std::chrono::milliseconds readyWait(session_->setup.readyWaitMs);
     std::set<std::size_t> arrived;                 // pieces whose transparency is in, not yet done
     std::vector<std::pair<int, int>> arrivals;     // (block, tile) of the replies receiveReply took
@@ -230,8 +229,8 @@ void RendererService::renderReady(std::uint32_t frameId, const std::vector<Work>
                 fault_.countWork();
             }
             SubImage sub;
-            totals.counters += caster_->render(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera,
-                                               p.rect, tIn.data(), sub, threads);
+            totals.counters += castRays(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera, p.rect,
+                                        tIn.data(), sub);
             sendPieces(frameId, w.block->id, p.rect, tile, &sub);
         }
         arrived.erase(i);
@@ -260,10 +259,10 @@ void RendererService::renderReady(std::uint32_t frameId, const std::vector<Work>
         // The front-most piece whose transparency is in; none within readyWait: the front-most
         // piece, with its transparency as it stands. (Replies are read only when no piece is known
         // to be ready: a zero-timeout receive would poll for a whole millisecond.)
-        const auto deadline = std::chrono::steady_clock::now() + readyWait;
+        const auto deadline = transport_.now() + readyWait;
         while (arrived.empty()) {
             const auto wait =
-                std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+                std::chrono::duration_cast<std::chrono::milliseconds>(deadline - transport_.now());
             if (wait.count() <= 0 || !receiveReply(frameId, wait, totals, &arrivals)) break;
             takeArrivals();
         }
@@ -309,12 +308,19 @@ void RendererService::renderBlock(std::uint32_t frameId, const Work& w, const st
     }
     delay_.beforeBlock();
     SubImage sub;
-    totals.counters += caster_->render(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera, w.footprint,
-                                       tIn.empty() ? nullptr : tIn.data(), sub,
-                                       static_cast<int>(std::max(1u, session_->setup.threads)));
+    totals.counters += castRays(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera, w.footprint,
+                                tIn.empty() ? nullptr : tIn.data(), sub);
     ++totals.blocksRendered;
     fault_.countWork();
     sendPieces(frameId, w.block->id, w.footprint, w.tiles, &sub);
+}
+
+RenderCounters RendererService::castRays(const Brick& brick, const CellBox& region, const Camera& camera,
+                                         const PixelRect& rect, const float* transparencyIn, SubImage& out) {
+    const RenderCounters counters = caster_->render(brick, region, camera, rect, transparencyIn, out,
+                                                    static_cast<int>(std::max(1u, session_->setup.threads)));
+    transport_.spent({counters.samples, counters.raysCast, 0});
+    return counters;
 }
 
 proto::RendererFinish RendererService::finishMessage(std::uint32_t frameId, const FrameTotals& totals, double renderMs,
@@ -333,7 +339,7 @@ proto::RendererFinish RendererService::finishMessage(std::uint32_t frameId, cons
     finish.bytesSent = sent.total().bytes;
     finish.traffic = sent.entries();
     finish.peakRssBytes = peakRssBytes();
-    finish.cpuMs = cpuMilliseconds() - cpuBefore;
+    finish.cpuMs = transport_.cpuMilliseconds() - cpuBefore;
     finish.blocksExact = totals.blocksExact;
     finish.blocksStale = totals.blocksStale;
     finish.idleMs = totals.idleMs;
@@ -366,9 +372,9 @@ void RendererService::requestNow(std::uint32_t frameId, int block, int tile, Fra
 
 bool RendererService::receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,
                                    std::vector<std::pair<int, int>>* arrivals) {
-    const auto before = std::chrono::steady_clock::now();
+    const auto before = transport_.now();
     auto in = transport_.receive(timeout);
-    totals.idleMs += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - before).count();
+    totals.idleMs += std::chrono::duration<double, std::milli>(transport_.now() - before).count();
     if (!in) return false;
     const auto* reply = std::get_if<proto::TransparencyReply>(&in->message);
     if (!reply) {

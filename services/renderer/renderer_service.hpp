@@ -22,7 +22,6 @@
 #include "service.hpp"
 #include "session.hpp"
 #include "transfer_function.hpp"
-#include "zmq_transport.hpp"
 
 #include <chrono>
 #include <map>
@@ -35,8 +34,8 @@ namespace ertvr::service {
 
 class RendererService : public Service {
 public:
-    RendererService(const ServiceOptions& options, Logger& log)
-        : Service(options, log), fault_(proto::Role::Renderer) {}
+    RendererService(const ServiceOptions& options, Logger& log, Transport& transport)
+        : Service(options, log, transport), fault_(proto::Role::Renderer) {}
 
 private:
     bool handle(Incoming& in) override;
@@ -95,6 +94,10 @@ private:
     std::vector<float> awaitTransparency(std::uint32_t frameId, int block, FrameTotals& totals);
     // The complete fetch of `block`, counted as exact or stale; the fetch is gone afterwards.
     std::vector<float> takeTransparency(int block, FrameTotals& totals);
+    // The ray caster on the session's threads, its work reported to the transport (which charges it
+    // in the simulation).
+    RenderCounters castRays(const Brick& brick, const CellBox& region, const Camera& camera, const PixelRect& rect,
+                            const float* transparencyIn, SubImage& out);
     // SRC and SRCLB.
     void renderSrcFrame(const proto::FrameStart& start);
     proto::SwapPiece awaitSwapPiece(std::uint32_t frameId, int round);

@@ -55,9 +55,9 @@ void compositeRect(SubImage& image, const PixelRect& r, const std::vector<float>
 
 void RendererService::renderSrcFrame(const proto::FrameStart& start) {
     if (!caster_) throw std::runtime_error("frame start before setup");
-    const auto begin = std::chrono::steady_clock::now();
+    const auto begin = transport_.now();
     const TrafficByType sentBefore = transport_.sent();
-    const double cpuBefore = cpuMilliseconds();
+    const double cpuBefore = transport_.cpuMilliseconds();
     const proto::Setup& setup = session_->setup;
     const int rank = static_cast<int>(setup.rank);
     const KdDecomposition tree = start.splits.empty() ? *tree_ : tree_->withSplits(start.splits);
@@ -73,9 +73,9 @@ void RendererService::renderSrcFrame(const proto::FrameStart& start) {
     // Local ERT (every box starts at T = 1), the rays of the box's footprint; the rest stays blank.
     SubImage sub;
     const RenderCounters counters =
-        caster_->render(owned_.front().brick, box, camera, camera.footprint(session_->geometry.worldBox(box, setup.spacing)),
-                        nullptr, sub, static_cast<int>(std::max(1u, setup.threads)));
-    const double renderMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+        castRays(owned_.front().brick, box, camera, camera.footprint(session_->geometry.worldBox(box, setup.spacing)),
+                 nullptr, sub);
+    const double renderMs = std::chrono::duration<double, std::milli>(transport_.now() - begin).count();
     SubImage full;
     full.reset(image);
     for (int y = sub.rect.y0; y < sub.rect.y1; ++y)
@@ -93,6 +93,7 @@ void RendererService::renderSrcFrame(const proto::FrameStart& start) {
             throw std::runtime_error("frame " + std::to_string(start.frameId) + ": binary-swap round " +
                                      std::to_string(step.round) + " brought another rectangle than this renderer keeps");
         compositeRect(full, step.keep, piece.pixels, step.partnerInFront);
+        transport_.spent({0, 0, static_cast<std::uint64_t>(step.keep.area())});
     }
     transport_.sendTo(router_, launcher_,
                       proto::TileResult{start.frameId, setup.rank, schedule.finalPiece, copyRect(full, schedule.finalPiece)});

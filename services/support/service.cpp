@@ -1,6 +1,7 @@
 #include "service.hpp"
 
 #include "cli_checks.hpp"
+#include "zmq_transport.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -12,29 +13,21 @@
 
 namespace ertvr::service {
 
-Service::Service(const ServiceOptions& options, Logger& log) : options_(options), log_(log), transport_(log) {
-    if (options.curveKey.empty()) return;
-    if (options.curveAllowed.empty())
-        throw std::invalid_argument("--curve-key needs --curve-allowed: the public keys of the clients to admit");
-    const KeyPair pair = readKeyPair(options.curveKey);
-    // Services share one key pair: it is also the key of every service this one connects to.
-    transport_.enableCurve({pair.publicKey, pair.secretKey, pair.publicKey, readAllowedKeys(options.curveAllowed)});
-    log.info("CURVE on: %zu client keys admitted", readAllowedKeys(options.curveAllowed).size());
-}
-
 int Service::run() {
     std::string bound;
     router_ = transport_.bindRouter(options_.bind, bound);
-    std::printf("ENDPOINT %s\n", bound.c_str());
-    std::fflush(stdout);
+    if (options_.announceEndpoint) {
+        std::printf("ENDPOINT %s\n", bound.c_str());
+        std::fflush(stdout);
+    }
     log_.info("listening on %s", bound.c_str());
-    auto heardFromLauncher = std::chrono::steady_clock::now();
+    auto heardFromLauncher = transport_.now();
     for (;;) {
         const bool inSession = !launcher_.empty();
         auto in = transport_.receive(inSession ? std::min(options_.idleTimeout, options_.launcherTimeout) : options_.idleTimeout);
-        if (in && in->peer == launcher_) heardFromLauncher = std::chrono::steady_clock::now();
+        if (in && in->peer == launcher_) heardFromLauncher = transport_.now();
         heardFromLauncher = std::max(heardFromLauncher, transport_.lastHeartbeat());
-        if (inSession && std::chrono::steady_clock::now() - heardFromLauncher > options_.launcherTimeout) {
+        if (inSession && transport_.now() - heardFromLauncher > options_.launcherTimeout) {
             log_.error("no heartbeat from the launcher for %.1f s: it is gone; exiting",
                        options_.launcherTimeout.count() / 1000.0);
             return 1;
@@ -62,7 +55,7 @@ void Service::ignore(const Incoming& in, const char* when) const {
 }
 
 int serviceMain(int argc, char** argv, const std::string& name, const std::string& description,
-                const std::function<int(const ServiceOptions&, Logger&)>& serve) {
+                const std::function<int(const ServiceOptions&, Logger&, Transport&)>& serve) {
     CLI::App app{name + ": " + description};
     ServiceOptions options;
     std::string level = "info";
@@ -94,7 +87,17 @@ int serviceMain(int argc, char** argv, const std::string& name, const std::strin
         options.idleTimeout = std::chrono::seconds(idleSeconds);
         options.replyTimeout = std::chrono::seconds(replySeconds);
         options.launcherTimeout = std::chrono::milliseconds(static_cast<long long>(launcherSeconds * 1000));
-        return serve(options, log);
+        ZmqTransport transport(log);
+        if (!options.curveKey.empty()) {
+            if (options.curveAllowed.empty())
+                throw std::invalid_argument("--curve-key needs --curve-allowed: the public keys of the clients to admit");
+            const KeyPair pair = readKeyPair(options.curveKey);
+            const auto allowed = readAllowedKeys(options.curveAllowed);
+            // Services share one key pair: it is also the key of every service this one connects to.
+            transport.enableCurve({pair.publicKey, pair.secretKey, pair.publicKey, allowed});
+            log.info("CURVE on: %zu client keys admitted", allowed.size());
+        }
+        return serve(options, log, transport);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "[%s] error: %s\n", name.c_str(), e.what());
         return 1;

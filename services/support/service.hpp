@@ -3,7 +3,7 @@
 #pragma once
 
 #include "log.hpp"
-#include "zmq_transport.hpp"
+#include "transport.hpp"
 
 #include <chrono>
 #include <functional>
@@ -19,17 +19,20 @@ struct ServiceOptions {
     std::chrono::milliseconds launcherTimeout{std::chrono::seconds(10)};
     std::string curveKey;      // key pair file: turns CURVE on (then curveAllowed is required)
     std::string curveAllowed;  // public keys admitted, one per line
+    bool announceEndpoint = true;  // print "ENDPOINT <endpoint>" once bound (the simulation does not)
 };
 
 class Service {
 public:
-    // Prints "ENDPOINT <endpoint>" on stdout once bound (the launcher reads it), then serves until
+    // Prints "ENDPOINT <endpoint>" on stdout once bound (a launcher that started it reads it; see
+    // ServiceOptions::announceEndpoint), then serves until
     // Shutdown (returns 0), the idle timeout before any setup, or, after one, the launcher's silence
     // for the launcher timeout (returns 1).
     int run();
 
 protected:
-    Service(const ServiceOptions& options, Logger& log);
+    Service(const ServiceOptions& options, Logger& log, Transport& transport)
+        : options_(options), log_(log), transport_(transport) {}
     virtual ~Service() = default;
 
     // Acts on one message; returns false on Shutdown. Errors are thrown: they are logged and sent to
@@ -40,15 +43,15 @@ protected:
 
     ServiceOptions options_;
     Logger& log_;
-    ZmqTransport transport_;
+    Transport& transport_;
     int router_ = -1;
     std::string launcher_;  // routing id of the launcher, once it has sent a setup
 };
 
 // main() of a service executable: parses --bind, --idle-timeout, --reply-timeout, --launcher-timeout, --log-level,
 // --curve-key, --curve-allowed and --die-with-parent (each also from its ERTVR_* environment
-// variable), then runs `serve`.
+// variable), then runs `serve` on a ZeroMQ transport (with CURVE when a key is given).
 int serviceMain(int argc, char** argv, const std::string& name, const std::string& description,
-                const std::function<int(const ServiceOptions&, Logger&)>& serve);
+                const std::function<int(const ServiceOptions&, Logger&, Transport&)>& serve);
 
 }  // namespace ertvr::service

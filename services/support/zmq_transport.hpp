@@ -1,4 +1,5 @@
-// ZeroMQ carrying protocol messages between the launcher, renderers and compositors.
+// ZeroMQ carrying protocol messages between the launcher, renderers and compositors: the production
+// Transport.
 //
 // Every service binds one ROUTER socket, where its peers' requests and streams arrive tagged with the
 // sender's routing id, and connects one DEALER socket to each peer it talks to. A DEALER->ROUTER
@@ -9,6 +10,8 @@
 #include "curve_keys.hpp"
 #include "log.hpp"
 #include "messages.hpp"
+#include "process_stats.hpp"
+#include "transport.hpp"
 
 #include <zmq.hpp>
 
@@ -23,37 +26,7 @@
 
 namespace ertvr::service {
 
-struct Traffic {
-    std::uint64_t messages = 0, bytes = 0;
-};
-
-// Messages and bytes per message type, one direction.
-struct TrafficByType {
-    std::array<Traffic, 16> byType{};
-    void add(proto::MessageType type, std::size_t bytes);
-    Traffic total() const;
-    // What was counted since `before` (an earlier copy of this counter).
-    TrafficByType since(const TrafficByType& before) const;
-    // The non-zero types, for a finish message.
-    std::vector<proto::TrafficEntry> entries() const;
-};
-
-// A watched connection (see ZmqTransport::watchPeers) that was up went down: the peer's process died,
-// or its host stopped answering heartbeats.
-class PeerLost : public std::runtime_error {
-public:
-    PeerLost(int lostSocket, const std::string& endpoint)
-        : std::runtime_error("lost the connection to " + endpoint), socket(lostSocket) {}
-    int socket;
-};
-
-struct Incoming {
-    int socket = -1;     // which of this transport's sockets it came in on
-    std::string peer;    // the sender's routing id (ROUTER sockets), empty on DEALER sockets
-    proto::Message message;
-};
-
-class ZmqTransport {
+class ZmqTransport : public Transport {
 public:
     explicit ZmqTransport(const Logger& log);
     ~ZmqTransport();
@@ -69,9 +42,9 @@ public:
 
     // Binds a ROUTER socket ("tcp://127.0.0.1:*" picks a free port) and returns its index; `bound`
     // receives the resolved endpoint.
-    int bindRouter(const std::string& endpoint, std::string& bound);
+    int bindRouter(const std::string& endpoint, std::string& bound) override;
     // Connects a DEALER socket to a peer's ROUTER and returns its index.
-    int connectDealer(const std::string& endpoint);
+    int connectDealer(const std::string& endpoint) override;
 
     // Lost-peer detection for the DEALER sockets connected after this call: ZeroMQ heartbeats (a
     // ZMTP ping every timeout / 4, which the peer's I/O thread answers even while the peer computes)
@@ -81,20 +54,18 @@ public:
     // 500 ms: a Shutdown reaches a live peer in far less; one that is gone must not hold up the exit).
     void setLinger(std::chrono::milliseconds linger) { linger_ = linger; }
 
-    void send(int socket, const proto::Message& message);                           // on a DEALER
-    void sendTo(int socket, const std::string& peer, const proto::Message& message);  // on a ROUTER
+    void send(int socket, const proto::Message& message) override;                           // on a DEALER
+    void sendTo(int socket, const std::string& peer, const proto::Message& message) override;  // on a ROUTER
     // On a DEALER, without blocking: false if the message could not be queued (peer gone, queue full).
-    bool trySend(int socket, const proto::Message& message);
+    bool trySend(int socket, const proto::Message& message) override;
 
     // The next valid message on any socket, or nothing once `timeout` has passed. Heartbeat messages
     // are consumed here (they only move lastHeartbeat()); a lost watched peer throws PeerLost.
-    std::optional<Incoming> receive(std::chrono::milliseconds timeout);
-    std::chrono::steady_clock::time_point lastHeartbeat() const { return lastHeartbeat_; }
-
-    const TrafficByType& sent() const { return sent_; }
-    const TrafficByType& received() const { return received_; }
-    std::uint64_t rejected() const { return rejected_; }
-    const std::string& endpointOf(int socket) const { return endpoints_[static_cast<std::size_t>(socket)]; }
+    std::optional<Incoming> receive(std::chrono::milliseconds timeout) override;
+    Clock::time_point now() const override { return Clock::now(); }
+    Clock::time_point lastHeartbeat() const override { return lastHeartbeat_; }
+    double cpuMilliseconds() const override { return service::cpuMilliseconds(); }
+    const std::string& endpointOf(int socket) const override { return endpoints_[static_cast<std::size_t>(socket)]; }
 
 private:
     bool sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message,
@@ -123,8 +94,6 @@ private:
     std::chrono::milliseconds linger_{500};
     std::vector<Monitor> monitors_;
     std::chrono::steady_clock::time_point lastHeartbeat_ = std::chrono::steady_clock::now();
-    TrafficByType sent_, received_;
-    std::uint64_t rejected_ = 0;
 };
 
 }  // namespace ertvr::service
