@@ -132,6 +132,12 @@ double measurePixelCost(const CostProbe& probe) {
 
 }  // namespace
 
+std::array<int, 3> cyclicBlockGrid(int renderers, std::array<int, 3> cells) {
+    int k = 1;
+    while (k * k * k < 8 * renderers) ++k;
+    return {std::min(k, cells[0]), std::min(k, cells[1]), std::min(k, cells[2])};
+}
+
 std::vector<std::array<int, 3>> blockCandidates(int renderers, std::array<int, 3> cells, int limit) {
     return candidates<3>(renderers, cells, limit,
                          std::to_string(renderers) + " renderers need as many blocks, but the macrocells are only ");

@@ -52,6 +52,10 @@ std::vector<std::array<int, 3>> blockCandidates(int renderers, std::array<int, 3
 // than compositors or limit < 1.
 std::vector<std::array<int, 2>> tileCandidates(int compositors, std::array<int, 2> pixels, int limit);
 
+// The benchmarks' v for the block-cyclic method: the smallest cube with at least 8 blocks per
+// renderer (so that the cyclic deal balances), clamped to the macrocells per axis.
+std::array<int, 3> cyclicBlockGrid(int renderers, std::array<int, 3> cells);
+
 // How measureCosts times the two operators; the defaults take about a second.
 struct CostProbe {
     int volumeSize = 128;   // w1: cubic value-noise volume, voxels per side

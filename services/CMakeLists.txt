@@ -1,4 +1,5 @@
 add_subdirectory(support)
 add_subdirectory(renderer)
 add_subdirectory(compositor)
+add_subdirectory(simulation)
 add_subdirectory(ertvr)

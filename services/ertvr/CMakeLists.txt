@@ -13,7 +13,9 @@ add_executable(ertvr
   tune_command.cpp
   accuracy_command.cpp
   bench_effects_command.cpp
-  soak_command.cpp)
-target_link_libraries(ertvr PRIVATE ertvr_service CLI11::CLI11)
+  soak_command.cpp
+  simulate_command.cpp
+  simulation_run.cpp)
+target_link_libraries(ertvr PRIVATE ertvr_service ertvr_simulation CLI11::CLI11)
 # A --local run starts these from the folder of ertvr.
 add_dependencies(ertvr ertvr-render ertvr-composite)

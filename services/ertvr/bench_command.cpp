@@ -71,14 +71,6 @@ std::string grid(const std::array<int, 3>& v) {
 }
 std::string grid(const std::array<int, 2>& s) { return std::to_string(s[0]) + "x" + std::to_string(s[1]); }
 
-// v for the block-cyclic method: the smallest cube with at least 8 blocks per renderer (so that the
-// cyclic deal balances), clamped to the macrocells per axis.
-std::array<int, 3> cyclicBlocks(int renderers, const std::array<int, 3>& cells) {
-    int k = 1;
-    while (k * k * k < 8 * renderers) ++k;
-    return {std::min(k, cells[0]), std::min(k, cells[1]), std::min(k, cells[2])};
-}
-
 struct Pipeline {
     std::string method;
     int renderers = 0, compositors = 0;
@@ -151,7 +143,7 @@ void run(const BenchOptions& o) {
                 if (m == proto::Method::Cyclic) {
                     pipe.renderers = split.renderers;
                     pipe.compositors = split.compositors;
-                    d.blocks = cyclicBlocks(split.renderers, geometry.cells());
+                    d.blocks = cyclicBlockGrid(split.renderers, geometry.cells());
                     d.tiles = parseDimsPair(o.tiles, "--tiles");
                     pipe.blocks = grid(d.blocks);
                     pipe.tiles = grid(d.tiles);

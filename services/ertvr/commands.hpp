@@ -19,6 +19,7 @@ void addTuneCommand(CLI::App& app);
 void addAccuracyCommand(CLI::App& app);
 void addBenchEffectsCommand(CLI::App& app);
 void addSoakCommand(CLI::App& app);
+void addSimulateCommand(CLI::App& app);
 
 // Parses "AxBxC" (each a positive integer) or throws std::invalid_argument naming `option`.
 std::array<int, 3> parseDims(const std::string& text, const std::string& option);

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
     ertvr::cli::addAccuracyCommand(app);
     ertvr::cli::addBenchEffectsCommand(app);
     ertvr::cli::addSoakCommand(app);
+    ertvr::cli::addSimulateCommand(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

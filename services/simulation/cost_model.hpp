@@ -1,0 +1,43 @@
+// What the simulation charges for work: the CPU time of a block render is a cost per sample plus
+// a cost per ray set up, and a compositor's is a cost per subimage pixel composited. Every other
+// step of the flows (planning a frame, copying transparency, encoding a message) is charged nothing.
+// The coefficients are fitted on this machine by timing real block renders (calibrate), or given,
+// which makes a simulation repeatable bit for bit.
+#pragma once
+
+#include "scene.hpp"
+#include "transport.hpp"
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+namespace ertvr::sim {
+
+struct CostModel {
+    double sampleNs = 20;  // one ray-casting sample (interpolation, classification, shading if on)
+    double rayNs = 0;      // one ray entering a block (setup, box intersection, writing its pixel)
+    double pixelNs = 2;    // one subimage pixel composited (over operator, and the copy into the tile)
+
+    // Nanoseconds `work` takes, rounded to a whole nanosecond.
+    std::int64_t chargeNs(const service::WorkDone& work) const;
+
+    // "SAMPLE_NS,RAY_NS,PIXEL_NS", each >= 0; throws std::invalid_argument naming `option`.
+    static CostModel parse(const std::string& text, const std::string& option);
+    std::string describe() const;
+};
+
+// How calibrate() fitted the model, for the stats.
+struct Calibration {
+    CostModel model;
+    int blockRenders = 0;       // timed block renders in the fit
+    double fitErrorRms = 0;     // relative RMS error of the fitted time over those renders
+    double measuredMs = 0;      // their total thread CPU time
+};
+
+// Times every block of a `blocks` decomposition of `scene`'s volume rendered at view 0 (each from
+// T = 1, on one thread, in thread CPU time; the best of `repeats`), fits time = a * samples + b * rays
+// by least squares (b >= 0), and times the compositing of those subimages per pixel.
+Calibration calibrate(const Scene& scene, std::array<int, 3> blocks, int repeats = 3);
+
+}  // namespace ertvr::sim

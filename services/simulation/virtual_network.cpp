@@ -1,0 +1,199 @@
+#include "virtual_network.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+namespace ertvr::sim {
+
+VirtualNetwork::VirtualNetwork(NetworkModel network, CostModel costs, int cores)
+    : network_(network), costs_(costs), coreFree_(static_cast<std::size_t>(std::max(0, cores)), 0) {}
+
+int VirtualNetwork::addNode(const std::string& name) {
+    const std::lock_guard lock(mutex_);
+    nodes_.emplace_back().name = name;
+    return static_cast<int>(nodes_.size()) - 1;
+}
+
+int VirtualNetwork::nodeNamed(const std::string& name) const {
+    const std::lock_guard lock(mutex_);
+    for (std::size_t i = 0; i < nodes_.size(); ++i)
+        if (nodes_[i].name == name) return static_cast<int>(i);
+    return -1;
+}
+
+SimTime VirtualNetwork::wakeTime(const Node& n) const {
+    switch (n.state) {
+    case State::Computing: return n.deadline;
+    case State::Waiting: return n.inbox.empty() ? n.deadline : std::min(n.deadline, n.inbox.front().at);
+    case State::Running: return n.clock;
+    case State::Done: break;
+    }
+    return kNever;
+}
+
+bool VirtualNetwork::handOver() {
+    int best = -1;
+    SimTime bestTime = kNever;
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+        const SimTime t = wakeTime(nodes_[i]);
+        if (t < bestTime) {
+            best = static_cast<int>(i);
+            bestTime = t;
+        }
+    }
+    if (best < 0) {
+        // Nothing can happen any more: the first live node waiting forever (awaitOthers) decides.
+        for (std::size_t i = 0; i < nodes_.size() && best < 0; ++i)
+            if (nodes_[i].state == State::Waiting) {
+                best = static_cast<int>(i);
+                bestTime = nodes_[i].clock;
+            }
+        if (best < 0) {
+            running_ = -1;
+            return false;
+        }
+    }
+    Node& next = nodes_[static_cast<std::size_t>(best)];
+    next.clock = std::max(next.clock, bestTime);
+    running_ = best;
+    next.turn.notify_one();
+    return true;
+}
+
+void VirtualNetwork::yield(int node, std::unique_lock<std::mutex>& lock) {
+    handOver();
+    Node& n = nodes_[static_cast<std::size_t>(node)];
+    n.turn.wait(lock, [&] { return running_ == node; });
+    n.state = State::Running;
+}
+
+void VirtualNetwork::enter(int node) {
+    std::unique_lock lock(mutex_);
+    Node& n = nodes_.at(static_cast<std::size_t>(node));
+    if (running_ < 0) running_ = node;
+    n.turn.wait(lock, [&] { return running_ == node; });
+    n.state = State::Running;
+}
+
+void VirtualNetwork::leave(int node) {
+    const std::lock_guard lock(mutex_);
+    nodes_.at(static_cast<std::size_t>(node)).state = State::Done;
+    handOver();
+}
+
+void VirtualNetwork::post(int from, int to, Envelope envelope) {
+    const std::lock_guard lock(mutex_);
+    Node& sender = nodes_.at(static_cast<std::size_t>(from));
+    Node& receiver = nodes_.at(static_cast<std::size_t>(to));
+    const std::size_t size = envelope.bytes.size();
+    // 1 GB/s is one byte per nanosecond.
+    const SimTime transfer = std::llround(static_cast<double>(size) / network_.bandwidthGBps);
+    const SimTime latency = std::llround(network_.latencyUs * 1000.0);
+    const SimTime txStart = std::max(sender.clock, sender.txFree);
+    sender.txFree = txStart + transfer;
+    const SimTime reach = txStart + latency;
+    const SimTime rxStart = std::max(reach, receiver.rxFree);
+    receiver.stats.contentionMs += static_cast<double>(rxStart - reach) / 1e6;
+    const SimTime at = rxStart + transfer;
+    receiver.rxFree = at;
+    ++sender.stats.messagesOut;
+    sender.stats.bytesOut += size;
+    receiver.inbox.push_back({at, seq_++, std::move(envelope)});
+    std::push_heap(receiver.inbox.begin(), receiver.inbox.end(), std::greater<>());
+}
+
+std::optional<Envelope> VirtualNetwork::receive(int node, SimTime timeout) {
+    std::unique_lock lock(mutex_);
+    Node& n = nodes_.at(static_cast<std::size_t>(node));
+    const auto arrived = [&] { return !n.inbox.empty() && n.inbox.front().at <= n.clock; };
+    if (!arrived()) {
+        n.state = State::Waiting;
+        n.deadline = timeout >= kNever - n.clock ? kNever : n.clock + timeout;
+        const SimTime before = n.clock;
+        yield(node, lock);
+        n.stats.idleMs += static_cast<double>(n.clock - before) / 1e6;
+        if (!arrived()) return std::nullopt;
+    }
+    const std::size_t backlog = static_cast<std::size_t>(
+        std::count_if(n.inbox.begin(), n.inbox.end(), [&](const Arrival& a) { return a.at <= n.clock; }));
+    n.stats.queueMax = std::max(n.stats.queueMax, backlog);
+    n.queueSum += static_cast<double>(backlog);
+    ++n.takes;
+    std::pop_heap(n.inbox.begin(), n.inbox.end(), std::greater<>());
+    Envelope envelope = std::move(n.inbox.back().envelope);
+    n.inbox.pop_back();
+    ++n.stats.messagesIn;
+    n.stats.bytesIn += envelope.bytes.size();
+    return envelope;
+}
+
+void VirtualNetwork::charge(int node, const service::WorkDone& work) {
+    const SimTime cost = costs_.chargeNs(work);
+    if (cost <= 0) return;
+    std::unique_lock lock(mutex_);
+    Node& n = nodes_.at(static_cast<std::size_t>(node));
+    SimTime start = n.clock;
+    if (!coreFree_.empty()) {
+        const auto core = std::min_element(coreFree_.begin(), coreFree_.end());
+        start = std::max(start, *core);
+        *core = start + cost;
+    }
+    n.stats.busyMs += static_cast<double>(cost) / 1e6;
+    n.state = State::Computing;
+    n.deadline = start + cost;
+    yield(node, lock);
+}
+
+SimTime VirtualNetwork::now(int node) const {
+    const std::lock_guard lock(mutex_);
+    return nodes_.at(static_cast<std::size_t>(node)).clock;
+}
+
+bool VirtualNetwork::awaitOthers(int node) {
+    std::unique_lock lock(mutex_);
+    Node& n = nodes_.at(static_cast<std::size_t>(node));
+    silentSince_ = n.clock;
+    const auto othersAlive = [&] {
+        for (std::size_t i = 0; i < nodes_.size(); ++i)
+            if (static_cast<int>(i) != node && nodes_[i].state != State::Done) return true;
+        return false;
+    };
+    while (othersAlive()) {
+        n.state = State::Waiting;
+        n.deadline = kNever;
+        yield(node, lock);
+        bool dropped = false;
+        while (!n.inbox.empty() && n.inbox.front().at <= n.clock) {
+            std::pop_heap(n.inbox.begin(), n.inbox.end(), std::greater<>());
+            n.inbox.pop_back();
+            dropped = true;
+        }
+        if (!dropped && othersAlive()) return false;  // woken with nothing to do while others live
+    }
+    n.state = State::Done;
+    return true;
+}
+
+NodeStats VirtualNetwork::stats(int node) const {
+    const std::lock_guard lock(mutex_);
+    const Node& n = nodes_.at(static_cast<std::size_t>(node));
+    NodeStats s = n.stats;
+    s.queueMean = n.takes > 0 ? n.queueSum / static_cast<double>(n.takes) : 0;
+    return s;
+}
+
+}  // namespace ertvr::sim
+
+namespace ertvr::sim {
+
+void VirtualNetwork::resetQueueStats() {
+    const std::lock_guard lock(mutex_);
+    for (Node& n : nodes_) {
+        n.stats.queueMax = 0;
+        n.queueSum = 0;
+        n.takes = 0;
+    }
+}
+
+}  // namespace ertvr::sim

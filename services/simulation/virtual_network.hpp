@@ -1,0 +1,120 @@
+// The discrete-event clock of `ertvr simulate`: p logical processes, each a thread running a real
+// service's code, of which exactly one runs at any moment. Every process has its own virtual clock;
+// the one whose next event (a message arriving, a wait timing out, charged work ending) is earliest
+// runs next (ties: the lowest node), so every send and every charge happens in virtual-time order,
+// and the same inputs give the same run. Work is charged by the CostModel, messages by the
+// NetworkModel: latency plus size / bandwidth at the sender's interface and again at the receiver's,
+// each interface carrying one message at a time. Optionally the processes share `cores` CPU cores
+// (work waits for a free one, first come first served), to model p processes on a smaller machine.
+#pragma once
+
+#include "cost_model.hpp"
+#include "network_model.hpp"
+#include "transport.hpp"
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ertvr::sim {
+
+using SimTime = std::int64_t;  // nanoseconds since the simulation began
+inline constexpr SimTime kNever = std::numeric_limits<SimTime>::max();
+
+// One message on the simulated wire: its encoded bytes and where it lands.
+struct Envelope {
+    int socket = -1;   // the receiver's socket it arrives on
+    std::string peer;  // the sender's id on a ROUTER, empty on a DEALER
+    std::vector<std::uint8_t> bytes;
+};
+
+struct NodeStats {
+    double busyMs = 0;          // charged work
+    double idleMs = 0;          // waiting in receive
+    double contentionMs = 0;    // messages to it waiting for its busy interface
+    std::uint64_t messagesIn = 0, bytesIn = 0, messagesOut = 0, bytesOut = 0;
+    std::size_t queueMax = 0;   // messages arrived and not yet taken, at most (seen at each take)
+    double queueMean = 0;       // the same, averaged over the takes
+};
+
+class VirtualNetwork {
+public:
+    // cores: 0 gives every process a core of its own.
+    VirtualNetwork(NetworkModel network, CostModel costs, int cores = 0);
+
+    // Adds a process named `name` (its endpoint); all are added before the first one enters.
+    int addNode(const std::string& name);
+    // The node of an endpoint, or -1.
+    int nodeNamed(const std::string& name) const;
+    const std::string& nameOf(int node) const { return nodes_.at(static_cast<std::size_t>(node)).name; }
+    int nodeCount() const { return static_cast<int>(nodes_.size()); }
+
+    // The calling thread becomes `node`'s process and waits for its first turn (the first node to
+    // enter runs at once). leave(): the process has ended; the next one runs.
+    void enter(int node);
+    void leave(int node);
+
+    // From `from`'s process, at its clock: `envelope` travels to node `to`.
+    void post(int from, int to, Envelope envelope);
+    // The next message that has arrived for `node`, waiting up to `timeout` ns of virtual time.
+    std::optional<Envelope> receive(int node, SimTime timeout);
+    // Advances `node`'s clock by the cost of `work` (after waiting for a core, if they are shared).
+    void charge(int node, const service::WorkDone& work);
+    SimTime now(int node) const;
+
+    // From the first node, once it will send nothing more: lets the others run until every one has
+    // left (true), or until none can run any more while some are alive (false: a deadlock, their
+    // threads stay blocked). Messages that still reach it are dropped.
+    bool awaitOthers(int node);
+    // When the first node began awaitOthers (it is silent from then on), or kNever.
+    SimTime silentSince() const { return silentSince_; }
+
+    NodeStats stats(int node) const;
+    // Starts the queue-length statistics afresh (at a frame's start).
+    void resetQueueStats();
+    const NetworkModel& network() const { return network_; }
+    const CostModel& costs() const { return costs_; }
+
+private:
+    struct Arrival {
+        SimTime at;
+        std::uint64_t seq;  // posting order, so ties keep the order of sending
+        Envelope envelope;
+        bool operator>(const Arrival& o) const { return at != o.at ? at > o.at : seq > o.seq; }
+    };
+    enum class State { Waiting, Computing, Running, Done };
+    struct Node {
+        std::string name;
+        State state = State::Waiting;
+        SimTime clock = 0;
+        SimTime deadline = 0;  // Waiting: when the wait times out; Computing: when the work ends
+        std::vector<Arrival> inbox;  // a heap, earliest on top (std::push_heap with std::greater)
+        SimTime txFree = 0, rxFree = 0;  // when its interface is free to send, to receive
+        NodeStats stats;
+        double queueSum = 0;
+        std::uint64_t takes = 0;
+        std::condition_variable turn;
+    };
+    // When `n` has something to do next.
+    SimTime wakeTime(const Node& n) const;
+    // The caller (the running node) gives up its turn; returns once it is `node`'s turn again.
+    void yield(int node, std::unique_lock<std::mutex>& lock);
+    // Picks the node to run next and wakes it; false if none can run.
+    bool handOver();
+
+    NetworkModel network_;
+    CostModel costs_;
+    std::vector<SimTime> coreFree_;  // empty: one core per process
+    mutable std::mutex mutex_;
+    std::deque<Node> nodes_;  // a deque: nodes hold condition variables, which cannot move
+    int running_ = -1;
+    std::uint64_t seq_ = 0;
+    SimTime silentSince_ = kNever;
+};
+
+}  // namespace ertvr::sim
