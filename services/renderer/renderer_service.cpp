@@ -260,7 +260,7 @@ void RendererService::renderReady(std::uint32_t frameId, const std::vector<Work>
         // piece, with its transparency as it stands. (Replies are read only when no piece is known
         // to be ready: a zero-timeout receive would poll for a whole millisecond.)
         const auto deadline = transport_.now() + readyWait;
-        while (arrived.empty()) {
+        while (arrived.empty() && left > 0) {  // (the last pieces may all be culled on arrival)
             const auto wait =
                 std::chrono::duration_cast<std::chrono::milliseconds>(deadline - transport_.now());
             if (wait.count() <= 0 || !receiveReply(frameId, wait, totals, &arrivals)) break;
