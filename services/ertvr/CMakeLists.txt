@@ -15,7 +15,9 @@ add_executable(ertvr
   bench_effects_command.cpp
   soak_command.cpp
   simulate_command.cpp
-  simulation_run.cpp)
+  simulation_run.cpp
+  bench_datasets.cpp
+  bench_simulate.cpp)
 target_link_libraries(ertvr PRIVATE ertvr_service ertvr_simulation CLI11::CLI11)
 # A --local run starts these from the folder of ertvr.
 add_dependencies(ertvr ertvr-render ertvr-composite)

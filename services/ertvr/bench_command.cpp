@@ -6,6 +6,8 @@
 #include "cli_checks.hpp"
 #include "commands.hpp"
 
+#include "bench_datasets.hpp"
+#include "bench_simulate.hpp"
 #include "distributed_render.hpp"
 #include "guideline.hpp"
 #include "local_cluster.hpp"
@@ -36,35 +38,8 @@ struct BenchOptions {
     std::string tiles = "16x16";
     std::vector<std::string> schedules{"paper", "ready"};  // of the block-cyclic method with global ERT
     int readyWaitMs = 20;
+    bool simulate = false;
 };
-
-struct Dataset {
-    std::string name, scene, paper;
-    int size = 0;  // generated volumes: overrides the scene's size
-};
-
-const std::vector<Dataset> kDatasets{
-    {"hydrogen-256", "deploy/scenes/hydrogen.json", "D3", 256},
-    {"hydrogen-512", "deploy/scenes/hydrogen.json", "D3", 512},
-    {"ct-head", "deploy/scenes/ct-head.json", "D1", 0},
-    {"chest-ct", "deploy/scenes/chest-ct.json", "D2", 0},
-    {"big-head", "deploy/scenes/big-head.json", "D4", 0},
-};
-
-// The scene with its camera replaced by a ring of `views` viewpoints at the first view's elevation,
-// as the paper rotates the viewpoint around the object.
-Scene ringScene(const Dataset& d, int views) {
-    const Scene original = loadScene(d.scene);
-    nlohmann::json json = original.echo;
-    const double elevation = original.camera.views.front().elevationDeg;
-    const double azimuth = original.camera.views.front().azimuthDeg;
-    for (const char* key : {"orbit", "look_at", "views", "ring"}) json["camera"].erase(key);
-    json["camera"]["ring"] = {{"count", views}, {"elevation", elevation}, {"azimuth_start", azimuth}};
-    if (d.size > 0) json["volume"]["size"] = d.size;
-    Scene scene = parseScene(json, original.source.parent_path(), original.source.string());
-    scene.source = original.source;
-    return scene;
-}
 
 std::string grid(const std::array<int, 3>& v) {
     return std::to_string(v[0]) + "x" + std::to_string(v[1]) + "x" + std::to_string(v[2]);
@@ -107,8 +82,7 @@ void run(const BenchOptions& o) {
     service::Logger log("ertvr-bench", service::LogLevel::Warn);
 
     for (const std::string& name : names) {
-        const auto found = std::find_if(kDatasets.begin(), kDatasets.end(), [&](const Dataset& d) { return d.name == name; });
-        if (found == kDatasets.end()) throw std::invalid_argument("--datasets: unknown data set '" + name + "'");
+        const Dataset* found = &findDataset(name, "--datasets");
         const Scene scene = ringScene(*found, views);
         if (scene.volume.file && !std::filesystem::exists(*scene.volume.file)) {
             std::printf("%s: %s is missing; run deploy/fetch-datasets.sh. Skipped.\n", name.c_str(),
@@ -254,7 +228,21 @@ void addBenchCommand(CLI::App& app) {
     cmd->add_option("--ready-wait", options->readyWaitMs, "Schedule ready: the bounded wait in ms (default 20)")
         ->check(CLI::Range(0, 600000));
     cmd->add_option("--out-dir", options->outDir, "Where to write (default bench/results/<date>)");
-    cmd->callback([options] { run(*options); });
+    cmd->add_flag("--simulate", options->simulate,
+                  "Simulate (ertvr simulate) instead: p = 4..128 (to 1024 on big-head) for SRC, the paper's and the ready "
+                  "schedule under the paper's and a current network, calibrated against real runs at p = 2, 3, 4; "
+                  "--quick: ct-head, one view (a few minutes)");
+    cmd->callback([options] {
+        if (!options->simulate) return run(*options);
+        SimulatedBenchOptions s;
+        s.datasets = options->datasets;
+        s.processes = options->processes;
+        s.views = options->views == 24 ? 0 : options->views;
+        s.quick = options->quick;
+        s.outDir = options->outDir;
+        s.readyWaitMs = options->readyWaitMs;
+        runSimulatedBench(s);
+    });
 }
 
 }  // namespace ertvr::cli

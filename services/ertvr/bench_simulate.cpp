@@ -1,0 +1,209 @@
+#include "bench_simulate.hpp"
+
+#include "bench_datasets.hpp"
+#include "commands.hpp"
+#include "guideline.hpp"
+#include "local_cluster.hpp"
+#include "machine_info.hpp"
+#include "render_stats.hpp"
+#include "sequential_renderer.hpp"
+#include "simulation_run.hpp"
+#include "volume_source.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+namespace ertvr::cli {
+namespace {
+
+struct Network {
+    std::string name;
+    sim::NetworkModel model;
+};
+
+// ZeroMQ over TCP between processes of one host, encoding included: an assumption (30 us, 3 GB/s),
+// which the calibration's error includes.
+constexpr sim::NetworkModel kLoopback{30, 3};
+
+struct MethodChoice {
+    std::string name;
+    proto::Method method;
+    proto::ErtMode ert;
+    proto::Schedule schedule;
+};
+
+const std::vector<MethodChoice> kMethods{
+    {"src", proto::Method::Src, proto::ErtMode::Local, proto::Schedule::Paper},
+    {"cyclic-paper", proto::Method::Cyclic, proto::ErtMode::Global, proto::Schedule::Paper},
+    {"cyclic-ready", proto::Method::Cyclic, proto::ErtMode::Global, proto::Schedule::Ready},
+};
+
+std::string grid3(const std::array<int, 3>& v) {
+    return std::to_string(v[0]) + "x" + std::to_string(v[1]) + "x" + std::to_string(v[2]);
+}
+std::string grid2(const std::array<int, 2>& s) { return std::to_string(s[0]) + "x" + std::to_string(s[1]); }
+
+// Real runs of the block-cyclic method (ready schedule) at p = 2, 3, 4 here, against the simulation
+// of the same configuration with the processes sharing this machine's cores.
+void calibrateAgainstRealRuns(const std::string& name, const Scene& scene, const SimulationConfig& base,
+                              const std::vector<int>& views, std::ofstream& csv) {
+    service::Logger log("ertvr-bench", service::LogLevel::Warn);
+    const VolumeHeader header = describeVolume(scene.volume);
+    const auto cells = CellGeometry(header.dims, scene.render.macrocellSize).cells();
+    for (int p : {2, 3, 4}) {
+        SimulationConfig config = base;
+        config.method = proto::Method::Cyclic;
+        config.ert = proto::ErtMode::Global;
+        config.schedule = proto::Schedule::Ready;
+        config.renderers = p - 1;
+        config.compositors = 1;
+        config.blocks = cyclicBlockGrid(config.renderers, cells);
+        config.network = kLoopback;
+        config.cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+        config.threads = 1;
+        const std::vector<SimulatedFrame> simulated = simulateViews(scene, config, views);
+
+        DistributedOptions d;
+        d.blocks = config.blocks;
+        d.tiles = config.tiles;
+        d.schedule = config.schedule;
+        d.readyWaitMs = config.readyWaitMs;
+        LocalCluster cluster(config.renderers, config.compositors, "warn", std::chrono::seconds(600));
+        DistributedRenderer real(scene, cluster.endpoints(), d, log);
+        (void)real.render(views.front());  // warm-up: page cache, first-touch allocations
+        for (std::size_t i = 0; i < views.size(); ++i) {
+            const DistributedFrame f = real.render(views[i]);
+            double cpu = 0;
+            for (const auto& r : f.stats["renderers"]) cpu = std::max(cpu, r["cpu_ms"].get<double>());
+            const SimulatedFrame& s = simulated[i];
+            csv << name << ',' << p << ',' << config.renderers << ',' << config.compositors << ',' << views[i] << ','
+                << f.wallMs << ',' << cpu << ',' << s.frame.wallMs << ',' << s.simulation["renderer_busy_ms_max"].get<double>()
+                << ',' << f.samples << ',' << s.frame.samples << '\n';
+            std::printf("  calibration p %d view %d: real %.1f ms (renderer CPU %.1f ms), simulated %.1f ms (busy %.1f ms); N %llu / %llu\n",
+                        p, views[i], f.wallMs, cpu, s.frame.wallMs, s.simulation["renderer_busy_ms_max"].get<double>(),
+                        static_cast<unsigned long long>(f.samples), static_cast<unsigned long long>(s.frame.samples));
+        }
+        csv.flush();
+    }
+}
+
+}  // namespace
+
+void runSimulatedBench(const SimulatedBenchOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<std::string> names = o.datasets;
+    if (names.empty()) names = o.quick ? std::vector<std::string>{"ct-head"} : std::vector<std::string>{"ct-head", "big-head"};
+    const int viewCount = o.views > 0 ? o.views : (o.quick ? 1 : 4);
+    const std::filesystem::path out = !o.outDir.empty() ? std::filesystem::path(o.outDir)
+                                      : std::filesystem::path("bench/results") / today() / (o.quick ? "simulate-quick" : "simulate");
+    std::filesystem::create_directories(out);
+    const std::vector<Network> networks{{"myrinet", sim::kMyrinet}, {"modern", sim::kModern}};
+
+    std::ofstream csv(out / "simulate.csv");
+    csv << "dataset,paper,network,latency_us,bandwidth_gbps,p,method,renderers,compositors,blocks,tiles,view,predicted_ms,"
+           "samples,samples_sequential,n_over_ns,max_abs_diff,renderer_busy_ms_mean,renderer_busy_ms_max,load_imbalance,"
+           "compositor_busy_ms_max,compositor_share,compositor_queue_max,messages,bytes,blocks_stale,sim_seconds\n";
+    std::ofstream calibration(out / "calibration.csv");
+    calibration << "dataset,p,renderers,compositors,view,real_ms,real_renderer_cpu_ms,sim_ms,sim_renderer_busy_ms,real_samples,"
+                   "sim_samples\n";
+    nlohmann::json meta{{"machine", machineJson()}, {"date", today()}, {"started", utcNow()}, {"commit", sourceCommit()},
+                        {"quick", o.quick}, {"views", viewCount}, {"ready_wait_ms", o.readyWaitMs},
+                        {"networks", nlohmann::json::object()}, {"cost_models", nlohmann::json::object()},
+                        {"loopback_network", {{"latency_us", kLoopback.latencyUs}, {"bandwidth_gbps", kLoopback.bandwidthGBps}}}};
+    for (const Network& n : networks)
+        meta["networks"][n.name] = {{"latency_us", n.model.latencyUs}, {"bandwidth_gbps", n.model.bandwidthGBps}};
+    bool calibrated = false;
+
+    for (const std::string& name : names) {
+        const Dataset& dataset = findDataset(name, "--datasets");
+        const Scene scene = ringScene(dataset, std::max(viewCount, 1));
+        if (scene.volume.file && !std::filesystem::exists(*scene.volume.file)) {
+            std::printf("%s: %s is missing; run deploy/fetch-datasets.sh. Skipped.\n", name.c_str(),
+                        scene.volume.file->string().c_str());
+            continue;
+        }
+        std::vector<int> views;
+        for (int v = 0; v < viewCount; ++v) views.push_back(v);
+        SimulationConfig base;
+        base.readyWaitMs = o.readyWaitMs;
+        const VolumeHeader header = describeVolume(scene.volume);
+        const auto cells = CellGeometry(header.dims, scene.render.macrocellSize).cells();
+        std::printf("%s: calibrating the cost model (block renders at view 0)...\n", name.c_str());
+        const sim::Calibration fitted = sim::calibrate(scene, cyclicBlockGrid(8, cells));
+        base.costs = fitted.model;
+        std::printf("%s: %s (fit error %.1f %% RMS over %d blocks)\n", name.c_str(), base.costs.describe().c_str(),
+                    100 * fitted.fitErrorRms, fitted.blockRenders);
+        meta["cost_models"][name] = {{"sample_ns", base.costs.sampleNs}, {"ray_ns", base.costs.rayNs},
+                                     {"pixel_ns", base.costs.pixelNs}, {"fit_error_rms", fitted.fitErrorRms},
+                                     {"block_renders", fitted.blockRenders}};
+
+        std::vector<FrameResult> reference;
+        {
+            const SequentialRenderer sequential(scene, loadVolume(scene.volume), defaultThreads());
+            for (int v : views) reference.push_back(sequential.render(v));
+        }
+        if (!calibrated) {
+            calibrateAgainstRealRuns(name, scene, base, views, calibration);
+            calibrated = true;
+        }
+
+        std::vector<int> ps = o.processes;
+        if (ps.empty()) {
+            ps = {4, 8, 16, 32, 64, 128};
+            if (!o.quick && name == "big-head") ps.insert(ps.end(), {256, 512, 1024});
+        }
+        for (int p : ps)
+            for (const Network& network : networks)
+                for (const MethodChoice& m : kMethods) {
+                    SimulationConfig config = base;
+                    config.method = m.method;
+                    config.ert = m.ert;
+                    config.schedule = m.schedule;
+                    config.network = network.model;
+                    chooseProcesses(scene, p, config);
+                    config.threads = p <= 8 ? defaultThreads() : 1;  // fewer, larger renders run faster on threads
+                    double seconds = 0;
+                    const std::vector<SimulatedFrame> frames = simulateViews(scene, config, views, &seconds);
+                    double predicted = 0, ratio = 0;
+                    for (std::size_t i = 0; i < frames.size(); ++i) {
+                        const SimulatedFrame& f = frames[i];
+                        const FrameResult& s = reference[i];
+                        const double nn = static_cast<double>(f.frame.samples) / static_cast<double>(std::max<std::uint64_t>(1, s.counters.samples));
+                        predicted += f.frame.wallMs / static_cast<double>(frames.size());
+                        ratio += nn / static_cast<double>(frames.size());
+                        const nlohmann::json& sim = f.simulation;
+                        const bool cyclic = m.method == proto::Method::Cyclic;
+                        csv << name << ',' << dataset.paper << ',' << network.name << ',' << network.model.latencyUs << ','
+                            << network.model.bandwidthGBps << ',' << p << ',' << m.name << ',' << config.renderers << ','
+                            << config.compositors << ',' << (cyclic ? grid3(config.blocks) : "-") << ','
+                            << (cyclic ? grid2(config.tiles) : "-") << ',' << views[i] << ',' << f.frame.wallMs << ','
+                            << f.frame.samples << ',' << s.counters.samples << ',' << nn << ','
+                            << maxDifference(f.frame.image, s.image) << ',' << sim["renderer_busy_ms_mean"].get<double>() << ','
+                            << sim["renderer_busy_ms_max"].get<double>() << ',' << sim["load_imbalance"].get<double>() << ','
+                            << sim["compositor_busy_ms_max"].get<double>() << ',' << sim["compositor_share"].get<double>() << ','
+                            << sim["compositor_queue_max"].get<std::size_t>() << ',' << sim["messages"].get<std::uint64_t>() << ','
+                            << sim["bytes"].get<std::uint64_t>() << ',' << f.frame.stats.value("blocks_stale", std::uint64_t{0})
+                            << ',' << seconds / static_cast<double>(frames.size()) << '\n';
+                    }
+                    csv.flush();
+                    std::printf("%s p %4d %-7s %-12s r %4d c %3d: predicted %8.2f ms, N/N_s %.3f (%.1f s)\n", name.c_str(), p,
+                                network.name.c_str(), m.name.c_str(), config.renderers, config.compositors, predicted, ratio,
+                                seconds);
+                }
+        meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        writeJsonFile(out / "meta.json", meta);
+    }
+    meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    meta["complete"] = true;
+    writeJsonFile(out / "meta.json", meta);
+    std::printf("simulated frames -> %s/simulate.csv (%.0f s)\n", out.string().c_str(), meta["duration_s"].get<double>());
+    const std::string report = "python3 bench/simulate_report.py " + out.string();
+    if (std::system(report.c_str()) != 0)
+        std::fprintf(stderr, "ertvr bench --simulate: the report (%s) failed; the CSV files are complete\n", report.c_str());
+}
+
+}  // namespace ertvr::cli

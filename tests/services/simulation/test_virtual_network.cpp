@@ -1,0 +1,134 @@
+// The discrete-event clock: what a message and a piece of work cost in virtual time, by the models'
+// own arithmetic, and that a simulated transport carries the protocol's messages between processes.
+#include "simulated_transport.hpp"
+#include "virtual_network.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <thread>
+
+using namespace ertvr;
+using namespace ertvr::sim;
+
+namespace {
+
+// 1 us latency and 1 GB/s: a message of B bytes takes 1000 + B ns on each interface.
+const NetworkModel kNetwork{1, 1};
+const CostModel kCosts{10, 100, 1};  // ns per sample, per ray, per composited pixel
+
+Envelope bytes(std::size_t n) { return {0, "", std::vector<std::uint8_t>(n, 7)}; }
+
+}  // namespace
+
+TEST_CASE("a message arrives after latency plus size over bandwidth", "[simulation]") {
+    VirtualNetwork net(kNetwork, kCosts);
+    const int a = net.addNode("a"), b = net.addNode("b");
+    net.enter(a);
+    SimTime arrived = -1;
+    std::size_t size = 0;
+    std::thread receiver([&] {
+        net.enter(b);
+        const auto e = net.receive(b, 1'000'000);
+        arrived = net.now(b);
+        size = e ? e->bytes.size() : 0;
+        net.leave(b);
+    });
+    net.post(a, b, bytes(5000));
+    REQUIRE(net.awaitOthers(a));
+    receiver.join();
+    CHECK(size == 5000);
+    CHECK(arrived == 1000 + 5000);  // cut through: the latency, then the bytes at the receiver's rate
+    CHECK(net.stats(b).messagesIn == 1);
+    CHECK(net.stats(a).bytesOut == 5000);
+}
+
+TEST_CASE("a receiver that gets two messages at once takes them one after the other", "[simulation]") {
+    VirtualNetwork net(kNetwork, kCosts);
+    const int a = net.addNode("a"), b = net.addNode("b"), c = net.addNode("c");
+    net.enter(a);
+    std::vector<SimTime> arrivals;
+    std::thread receiver([&] {
+        net.enter(c);
+        for (int i = 0; i < 2; ++i)
+            if (net.receive(c, 1'000'000)) arrivals.push_back(net.now(c));
+        net.leave(c);
+    });
+    std::thread otherSender([&] {
+        net.enter(b);
+        net.post(b, c, bytes(4000));
+        net.leave(b);
+    });
+    net.post(a, c, bytes(4000));  // both at time 0
+    REQUIRE(net.awaitOthers(a));
+    receiver.join();
+    otherSender.join();
+    REQUIRE(arrivals.size() == 2);
+    CHECK(arrivals[0] == 1000 + 4000);
+    CHECK(arrivals[1] == 1000 + 4000 + 4000);  // waited for the first to finish at c's interface
+    CHECK(net.stats(c).contentionMs == Approx(4000 / 1e6));
+}
+
+TEST_CASE("work is charged by the cost model, and processes sharing one core take turns", "[simulation]") {
+    const service::WorkDone work{1000, 10, 0};  // 10 * 1000 + 100 * 10 = 11000 ns
+    CHECK(kCosts.chargeNs(work) == 11000);
+    for (int cores : {0, 1}) {
+        VirtualNetwork net(kNetwork, kCosts, cores);
+        const int a = net.addNode("a"), b = net.addNode("b");
+        net.enter(a);
+        SimTime bDone = -1;
+        std::thread other([&] {
+            net.enter(b);
+            net.charge(b, work);
+            bDone = net.now(b);
+            net.leave(b);
+        });
+        net.charge(a, work);
+        const SimTime aDone = net.now(a);
+        REQUIRE(net.awaitOthers(a));
+        other.join();
+        CHECK(aDone == 11000);  // the first to ask gets the core (a ran first, at time 0)
+        CHECK(bDone == (cores == 1 ? 22000 : 11000));
+        CHECK(net.stats(b).busyMs == Approx(0.011));
+    }
+}
+
+TEST_CASE("a receive with nothing to come times out on the virtual clock", "[simulation]") {
+    VirtualNetwork net(kNetwork, kCosts);
+    const int a = net.addNode("a");
+    net.enter(a);
+    CHECK_FALSE(net.receive(a, 250'000).has_value());
+    CHECK(net.now(a) == 250'000);
+    CHECK(net.stats(a).idleMs == Approx(0.25));
+}
+
+TEST_CASE("simulated transports carry protocol messages, a reply reaching the DEALER that asked", "[simulation]") {
+    VirtualNetwork net(kNetwork, kCosts);
+    const int a = net.addNode("sim://a"), b = net.addNode("sim://b");
+    net.enter(a);
+    SimulatedTransport client(net, a);
+    std::thread server([&] {
+        net.enter(b);
+        SimulatedTransport transport(net, b);
+        std::string bound;
+        const int router = transport.bindRouter("sim://b", bound);
+        if (auto in = transport.receive(std::chrono::milliseconds(100)))
+            if (const auto* r = std::get_if<proto::TransparencyRequest>(&in->message))
+                transport.sendTo(router, in->peer,
+                                 proto::TransparencyReply{r->frameId, r->blockId, r->tileId, r->rect, {0.5f, 0.25f}, true});
+        net.leave(b);
+    });
+    const int dealer = client.connectDealer("sim://b");
+    CHECK_THROWS_WITH(client.connectDealer("sim://nobody"), Catch::Contains("no simulated process at sim://nobody"));
+    client.send(dealer, proto::TransparencyRequest{3, 4, 5, PixelRect{0, 0, 2, 1}, false});
+    const auto reply = client.receive(std::chrono::milliseconds(100));
+    REQUIRE(reply);
+    CHECK(reply->socket == dealer);
+    const auto* r = std::get_if<proto::TransparencyReply>(&reply->message);
+    REQUIRE(r);
+    CHECK(r->blockId == 4);
+    CHECK(r->transparency == std::vector<float>{0.5f, 0.25f});
+    CHECK(client.sent().total().messages == 1);
+    CHECK(client.sent().total().bytes == proto::encode(proto::TransparencyRequest{3, 4, 5, PixelRect{0, 0, 2, 1}, false}).size());
+    REQUIRE(net.awaitOthers(a));
+    server.join();
+}
