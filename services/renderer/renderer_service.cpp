@@ -291,6 +291,11 @@ void RendererService::renderReady(std::uint32_t frameId, const std::vector<Work>
                                              " s; a compositor is gone");
             if (arrived.empty()) continue;
         }
+        // Replies already here may make a piece further front ready: take them before choosing (a
+        // zero timeout checks without waiting).
+        while (receiveReply(frameId, std::chrono::milliseconds(0), totals, &arrivals)) takeArrivals();
+        if (left == 0) break;
+        if (arrived.empty()) continue;
         const std::size_t pick = *arrived.begin();
         finishPiece(pick, tInOf(pieces[pick]));
     }
