@@ -39,6 +39,7 @@ struct BenchOptions {
     std::vector<std::string> schedules{"paper", "ready"};  // of the block-cyclic method with global ERT
     int readyWaitMs = 20;
     bool simulate = false;
+    std::string parameters = "paper";
 };
 
 std::string grid(const std::array<int, 3>& v) {
@@ -232,6 +233,10 @@ void addBenchCommand(CLI::App& app) {
                   "Simulate (ertvr simulate) instead: p = 4..128 (to 1024 on big-head) for SRC, the paper's and the ready "
                   "schedule under the paper's and a current network, calibrated against real runs at p = 2, 3, 4; "
                   "--quick: ct-head, one view (a few minutes)");
+    cmd->add_option("--parameters", options->parameters,
+                    "--simulate: r, c, v, s of the block-cyclic method from the paper's Table 2 (paper, default) or from "
+                    "the guideline's equations (guideline)")
+        ->check(CLI::IsMember({"paper", "guideline"}));
     cmd->callback([options] {
         if (!options->simulate) return run(*options);
         SimulatedBenchOptions s;
@@ -241,6 +246,7 @@ void addBenchCommand(CLI::App& app) {
         s.quick = options->quick;
         s.outDir = options->outDir;
         s.readyWaitMs = options->readyWaitMs;
+        s.parameters = options->parameters;
         runSimulatedBench(s);
     });
 }

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <thread>
 
 namespace ertvr::cli {
@@ -41,6 +42,45 @@ const std::vector<MethodChoice> kMethods{
     {"cyclic-paper", proto::Method::Cyclic, proto::ErtMode::Global, proto::Schedule::Paper},
     {"cyclic-ready", proto::Method::Cyclic, proto::ErtMode::Global, proto::Schedule::Ready},
 };
+
+// The paper's Table 2: r, and v and s per axis, by p, for its data sets. Our data sets stand in for
+// them (ct-head for D1, big-head for D4, ...), so the block-cyclic runs use the paper's own choices.
+struct PaperParameters {
+    int p, renderers, blocksPerAxis, tilesPerAxis;
+};
+const std::map<std::string, std::vector<PaperParameters>> kPaperTable2{
+    {"D1", {{4, 3, 2, 23}, {8, 7, 2, 22}, {16, 14, 4, 24}, {32, 27, 7, 22}, {64, 55, 8, 18}, {128, 109, 8, 14}}},
+    {"D2", {{4, 3, 3, 24}, {8, 7, 8, 24}, {16, 15, 8, 23}, {32, 29, 10, 20}, {64, 59, 9, 16}, {128, 111, 12, 11}}},
+    {"D3", {{4, 3, 6, 24}, {8, 7, 6, 18}, {16, 14, 6, 19}, {32, 27, 8, 16}, {64, 50, 8, 10}, {128, 106, 8, 14}}},
+    {"D4", {{8, 7, 4, 24}, {16, 15, 5, 23}, {32, 27, 7, 23}, {64, 55, 8, 24}, {128, 109, 11, 20}}},
+};
+
+// The block-cyclic parameters of `paper` (a Table 2 column) at p: the paper's row; beyond its largest
+// p the same share of renderers, v from cyclicBlockGrid and the largest p's s (doubled until s >= c);
+// false below its smallest p (the guideline decides there).
+bool paperParameters(const std::string& paper, int p, std::array<int, 3> cells, SimulationConfig& config) {
+    const auto column = kPaperTable2.find(paper);
+    if (column == kPaperTable2.end() || p < column->second.front().p) return false;
+    const PaperParameters* row = &column->second.back();
+    for (const PaperParameters& r : column->second)
+        if (r.p == p) row = &r;
+    if (row->p != p && p < row->p) return false;  // a p between the paper's rows
+    SimulationConfig c = config;
+    if (row->p == p) {
+        c.renderers = row->renderers;
+        c.blocks = {std::min(row->blocksPerAxis, cells[0]), std::min(row->blocksPerAxis, cells[1]),
+                    std::min(row->blocksPerAxis, cells[2])};
+    } else {
+        c.renderers = static_cast<int>(std::lround(1.0 * p * row->renderers / row->p));
+        c.blocks = cyclicBlockGrid(c.renderers, cells);
+    }
+    c.compositors = p - c.renderers;
+    c.tiles = {row->tilesPerAxis, row->tilesPerAxis};
+    while (c.tiles[0] * c.tiles[1] < c.compositors) c.tiles = {c.tiles[0] * 2, c.tiles[1] * 2};
+    if (1LL * c.blocks[0] * c.blocks[1] * c.blocks[2] < c.renderers) return false;
+    config = c;
+    return true;
+}
 
 std::string grid3(const std::array<int, 3>& v) {
     return std::to_string(v[0]) + "x" + std::to_string(v[1]) + "x" + std::to_string(v[2]);
@@ -111,7 +151,7 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
     calibration << "dataset,p,renderers,compositors,view,real_ms,real_renderer_cpu_ms,sim_ms,sim_renderer_busy_ms,real_samples,"
                    "sim_samples\n";
     nlohmann::json meta{{"machine", machineJson()}, {"date", today()}, {"started", utcNow()}, {"commit", sourceCommit()},
-                        {"quick", o.quick}, {"views", viewCount}, {"ready_wait_ms", o.readyWaitMs},
+                        {"quick", o.quick}, {"views", viewCount}, {"parameters", o.parameters}, {"ready_wait_ms", o.readyWaitMs},
                         {"networks", nlohmann::json::object()}, {"cost_models", nlohmann::json::object()},
                         {"loopback_network", {{"latency_us", kLoopback.latencyUs}, {"bandwidth_gbps", kLoopback.bandwidthGBps}}}};
     for (const Network& n : networks)
@@ -135,10 +175,12 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
         std::printf("%s: calibrating the cost model (block renders at view 0)...\n", name.c_str());
         const sim::Calibration fitted = sim::calibrate(scene, cyclicBlockGrid(8, cells));
         base.costs = fitted.model;
-        std::printf("%s: %s (fit error %.1f %% RMS over %d blocks)\n", name.c_str(), base.costs.describe().c_str(),
-                    100 * fitted.fitErrorRms, fitted.blockRenders);
+        std::printf("%s: %s (fit over %d block renders: total %+.1f %%, time-weighted RMS %.1f %%)\n", name.c_str(),
+                    base.costs.describe().c_str(), fitted.blockRenders, 100 * fitted.fitErrorTotal,
+                    100 * fitted.fitErrorWeighted);
         meta["cost_models"][name] = {{"sample_ns", base.costs.sampleNs}, {"ray_ns", base.costs.rayNs},
-                                     {"pixel_ns", base.costs.pixelNs}, {"fit_error_rms", fitted.fitErrorRms},
+                                     {"pixel_ns", base.costs.pixelNs}, {"fit_error_total", fitted.fitErrorTotal},
+                                     {"fit_error_weighted", fitted.fitErrorWeighted},
                                      {"block_renders", fitted.blockRenders}};
 
         std::vector<FrameResult> reference;
@@ -165,6 +207,7 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
                     config.schedule = m.schedule;
                     config.network = network.model;
                     chooseProcesses(scene, p, config);
+                    if (m.method == proto::Method::Cyclic && o.parameters == "paper") paperParameters(dataset.paper, p, cells, config);
                     config.threads = p <= 8 ? defaultThreads() : 1;  // fewer, larger renders run faster on threads
                     double seconds = 0;
                     const std::vector<SimulatedFrame> frames = simulateViews(scene, config, views, &seconds);

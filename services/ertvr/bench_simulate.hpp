@@ -17,6 +17,9 @@ struct SimulatedBenchOptions {
     bool quick = false;
     std::string outDir;
     int readyWaitMs = 20;
+    // The block-cyclic method's r, c, v, s: "paper" (the paper's Table 2 for the data set it stands
+    // for, where it has the p) or "guideline" (equations 1 and 2 with the fitted costs, cyclicBlockGrid).
+    std::string parameters = "paper";
 };
 
 void runSimulatedBench(const SimulatedBenchOptions& options);

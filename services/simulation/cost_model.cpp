@@ -106,13 +106,15 @@ Calibration calibrate(const Scene& scene, std::array<int, 3> blocks, int repeats
         model.rayNs = 0;
         model.sampleNs = samples > 0 ? total / samples : 0;
     }
-    double squares = 0;
+    double fittedTotal = 0, weightedSquares = 0;
     for (const Timed& t : timed) {
         const double fitted = model.sampleNs * t.samples + model.rayNs * t.rays;
-        squares += (fitted - t.ns) * (fitted - t.ns) / (t.ns * t.ns);
+        fittedTotal += fitted;
+        weightedSquares += (fitted - t.ns) * (fitted - t.ns) / t.ns;  // t.ns * ((fitted - t.ns) / t.ns)^2
     }
     result.blockRenders = static_cast<int>(timed.size());
-    result.fitErrorRms = std::sqrt(squares / static_cast<double>(timed.size()));
+    result.fitErrorTotal = (fittedTotal - total) / total;
+    result.fitErrorWeighted = std::sqrt(weightedSquares / total);
     result.measuredMs = total / 1e6;
 
     // Compositing: the same subimages, front to back, into one tile holding the whole image.

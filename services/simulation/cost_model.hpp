@@ -30,14 +30,17 @@ struct CostModel {
 // How calibrate() fitted the model, for the stats.
 struct Calibration {
     CostModel model;
-    int blockRenders = 0;       // timed block renders in the fit
-    double fitErrorRms = 0;     // relative RMS error of the fitted time over those renders
-    double measuredMs = 0;      // their total thread CPU time
+    int blockRenders = 0;         // timed block renders in the fit
+    double fitErrorTotal = 0;     // relative error of the fitted total time of those renders
+    double fitErrorWeighted = 0;  // RMS of each render's relative error, weighted by its time
+    double measuredMs = 0;        // their total thread CPU time
 };
 
 // Times every block of a `blocks` decomposition of `scene`'s volume rendered at view 0 (each from
 // T = 1, on one thread, in thread CPU time; the best of `repeats`), fits time = a * samples + b * rays
-// by least squares (b >= 0), and times the compositing of those subimages per pixel.
+// by least squares (b >= 0), and times the compositing of those subimages per pixel. Ordinary least
+// squares, because a frame's time is the sum of its renders: small, nearly empty blocks (whose time
+// goes to skipping empty macrocells) fit worst, and weigh least.
 Calibration calibrate(const Scene& scene, std::array<int, 3> blocks, int repeats = 3);
 
 }  // namespace ertvr::sim

@@ -183,10 +183,6 @@ NodeStats VirtualNetwork::stats(int node) const {
     return s;
 }
 
-}  // namespace ertvr::sim
-
-namespace ertvr::sim {
-
 void VirtualNetwork::resetQueueStats() {
     const std::lock_guard lock(mutex_);
     for (Node& n : nodes_) {

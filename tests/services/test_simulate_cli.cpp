@@ -87,8 +87,10 @@ TEST_CASE("at p = 2 the simulated renderer time agrees with a real run's within 
     // One renderer and one compositor on this machine: the real renderer's CPU time (robust to a
     // loaded machine, unlike its wall time) against the simulated renderer's busy time, with the cost
     // model calibrated here by the command itself. The bound is the model's stated tolerance.
+    // The default hydrogen scene: a few hundred ms of rendering, so that the CPU clock's granularity
+    // (a scheduler tick, 4 ms here) does not matter.
     const fs::path dir = ertvr::test::tempDir("ertvr-simulate-");
-    const fs::path scene = smallScene(dir);
+    const fs::path scene = fs::path(ERTVR_SOURCE_DIR) / "deploy/scenes/hydrogen.json";
     const std::string grid = " --renderers 1 --compositors 1 --blocks 2x2x2 --tiles 4x4 --views 1";
     const nlohmann::json simulated =
         run("simulate " + scene.string() + grid + " --cores 2 --no-reference --out " + (dir / "s.png").string(), dir / "s.json");
