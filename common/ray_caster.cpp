@@ -49,7 +49,10 @@ struct KernelContext {
     const TransferTable* table;
     const Camera* camera;
     const float* data;
-    std::array<int, 3> brickOrigin;
+    // Sample positions are global voxel coordinates plus kPositionOffset (so that every read, the
+    // gradient's neighbours included, has a positive coordinate and int() is floor()); a position's
+    // brick-local voxel is its integer part minus `shift` (the brick's origin plus the offset).
+    std::array<int, 3> shift;
     std::size_t strideY, strideZ;
     CellBox region;
     PixelRect rect;
@@ -61,17 +64,22 @@ struct KernelContext {
     ShadingSpec shading;
 };
 
-// Sampling in brick-local voxel coordinates; the ghost layer keeps every read in bounds.
+constexpr double kPositionOffset = 8;
+
+// Sampling at offset global voxel coordinates (KernelContext::shift); the ghost layer keeps every
+// read in bounds.
 template <Interpolation kInterp>
 inline float sampleAt(const KernelContext& c, float x, float y, float z) {
     if constexpr (kInterp == Interpolation::Nearest) {
-        const std::size_t i = static_cast<std::size_t>(x + 0.5f), j = static_cast<std::size_t>(y + 0.5f),
-                          k = static_cast<std::size_t>(z + 0.5f);
+        const std::size_t i = static_cast<std::size_t>(static_cast<int>(x + 0.5f) - c.shift[0]),
+                          j = static_cast<std::size_t>(static_cast<int>(y + 0.5f) - c.shift[1]),
+                          k = static_cast<std::size_t>(static_cast<int>(z + 0.5f) - c.shift[2]);
         return c.data[i + c.strideY * j + c.strideZ * k];
     } else {
         const int ix = static_cast<int>(x), iy = static_cast<int>(y), iz = static_cast<int>(z);
         const float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy), fz = z - static_cast<float>(iz);
-        const float* p = c.data + static_cast<std::size_t>(ix) + c.strideY * iy + c.strideZ * iz;
+        const float* p = c.data + static_cast<std::size_t>(ix - c.shift[0]) + c.strideY * static_cast<std::size_t>(iy - c.shift[1]) +
+                         c.strideZ * static_cast<std::size_t>(iz - c.shift[2]);
         const std::size_t sy = c.strideY, sz = c.strideZ;
         const float c00 = p[0] + fx * (p[1] - p[0]);
         const float c10 = p[sy] + fx * (p[sy + 1] - p[sy]);
@@ -128,11 +136,14 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
     ++n.raysCast;
 
     const auto sampleIndex = [&](double t) { return static_cast<long long>(std::ceil((t - t0) / c.dt)); };
-    // Brick-local ray: sample k sits at local + (t0 + k dt) * d.
-    double local[3];
-    for (int a = 0; a < 3; ++a) local[a] = r.o[a] - c.brickOrigin[a];
-    const float stepX = static_cast<float>(c.dt * r.d[0]), stepY = static_cast<float>(c.dt * r.d[1]),
-                stepZ = static_cast<float>(c.dt * r.d[2]);
+    // Sample k sits at first + k * step (offset global coordinates, in double, rounded to float once):
+    // the same position, to the bit, whichever region or run of cells it is taken in, so a
+    // decomposition into blocks samples exactly what the sequential renderer samples.
+    double first[3], step[3];
+    for (int a = 0; a < 3; ++a) {
+        first[a] = r.o[a] + kPositionOffset + t0 * r.d[a];
+        step[a] = c.dt * r.d[a];
+    }
     // Headlight: the light comes from the eye, so the half vector of Blinn-Phong is the light itself.
     const float lx = static_cast<float>(-ray.direction.x), ly = static_cast<float>(-ray.direction.y),
                 lz = static_cast<float>(-ray.direction.z);
@@ -144,15 +155,12 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
     bool terminated = false;
     // Samples kBegin..kEnd-1 of a run through non-empty space; sets `terminated` at the threshold.
     const auto march = [&](long long kBegin, long long kEnd) {
-        const double tStart = t0 + static_cast<double>(kBegin) * c.dt;
-        const float x0 = static_cast<float>(local[0] + tStart * r.d[0]);
-        const float y0 = static_cast<float>(local[1] + tStart * r.d[1]);
-        const float z0 = static_cast<float>(local[2] + tStart * r.d[2]);
         const long long count = kEnd - kBegin;
         long long k = 0;
         for (; k < count; ++k) {
-            const float fk = static_cast<float>(k);
-            const float x = x0 + fk * stepX, y = y0 + fk * stepY, z = z0 + fk * stepZ;
+            const double dk = static_cast<double>(kBegin + k);
+            const float x = static_cast<float>(first[0] + dk * step[0]), y = static_cast<float>(first[1] + dk * step[1]),
+                        z = static_cast<float>(first[2] + dk * step[2]);
             Rgba s = c.table->lookup(sampleAt<kInterp>(c, x, y, z));
             if constexpr (kShaded) {
                 if (s.a > 0.0f) {
@@ -306,7 +314,7 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     c.table = &table_;
     c.camera = &camera;
     c.data = brick.data();
-    c.brickOrigin = brick.origin();
+    for (int a = 0; a < 3; ++a) c.shift[a] = brick.origin()[a] + static_cast<int>(kPositionOffset);
     c.strideY = static_cast<std::size_t>(brick.dims()[0]);
     c.strideZ = static_cast<std::size_t>(brick.dims()[0]) * brick.dims()[1];
     c.region = region;

@@ -10,6 +10,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 using namespace ertvr;
@@ -159,6 +161,14 @@ TEST_CASE("stability: the far corner block of a volume past 2^31 voxels renders 
         CHECK(hugeN.raysTerminatedEarly == smallN.raysTerminatedEarly);
         CHECK(hugeN.gradientEvaluations == smallN.gradientEvaluations);
         CHECK(hugeGrid.emptyCellCount() == smallGrid.emptyCellCount());
-        CHECK(hugeImage.pixels == smallImage.pixels);
+        // Sample positions are global coordinates (so that every decomposition samples alike):
+        // near voxel 2100 a float resolves 2.4e-4 of a voxel, near 100 one 8e-6, so the two
+        // interpolate at positions that differ in the last bits, nothing more.
+        REQUIRE(hugeImage.pixels.size() == smallImage.pixels.size());
+        float largest = 0;
+        for (std::size_t i = 0; i < hugeImage.pixels.size(); ++i)
+            largest = std::max(largest, std::abs(hugeImage.pixels[i] - smallImage.pixels[i]));
+        INFO("largest pixel difference " << largest);
+        CHECK(largest <= 1e-4f);  // measured 8e-6 unshaded, 1.7e-5 shaded
     }
 }
