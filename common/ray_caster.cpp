@@ -136,13 +136,14 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
     ++n.raysCast;
 
     const auto sampleIndex = [&](double t) { return static_cast<long long>(std::ceil((t - t0) / c.dt)); };
-    // Sample k sits at first + k * step (offset global coordinates, in double, rounded to float once):
-    // the same position, to the bit, whichever region or run of cells it is taken in, so a
-    // decomposition into blocks samples exactly what the sequential renderer samples.
-    double first[3], step[3];
+    // Sample k sits at first + k * step (offset global coordinates), a function of k alone: the same
+    // position, to the bit, whichever region or run of cells it is taken in, so a decomposition into
+    // blocks samples exactly what the sequential renderer samples. (Float arithmetic: k < 2^24 is
+    // exact as a float, and the position's error stays within a few ulp of the coordinate.)
+    float first[3], step[3];
     for (int a = 0; a < 3; ++a) {
-        first[a] = r.o[a] + kPositionOffset + t0 * r.d[a];
-        step[a] = c.dt * r.d[a];
+        first[a] = static_cast<float>(r.o[a] + kPositionOffset + t0 * r.d[a]);
+        step[a] = static_cast<float>(c.dt * r.d[a]);
     }
     // Headlight: the light comes from the eye, so the half vector of Blinn-Phong is the light itself.
     const float lx = static_cast<float>(-ray.direction.x), ly = static_cast<float>(-ray.direction.y),
@@ -158,9 +159,8 @@ void castPixel(const KernelContext& c, int px, int py, float tInFront, float* ou
         const long long count = kEnd - kBegin;
         long long k = 0;
         for (; k < count; ++k) {
-            const double dk = static_cast<double>(kBegin + k);
-            const float x = static_cast<float>(first[0] + dk * step[0]), y = static_cast<float>(first[1] + dk * step[1]),
-                        z = static_cast<float>(first[2] + dk * step[2]);
+            const float fk = static_cast<float>(kBegin + k);
+            const float x = first[0] + fk * step[0], y = first[1] + fk * step[1], z = first[2] + fk * step[2];
             Rgba s = c.table->lookup(sampleAt<kInterp>(c, x, y, z));
             if constexpr (kShaded) {
                 if (s.a > 0.0f) {

@@ -169,6 +169,6 @@ TEST_CASE("stability: the far corner block of a volume past 2^31 voxels renders 
         for (std::size_t i = 0; i < hugeImage.pixels.size(); ++i)
             largest = std::max(largest, std::abs(hugeImage.pixels[i] - smallImage.pixels[i]));
         INFO("largest pixel difference " << largest);
-        CHECK(largest <= 1e-4f);  // measured 8e-6 unshaded, 1.7e-5 shaded
+        CHECK(largest <= 1e-4f);  // measured 2.3e-5 unshaded, 3.5e-5 shaded
     }
 }
