@@ -6,8 +6,11 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace ertvr {
@@ -101,8 +104,17 @@ private:
 };
 
 // The largest density over the whole grid, evaluated voxel by voxel so no grid is ever stored: a
-// region is normalised exactly as the whole volume would be.
+// region is normalised exactly as the whole volume would be. Remembered per grid for the life of
+// the process: `ertvr simulate` runs hundreds of renderers in one process, each asking for it.
 float gridPeak(const GeneratorSpec& spec, const HydrogenDensity& density) {
+    using Key = std::tuple<std::array<int, 3>, std::array<double, 3>, int, int, int, double>;
+    static std::mutex mutex;
+    static std::map<Key, float> known;
+    const Key key{spec.dims, spec.spacing, spec.n, spec.l, std::abs(spec.m), spec.extent};
+    {
+        const std::lock_guard lock(mutex);
+        if (const auto found = known.find(key); found != known.end()) return found->second;
+    }
     std::vector<float> slicePeak(static_cast<std::size_t>(spec.dims[2]));
     parallelFor(spec.dims[2], [&](int k) {
         float peak = -std::numeric_limits<float>::infinity();
@@ -110,7 +122,10 @@ float gridPeak(const GeneratorSpec& spec, const HydrogenDensity& density) {
             for (int i = 0; i < spec.dims[0]; ++i) peak = std::max(peak, density(i, j, k));
         slicePeak[static_cast<std::size_t>(k)] = peak;
     });
-    return *std::max_element(slicePeak.begin(), slicePeak.end());
+    const float peak = *std::max_element(slicePeak.begin(), slicePeak.end());
+    const std::lock_guard lock(mutex);
+    known[key] = peak;
+    return peak;
 }
 
 // Every region of the hydrogen density, normalised by the peak of the whole grid, which is
