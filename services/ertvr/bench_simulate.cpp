@@ -30,6 +30,9 @@ struct Network {
 // which the calibration's error includes.
 constexpr sim::NetworkModel kLoopback{30, 3};
 
+// The memory the simulated SRC renderers' whole-frame buffers may take together.
+constexpr double kSrcFrameBudget = 6.0 * 1073741824.0;
+
 struct MethodChoice {
     std::string name;
     proto::Method method;
@@ -137,6 +140,16 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     std::vector<std::string> names = o.datasets;
     if (names.empty()) names = o.quick ? std::vector<std::string>{"ct-head"} : std::vector<std::string>{"ct-head", "big-head"};
+    if (o.quick && o.datasets.empty()) {
+        // A fresh clone has no data sets until deploy/fetch-datasets.sh runs: the embedded hydrogen
+        // atom (the paper's D3) stands in.
+        const Scene head = loadScene(findDataset("ct-head", "--datasets").scene);
+        if (head.volume.file && !std::filesystem::exists(*head.volume.file)) {
+            std::printf("ct-head: %s is missing (deploy/fetch-datasets.sh fetches it); simulating hydrogen-256 instead\n",
+                        head.volume.file->string().c_str());
+            names = {"hydrogen-256"};
+        }
+    }
     const int viewCount = o.views > 0 ? o.views : (o.quick ? 1 : 4);
     const std::filesystem::path out = !o.outDir.empty() ? std::filesystem::path(o.outDir)
                                       : std::filesystem::path("bench/results") / today() / (o.quick ? "simulate-quick" : "simulate");
@@ -201,6 +214,15 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
         for (int p : ps)
             for (const Network& network : networks)
                 for (const MethodChoice& m : kMethods) {
+                    // SRC's renderers each hold a whole frame for binary swap: p of them in this one
+                    // process must fit in its memory.
+                    const double frameBytes = 16.0 * scene.image.width * scene.image.height;
+                    if (m.method == proto::Method::Src && p * frameBytes > kSrcFrameBudget) {
+                        std::printf("%s p %4d %-7s %-12s skipped: %d whole frames of %.0f MiB exceed this run's %.0f GiB\n",
+                                    name.c_str(), p, network.name.c_str(), m.name.c_str(), p, frameBytes / 1048576.0,
+                                    kSrcFrameBudget / 1073741824.0);
+                        continue;
+                    }
                     SimulationConfig config = base;
                     config.method = m.method;
                     config.ert = m.ert;
