@@ -33,6 +33,7 @@ struct SimulateOptions {
 };
 
 void run(const SimulateOptions& o) {
+    if (o.processes == 0 && o.renderers == 0) throw std::invalid_argument("--processes or --renderers: how many processes to simulate");
     const Scene scene = loadScene(o.scene);
     SimulationConfig config;
     config.method = o.method == "src" ? proto::Method::Src : o.method == "srclb" ? proto::Method::Srclb : proto::Method::Cyclic;
@@ -65,7 +66,6 @@ void run(const SimulateOptions& o) {
     if (o.processes > 0) chooseProcesses(scene, o.processes, config);
     if (o.renderers > 0) config.renderers = o.renderers;
     if (o.compositors > 0) config.compositors = config.method == proto::Method::Cyclic ? o.compositors : 0;
-    if (o.processes == 0 && o.renderers == 0) throw std::invalid_argument("--processes or --renderers: how many processes to simulate");
     if (config.method == proto::Method::Cyclic && o.processes == 0 && o.compositors == 0) config.compositors = 1;
     if (!o.blocks.empty()) config.blocks = parseDims(o.blocks, "--blocks");
     else if (o.processes == 0)

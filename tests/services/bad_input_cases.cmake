@@ -118,6 +118,16 @@ bad_input(timeout-zero "--timeout 0" "--timeout: expected an integer >= 1, got '
   ${ertvr} render ${slab} --timeout 0 --out @OUT@/a.png)
 bad_input(more-renderers-than-blocks "more renderers than blocks (9 for 2x2x2)" "--blocks: 8 blocks for 9 renderers. need v >= r"
   ${ertvr} render ${slab} --renderers 9 --blocks 2x2x2 --out @OUT@/a.png)
+bad_input(simulate-network-malformed "ertvr simulate --network 10 (no bandwidth)" "--network: expected LATENCY_US,BANDWIDTH_GBPS .latency >= 0, bandwidth > 0., got '10'"
+  ${ertvr} simulate ${slab} --renderers 2 --network 10 --out @OUT@/s.png)
+bad_input(simulate-network-zero-bandwidth "ertvr simulate --network 10,0" "--network: expected LATENCY_US,BANDWIDTH_GBPS .latency >= 0, bandwidth > 0., got '10,0'"
+  ${ertvr} simulate ${slab} --renderers 2 --network 10,0 --out @OUT@/s.png)
+bad_input(simulate-cost-malformed "ertvr simulate --cost 1,2 (two of three costs)" "--cost: expected SAMPLE_NS,RAY_NS,PIXEL_NS .each >= 0., got '1,2'"
+  ${ertvr} simulate ${slab} --renderers 2 --cost 1,2 --out @OUT@/s.png)
+bad_input(simulate-without-processes "ertvr simulate without --processes or --renderers" "--processes or --renderers: how many processes to simulate"
+  ${ertvr} simulate ${slab} --cost 1,0,1 --out @OUT@/s.png)
+bad_input(simulate-more-renderers-than-blocks "ertvr simulate, 9 renderers for 2x2x2 blocks" "--blocks: 8 blocks for 9 renderers. need v >= r"
+  ${ertvr} simulate ${slab} --renderers 9 --blocks 2x2x2 --cost 1,0,1 --out @OUT@/s.png)
 bad_input(cluster-more-renderers-than-blocks "cluster file with 2 renderers, --blocks 1x1x1" "--blocks: 1 blocks for 2 renderers. need v >= r"
   ${ertvr} render ${slab} --cluster ${bad}/cluster-two-renderers.json --blocks 1x1x1 --out @OUT@/a.png)
 bad_input(margin-negative "--margin -1" "--margin: expected an integer >= 0, got '-1'"
