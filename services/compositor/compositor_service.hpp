@@ -3,7 +3,8 @@
 // composites their subimages in M order (buffering early ones, TileCompositor), and when every
 // renderer has finished sends its tiles' final pixels to the launcher. A request marked
 // holdUntilReady is kept until its block is ready for the tile (TileCompositor::ready) and answered
-// then, exact.
+// then, exact. A state machine driven by its messages (handle()), over whichever Transport it is
+// given: ZeroMQ in ertvr-composite, the simulated transport in `ertvr simulate`.
 #pragma once
 
 #include "fault_injection.hpp"

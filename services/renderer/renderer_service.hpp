@@ -10,6 +10,10 @@
 // With the baselines SRC and SRCLB (renderer_src.cpp): it holds one box of a block-block
 // decomposition (plus SRCLB's margin), renders it with local ERT, and composites with the other
 // renderers by binary swap.
+// It talks only through its Transport and keeps time only on the transport's clock: ertvr-render runs
+// it over ZeroMQ, `ertvr simulate` runs hundreds of it over the simulated transport, where each
+// renderer's frame runs as its own process of the virtual clock (one at a time), so the waits below
+// advance virtual time.
 #pragma once
 
 #include "brick.hpp"
