@@ -59,7 +59,7 @@ const std::map<std::string, std::vector<PaperParameters>> kPaperTable2{
 };
 
 // The block-cyclic parameters of `paper` (a Table 2 column) at p: the paper's row; beyond its largest
-// p the same share of renderers, v from cyclicBlockGrid and the largest p's s (doubled until s >= c);
+// p the same share of renderers, v from cyclicBlockGrid and the largest p's s (raised until s >= c);
 // false below its smallest p (the guideline decides there).
 bool paperParameters(const std::string& paper, int p, std::array<int, 3> cells, SimulationConfig& config) {
     const auto column = kPaperTable2.find(paper);
@@ -78,8 +78,7 @@ bool paperParameters(const std::string& paper, int p, std::array<int, 3> cells, 
         c.blocks = cyclicBlockGrid(c.renderers, cells);
     }
     c.compositors = p - c.renderers;
-    c.tiles = {row->tilesPerAxis, row->tilesPerAxis};
-    while (c.tiles[0] * c.tiles[1] < c.compositors) c.tiles = {c.tiles[0] * 2, c.tiles[1] * 2};
+    c.tiles = tilesForCompositors({row->tilesPerAxis, row->tilesPerAxis}, c.compositors);
     if (1LL * c.blocks[0] * c.blocks[1] * c.blocks[2] < c.renderers) return false;
     config = c;
     return true;

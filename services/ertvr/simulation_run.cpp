@@ -25,8 +25,12 @@ void chooseProcesses(const Scene& scene, int p, SimulationConfig& config) {
     config.renderers = split.renderers;
     config.compositors = split.compositors;
     config.blocks = cyclicBlockGrid(split.renderers, CellGeometry(header.dims, scene.render.macrocellSize).cells());
-    // s >= c: every compositor owns a tile.
-    while (config.tiles[0] * config.tiles[1] < config.compositors) config.tiles[config.tiles[0] <= config.tiles[1] ? 0 : 1] *= 2;
+    config.tiles = tilesForCompositors(config.tiles, config.compositors);
+}
+
+std::array<int, 2> tilesForCompositors(std::array<int, 2> tiles, int compositors) {
+    while (tiles[0] * tiles[1] < compositors) tiles[tiles[0] <= tiles[1] ? 0 : 1] *= 2;
+    return tiles;
 }
 
 namespace {

@@ -40,6 +40,10 @@ struct SimulatedFrame {
 std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationConfig& config, const std::vector<int>& views,
                                           double* simSeconds = nullptr);
 
+// `tiles`, doubled along its shorter axis until there are at least `compositors` (s >= c: every
+// compositor owns a tile).
+std::array<int, 2> tilesForCompositors(std::array<int, 2> tiles, int compositors);
+
 // The processes of `method` for p: SRC and SRCLB p renderers; the block-cyclic method the
 // guideline's split of p (equations 1 and 2 with the model's costs) and its v (cyclicBlockGrid).
 void chooseProcesses(const Scene& scene, int p, SimulationConfig& config);
