@@ -13,13 +13,12 @@ Anything absent (a method, a data set, a p, an image, a file) leaves "-" in the 
 plots. Standard library plus matplotlib, which it installs with pip when it is missing.
 """
 import csv
-import importlib
-import json
 import math
 import os
 import statistics
-import subprocess
 import sys
+
+from report_common import DASH, as_int, duration, f_M, f_diff, f_r, import_pyplot, mean, num, p_axis, ratio, read_json, sig, table, text, warn
 
 METHODS = ["sequential", "src", "srclb", "cyclic-local", "cyclic-global", "cyclic-ready"]
 LABEL = {"sequential": "sequential", "src": "SRC", "srclb": "SRCLB",
@@ -29,43 +28,9 @@ COLOUR = {"sequential": "black", "src": "tab:blue", "srclb": "tab:orange",
           "cyclic-local": "tab:green", "cyclic-global": "tab:red", "cyclic-ready": "tab:purple"}
 MARKER = {"sequential": "o", "src": "s", "srclb": "^", "cyclic-local": "v", "cyclic-global": "D", "cyclic-ready": "P"}
 PAPER_JSON = os.path.join(os.path.dirname(os.path.abspath(__file__)), "paper_table1.json")
-DASH = "-"
-
-
-def warn(msg):
-    print(f"report.py: {msg}", file=sys.stderr)
 
 
 # ---------------------------------------------------------------------------------------------- input
-
-def num(x):
-    """A float from a CSV/JSON cell, or None for empty, '-', 'nan', 'null' and the like."""
-    if x is None or isinstance(x, bool):
-        return None
-    if isinstance(x, (int, float)):
-        return None if isinstance(x, float) and math.isnan(x) else float(x)
-    s = str(x).strip()
-    if s in ("", "-", "nan", "NaN", "null", "None", "n/a", "NA"):
-        return None
-    try:
-        v = float(s)
-    except ValueError:
-        return None
-    return None if math.isnan(v) else v
-
-
-def as_int(x):
-    v = num(x)
-    return None if v is None else int(round(v))
-
-
-def text(x):
-    """A string cell, None when empty or '-'."""
-    if x is None:
-        return None
-    s = str(x).strip()
-    return None if s in ("", "-", "null", "None") else s
-
 
 def read_csv(path):
     if not os.path.exists(path):
@@ -79,31 +44,9 @@ def read_csv(path):
         return []
 
 
-def read_json(path, what):
-    if not os.path.exists(path):
-        warn(f"{path} is missing ({what})")
-        return {}
-    try:
-        with open(path) as f:
-            v = json.load(f)
-        return v if isinstance(v, dict) else {}
-    except (OSError, ValueError) as e:
-        warn(f"cannot read {path}: {e}")
-        return {}
-
-
-def mean(values):
-    v = [x for x in values if x is not None]
-    return statistics.mean(v) if v else None
-
-
 def vmax(values):
     v = [x for x in values if x is not None]
     return max(v) if v else None
-
-
-def ratio(a, b):
-    return a / b if a is not None and b not in (None, 0) else None
 
 
 class Bench:
@@ -278,32 +221,8 @@ class Bench:
 
 # ------------------------------------------------------------------------------------------- formatting
 
-def sig(x, digits=3):
-    """About `digits` significant figures, never scientific notation; '-' for None."""
-    if x is None:
-        return DASH
-    if x == 0:
-        return "0"
-    dec = max(0, min(4, digits - 1 - int(math.floor(math.log10(abs(x))))))
-    return f"{x:.{dec}f}"
-
-
 def f_ms(x):
     return sig(x)
-
-
-def f_M(samples):
-    return sig(None if samples is None else samples / 1e6)
-
-
-def f_r(x, d=2):
-    return DASH if x is None else f"{x:.{d}f}"
-
-
-def f_diff(x):
-    if x is None:
-        return DASH
-    return "0" if x == 0 else (f"{x:.1e}" if abs(x) < 1e-3 else f"{x:.4f}")
 
 
 def f_paper(row, key, kind="plain"):
@@ -318,21 +237,6 @@ def f_paper(row, key, kind="plain"):
     else:
         s = f"{v:g}" if isinstance(v, float) else str(v)
     return ("~" if key in (row.get("derived") or {}) else "") + s
-
-
-def table(header, rows):
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
-
-
-def duration(s):
-    s = num(s)
-    if s is None:
-        return DASH
-    h, rest = divmod(int(round(s)), 3600)
-    m, sec = divmod(rest, 60)
-    return (f"{h} h {m} min {sec} s" if h else f"{m} min {sec} s" if m else f"{sec} s") + f" ({s:.0f} s)"
 
 
 def machine(meta):
@@ -562,32 +466,6 @@ def write_summary(b):
 
 # ------------------------------------------------------------------------------------------------ plots
 
-def import_pyplot():
-    try:
-        import matplotlib
-    except ImportError:
-        warn("matplotlib is missing: installing it with `python3 -m pip install --quiet matplotlib` ...")
-        rc = subprocess.call([sys.executable, "-m", "pip", "install", "--quiet", "matplotlib"])
-        if rc != 0:
-            warn("pip could not install matplotlib (on a Debian system Python: apt-get install python3-matplotlib); "
-                 "the tables are written, the plots are not")
-            return None
-        importlib.invalidate_caches()
-        try:
-            import site
-            user = site.getusersitepackages()
-            if os.path.isdir(user) and user not in sys.path:
-                site.addsitedir(user)
-            import matplotlib
-        except ImportError as e:
-            warn(f"matplotlib still does not import after installing it ({e}); the plots are not written")
-            return None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plt.rcParams.update({"font.size": 10, "axes.titlesize": 11, "axes.grid": True, "grid.alpha": 0.3})
-    return plt
-
-
 def grid_axes(plt, n, w=5.0, h=3.9):
     ncol = min(n, 3)
     nrow = (n + ncol - 1) // ncol
@@ -596,20 +474,6 @@ def grid_axes(plt, n, w=5.0, h=3.9):
     for a in flat[n:]:
         a.set_visible(False)
     return fig, flat[:n]
-
-
-def p_axis(ax, ps):
-    if not ps:
-        ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes, color="grey")
-        ax.set_xticks([])
-        return
-    ax.set_xscale("log", base=2)
-    ax.set_xticks(ps)
-    ax.set_xticklabels([str(p) for p in ps])
-    ax.minorticks_off()
-    lo, hi = min(ps), max(ps)
-    ax.set_xlim(lo / 1.25, hi * 1.25)
-    ax.set_xlabel("p (processes)")
 
 
 def finish(fig, plt, path, handles_labels=None, title=None):

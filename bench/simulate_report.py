@@ -15,13 +15,12 @@ Anything absent (a method, a data set, a network, a p, calibration.csv) leaves "
 the plots. Standard library plus matplotlib, which it installs with pip when it is missing.
 """
 import csv
-import importlib
-import json
 import math
 import os
 import statistics
-import subprocess
 import sys
+
+from report_common import DASH, as_int, duration, f_M, f_diff, f_r, import_pyplot, mean, num, p_axis, ratio, read_json, sig, table, text, warn
 
 METHODS = ["src", "cyclic-paper", "cyclic-ready"]
 CYCLIC = ["cyclic-paper", "cyclic-ready"]
@@ -43,43 +42,9 @@ SIM_COLUMNS = ("dataset,paper,network,latency_us,bandwidth_gbps,p,method,rendere
 CAL_COLUMNS = ("dataset,p,renderers,compositors,view,real_ms,real_renderer_cpu_ms,sim_ms,sim_renderer_busy_ms,"
                "real_samples,sim_samples").split(",")
 PAPER_JSON = os.path.join(os.path.dirname(os.path.abspath(__file__)), "paper_table1.json")
-DASH = "-"
-
-
-def warn(msg):
-    print(f"simulate_report.py: {msg}", file=sys.stderr)
 
 
 # ---------------------------------------------------------------------------------------------- input
-
-def num(x):
-    """A float from a CSV/JSON cell, or None for empty, '-', 'nan', 'null' and the like."""
-    if x is None or isinstance(x, bool):
-        return None
-    if isinstance(x, (int, float)):
-        return None if isinstance(x, float) and not math.isfinite(x) else float(x)
-    s = str(x).strip()
-    if s in ("", "-", "nan", "NaN", "null", "None", "n/a", "NA"):
-        return None
-    try:
-        v = float(s)
-    except ValueError:
-        return None
-    return v if math.isfinite(v) else None
-
-
-def as_int(x):
-    v = num(x)
-    return None if v is None else int(round(v))
-
-
-def text(x):
-    """A string cell, None when empty or '-'."""
-    if x is None:
-        return None
-    s = str(x).strip()
-    return None if s in ("", "-", "null", "None") else s
-
 
 def read_csv(path, columns):
     """Rows as dicts; a missing file or missing columns are reported and leave their cells '-'."""
@@ -100,38 +65,13 @@ def read_csv(path, columns):
     return rows
 
 
-def read_json(path, what):
-    if not os.path.exists(path):
-        warn(f"{path} is missing ({what})")
-        return {}
-    try:
-        with open(path) as f:
-            v = json.load(f)
-        if not isinstance(v, dict):
-            warn(f"{path}: expected a JSON object, found {type(v).__name__} ({what})")
-            return {}
-        return v
-    except (OSError, ValueError) as e:
-        warn(f"cannot read {path}: {e}")
-        return {}
-
-
 def present(values):
     return [x for x in values if x is not None]
-
-
-def mean(values):
-    v = present(values)
-    return statistics.mean(v) if v else None
 
 
 def median(values):
     v = present(values)
     return statistics.median(v) if v else None
-
-
-def ratio(a, b):
-    return a / b if a is not None and b not in (None, 0) else None
 
 
 def error_pct(sim, real):
@@ -240,24 +180,6 @@ class Simulation:
 
 # ---------------------------------------------------------------------------------------------- formatting
 
-def sig(x, digits=3):
-    """About `digits` significant figures, never scientific notation; '-' for None."""
-    if x is None:
-        return DASH
-    if x == 0:
-        return "0"
-    dec = max(0, min(4, digits - 1 - int(math.floor(math.log10(abs(x))))))
-    return f"{x:.{dec}f}"
-
-
-def f_M(samples):
-    return sig(None if samples is None else samples / 1e6)
-
-
-def f_r(x, d=2):
-    return DASH if x is None else f"{x:.{d}f}"
-
-
 def f_pct(x, d=1):
     return DASH if x is None else f"{x:+.{d}f}"
 
@@ -266,32 +188,11 @@ def f_share(x):
     return DASH if x is None else f"{sig(100 * x)}%"
 
 
-def f_diff(x):
-    if x is None:
-        return DASH
-    return "0" if x == 0 else (f"{x:.1e}" if abs(x) < 1e-3 else f"{x:.4f}")
-
-
 def f_paper(row, key):
     """A paper ratio as printed; '~' marks the numbers bench/paper_table1.json lists as derived."""
     if not row or row.get(key) is None:
         return DASH
     return ("~" if key in (row.get("derived") or {}) else "") + f"{row[key]:.2f}"
-
-
-def table(header, rows):
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
-
-
-def duration(s):
-    s = num(s)
-    if s is None:
-        return DASH
-    h, rest = divmod(int(round(s)), 3600)
-    m, sec = divmod(rest, 60)
-    return (f"{h} h {m} min {sec} s ({s:.0f} s)" if h else f"{m} min {sec} s ({s:.0f} s)" if m else f"{s:.1f} s")
 
 
 def describe(obj):
@@ -562,48 +463,9 @@ def write_markdown(s):
 
 # ------------------------------------------------------------------------------------------------ plots
 
-def import_pyplot():
-    try:
-        import matplotlib
-    except ImportError:
-        warn("matplotlib is missing: installing it with `python3 -m pip install --quiet matplotlib` ...")
-        rc = subprocess.call([sys.executable, "-m", "pip", "install", "--quiet", "matplotlib"])
-        if rc != 0:
-            warn("pip could not install matplotlib (on a Debian system Python: apt-get install python3-matplotlib); "
-                 "the tables are written, the plots are not")
-            return None
-        importlib.invalidate_caches()
-        try:
-            import site
-            user = site.getusersitepackages()
-            if os.path.isdir(user) and user not in sys.path:
-                site.addsitedir(user)
-            import matplotlib
-        except ImportError as e:
-            warn(f"matplotlib still does not import after installing it ({e}); the plots are not written")
-            return None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plt.rcParams.update({"font.size": 10, "axes.titlesize": 11, "axes.grid": True, "grid.alpha": 0.3})
-    return plt
-
-
 def panel_grid(plt, nrow, ncol, w=5.6, h=3.8):
     fig, axes = plt.subplots(nrow, ncol, figsize=(w * ncol, h * nrow + 0.8), squeeze=False)
     return fig, axes
-
-
-def p_axis(ax, ps):
-    if not ps:
-        ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes, color="grey")
-        ax.set_xticks([])
-        return
-    ax.set_xscale("log", base=2)
-    ax.set_xticks(ps)
-    ax.set_xticklabels([str(p) for p in ps])
-    ax.minorticks_off()
-    ax.set_xlim(min(ps) / 1.25, max(ps) * 1.25)
-    ax.set_xlabel("p (processes)")
 
 
 def finish(fig, plt, path, handles, labels, title):
