@@ -5,6 +5,7 @@ import importlib
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 
@@ -16,7 +17,6 @@ def warn(msg):
 
 
 def mean(values):
-    import statistics
     v = [x for x in values if x is not None]
     return statistics.mean(v) if v else None
 

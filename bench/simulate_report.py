@@ -528,6 +528,18 @@ def x_ticks(s, ds, extra=()):
     return sorted(set(s.ps.get(ds, [])) | {p for p, _ in extra})
 
 
+def ratio_panel(s, ax, ds, field, used, paper_key, paper_label, ylabel):
+    """SRC's `field` over each cyclic method's against p, with the paper's ratio `paper_key` as markers."""
+    ax.axhline(1.0, color="black", linewidth=1)
+    plot_lines(s, ax, ds, CYCLIC, field, used, ratio_of="src")
+    points = s.paper_series(ds, paper_key)
+    paper_markers(ax, points, "X", paper_label, "black", 10)
+    p_axis(ax, x_ticks(s, ds, points))
+    ax.set_ylim(bottom=0)
+    ax.set_ylabel(ylabel)
+    ax.set_title(panel_title(s, ds))
+
+
 def plot_nn(s, plt):
     if not s.datasets:
         return None
@@ -553,14 +565,7 @@ def plot_nn(s, plt):
         ax.set_ylabel("N / N_s")
         ax.set_title(panel_title(s, ds))
 
-        axr.axhline(1.0, color="black", linewidth=1)
-        plot_lines(s, axr, ds, CYCLIC, "samples", used, ratio_of="src")
-        prn = s.paper_series(ds, "R_N")
-        paper_markers(axr, prn, "X", "paper R_N = N1 / N3 (markers)", "black", 10)
-        p_axis(axr, x_ticks(s, ds, prn))
-        axr.set_ylim(bottom=0)
-        axr.set_ylabel("R_N = N_SRC / N_cyclic")
-        axr.set_title(panel_title(s, ds))
+        ratio_panel(s, axr, ds, "samples", used, "R_N", "paper R_N = N1 / N3 (markers)", "R_N = N_SRC / N_cyclic")
     h, l = method_legend(s, list(used[0]), list(used[1]))
     ph, pl = labelled_artists(axes.flat)
     return finish(fig, plt, os.path.join(s.out, "sim_nn_vs_p.png"), h + ph, l + pl,
@@ -585,14 +590,8 @@ def plot_time(s, plt):
         ax.set_ylabel("ms per frame (predicted; paper: measured)")
         ax.set_title(panel_title(s, ds))
 
-        axr.axhline(1.0, color="black", linewidth=1)
-        plot_lines(s, axr, ds, CYCLIC, "predicted_ms", used, ratio_of="src")
-        prt = s.paper_series(ds, "R_T")
-        paper_markers(axr, prt, "X", "paper R_T = T1 / T3 (2004 hardware)", "black", 10)
-        p_axis(axr, x_ticks(s, ds, prt))
-        axr.set_ylim(bottom=0)
-        axr.set_ylabel("R_T = T_SRC / T_cyclic")
-        axr.set_title(panel_title(s, ds))
+        ratio_panel(s, axr, ds, "predicted_ms", used, "R_T", "paper R_T = T1 / T3 (2004 hardware)",
+                    "R_T = T_SRC / T_cyclic")
     h, l = method_legend(s, list(used[0]), list(used[1]))
     ph, pl = labelled_artists(axes.flat)
     return finish(fig, plt, os.path.join(s.out, "sim_time_vs_p.png"), h + ph, l + pl,
