@@ -56,6 +56,8 @@ void run(const SimulateOptions& o) {
         std::printf("calibrating the cost model on this machine (timing each block of 4x4x4 at view 0)...\n");
         const sim::Calibration c = sim::calibrate(scene, cyclicBlockGrid(8, CellGeometry(header.dims, scene.render.macrocellSize).cells()));
         config.costs = c.model;
+        std::printf("fit over %d block renders: total %+.1f %%, time-weighted RMS %.1f %%\n", c.blockRenders,
+                    100 * c.fitErrorTotal, 100 * c.fitErrorWeighted);
         calibration = {{"given", false}, {"block_renders", c.blockRenders}, {"fit_error_total", c.fitErrorTotal}, {"fit_error_weighted", c.fitErrorWeighted},
                        {"measured_ms", c.measuredMs}};
     }
