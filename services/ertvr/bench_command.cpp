@@ -197,13 +197,7 @@ void run(const BenchOptions& o) {
             writeJsonFile(out / "meta.json", meta);
         }
     }
-    meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    meta["complete"] = true;
-    writeJsonFile(out / "meta.json", meta);
-    std::printf("frames -> %s/frames.csv (%.0f s)\n", out.string().c_str(), meta["duration_s"].get<double>());
-    const std::string report = "python3 bench/report.py " + out.string();
-    if (std::system(report.c_str()) != 0)
-        std::fprintf(stderr, "ertvr bench: the report (%s) failed; the CSV files are complete\n", report.c_str());
+    completeBenchRecord(meta, out, start, "frames.csv", "bench/report.py", "ertvr bench");
 }
 
 }  // namespace

@@ -261,13 +261,7 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
         meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         writeJsonFile(out / "meta.json", meta);
     }
-    meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    meta["complete"] = true;
-    writeJsonFile(out / "meta.json", meta);
-    std::printf("simulated frames -> %s/simulate.csv (%.0f s)\n", out.string().c_str(), meta["duration_s"].get<double>());
-    const std::string report = "python3 bench/simulate_report.py " + out.string();
-    if (std::system(report.c_str()) != 0)
-        std::fprintf(stderr, "ertvr bench --simulate: the report (%s) failed; the CSV files are complete\n", report.c_str());
+    completeBenchRecord(meta, out, start, "simulate.csv", "bench/simulate_report.py", "ertvr bench --simulate");
 }
 
 }  // namespace ertvr::cli

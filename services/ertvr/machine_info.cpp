@@ -1,10 +1,12 @@
 #include "machine_info.hpp"
 
 #include "commands.hpp"
+#include "render_stats.hpp"
 
 #include <sys/utsname.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 
@@ -45,6 +47,17 @@ std::string sourceCommit() {
     std::string commit = ok ? std::string(buf) : "unknown";
     while (!commit.empty() && (commit.back() == '\n' || commit.back() == '\r')) commit.pop_back();
     return commit.empty() ? "unknown" : commit;
+}
+
+void completeBenchRecord(nlohmann::json& meta, const std::filesystem::path& out, std::chrono::steady_clock::time_point start,
+                         const std::string& csv, const std::string& report, const std::string& command) {
+    meta["duration_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    meta["complete"] = true;
+    writeJsonFile(out / "meta.json", meta);
+    std::printf("%s -> %s (%.0f s)\n", csv.c_str(), (out / csv).string().c_str(), meta["duration_s"].get<double>());
+    const std::string run = "python3 " + report + " " + out.string();
+    if (std::system(run.c_str()) != 0)
+        std::fprintf(stderr, "%s: the report (%s) failed; the CSV files are complete\n", command.c_str(), run.c_str());
 }
 
 }  // namespace ertvr::cli

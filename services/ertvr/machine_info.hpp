@@ -3,6 +3,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <chrono>
+#include <filesystem>
 #include <string>
 
 namespace ertvr::cli {
@@ -14,5 +16,11 @@ std::string cpuModel();      // from /proc/cpuinfo
 nlohmann::json machineJson();
 // The commit of the source tree the executable runs in (git rev-parse), or "unknown".
 std::string sourceCommit();
+
+// Ends a benchmark's record in `out`: its duration since `start` and "complete" in meta.json, a line
+// naming `csv` (the run's main file), then `python3 REPORT OUT` for its tables and plots. A report that
+// fails is said on stderr by `command`; the CSV files stay complete.
+void completeBenchRecord(nlohmann::json& meta, const std::filesystem::path& out, std::chrono::steady_clock::time_point start,
+                         const std::string& csv, const std::string& report, const std::string& command);
 
 }  // namespace ertvr::cli
