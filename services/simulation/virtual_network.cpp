@@ -32,7 +32,7 @@ SimTime VirtualNetwork::wakeTime(const Node& n) const {
     return kNever;
 }
 
-bool VirtualNetwork::handOver() {
+void VirtualNetwork::handOver() {
     int best = -1;
     SimTime bestTime = kNever;
     for (std::size_t i = 0; i < nodes_.size(); ++i) {
@@ -51,14 +51,13 @@ bool VirtualNetwork::handOver() {
             }
         if (best < 0) {
             running_ = -1;
-            return false;
+            return;
         }
     }
     Node& next = nodes_[static_cast<std::size_t>(best)];
     next.clock = std::max(next.clock, bestTime);
     running_ = best;
     next.turn.notify_one();
-    return true;
 }
 
 void VirtualNetwork::yield(int node, std::unique_lock<std::mutex>& lock) {

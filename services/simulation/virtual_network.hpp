@@ -104,8 +104,8 @@ private:
     SimTime wakeTime(const Node& n) const;
     // The caller (the running node) gives up its turn; returns once it is `node`'s turn again.
     void yield(int node, std::unique_lock<std::mutex>& lock);
-    // Picks the node to run next and wakes it; false if none can run.
-    bool handOver();
+    // Picks the node to run next and wakes it (none when every node has left).
+    void handOver();
 
     NetworkModel network_;
     CostModel costs_;
