@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -30,26 +31,40 @@ struct BenchKernelOptions {
 struct Row {
     std::string scene;
     bool shading;
-    double medianMs;
+    double medianMs, medianCpuMs;
     std::uint64_t samples, gradients;
     double samplesPerSecondPerThread;
 };
+
+// CPU time of the whole process (every rendering thread), in ms: unlike the wall clock it does not
+// count the time other programs on a shared machine take the cores away.
+double processCpuMs() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+
+double median(std::vector<double> values) {
+    std::sort(values.begin(), values.end());
+    return values[values.size() / 2];
+}
 
 Row measure(const Scene& base, bool shading, const BenchKernelOptions& o) {
     Scene scene = base;
     scene.render.shading.enabled = shading;
     SequentialRenderer renderer(scene, loadVolume(scene.volume), o.threads);
     renderer.render(0);  // warm caches and pages
-    std::vector<double> ms;
+    std::vector<double> ms, cpuMs;
     FrameResult last;
     for (int i = 0; i < o.frames; ++i) {
+        const double cpuBefore = processCpuMs();
         last = renderer.render(0);
+        cpuMs.push_back(processCpuMs() - cpuBefore);
         ms.push_back(last.wallMs);
     }
-    std::sort(ms.begin(), ms.end());
-    const double median = ms[ms.size() / 2];
-    return {scene.source.stem().string(), shading, median, last.counters.samples, last.counters.gradientEvaluations,
-            static_cast<double>(last.counters.samples) / (median / 1000.0) / o.threads};
+    const double cpu = median(cpuMs);
+    return {scene.source.stem().string(), shading, median(ms), cpu, last.counters.samples,
+            last.counters.gradientEvaluations, static_cast<double>(last.counters.samples) / (cpu / 1000.0)};
 }
 
 // A long column of medium seen end on, 64x64 rays of 4096 samples, ERT off. Opacity 0.05 per voxel
@@ -77,8 +92,8 @@ void run(const BenchKernelOptions& o) {
         const Scene scene = loadScene(path);
         for (bool shading : {false, true}) {
             const Row row = measure(scene, shading, o);
-            std::printf("%-12s shading %-3s  %8.1f ms  N = %10llu  %7.2f M samples/s/thread\n", row.scene.c_str(),
-                        shading ? "on" : "off", row.medianMs, static_cast<unsigned long long>(row.samples),
+            std::printf("%-12s shading %-3s  %8.1f ms  %8.1f CPU ms  N = %10llu  %7.2f M samples/s/thread\n", row.scene.c_str(),
+                        shading ? "on" : "off", row.medianMs, row.medianCpuMs, static_cast<unsigned long long>(row.samples),
                         row.samplesPerSecondPerThread / 1e6);
             rows.push_back(row);
         }
@@ -89,21 +104,22 @@ void run(const BenchKernelOptions& o) {
     machine["date"] = today();
     nlohmann::json json{{"machine", machine}, {"threads", o.threads}, {"frames", o.frames}, {"commit", sourceCommit()}};
     std::ofstream csv(dir / "kernel.csv");
-    csv << "scene,shading,threads,median_ms,samples,gradient_evaluations,samples_per_second_per_thread\n";
+    csv << "scene,shading,threads,median_ms,median_cpu_ms,samples,gradient_evaluations,samples_per_second_per_thread\n";
     std::ofstream md(dir / "kernel.md");
     md << "# Sequential kernel throughput\n\n" << "Machine: " << cpuModel() << ", " << defaultThreads()
        << " hardware threads; date " << today() << "; " << o.threads << " rendering thread(s); median of " << o.frames
-       << " frames after one warm-up; view 0 of each scene.\n\n"
-       << "| scene | shading | median ms | N (samples) | gradients | M samples/s/thread |\n|---|---|---|---|---|---|\n";
+       << " frames after one warm-up; view 0 of each scene. Throughput is N over the process's CPU time (all\n"
+       << "rendering threads), which other programs sharing the machine do not inflate as they do the wall time.\n\n"
+       << "| scene | shading | median ms | median CPU ms | N (samples) | gradients | M samples/s/thread |\n|---|---|---|---|---|---|---|\n";
     for (const Row& r : rows) {
-        json["results"].push_back({{"scene", r.scene}, {"shading", r.shading}, {"median_ms", r.medianMs},
+        json["results"].push_back({{"scene", r.scene}, {"shading", r.shading}, {"median_ms", r.medianMs}, {"median_cpu_ms", r.medianCpuMs},
                                    {"samples", r.samples}, {"gradient_evaluations", r.gradients},
                                    {"samples_per_second_per_thread", r.samplesPerSecondPerThread}});
-        csv << r.scene << ',' << (r.shading ? "on" : "off") << ',' << o.threads << ',' << r.medianMs << ',' << r.samples
+        csv << r.scene << ',' << (r.shading ? "on" : "off") << ',' << o.threads << ',' << r.medianMs << ',' << r.medianCpuMs << ',' << r.samples
             << ',' << r.gradients << ',' << r.samplesPerSecondPerThread << '\n';
         char line[256];
-        std::snprintf(line, sizeof line, "| %s | %s | %.1f | %llu | %llu | %.2f |\n", r.scene.c_str(),
-                      r.shading ? "on" : "off", r.medianMs, static_cast<unsigned long long>(r.samples),
+        std::snprintf(line, sizeof line, "| %s | %s | %.1f | %.1f | %llu | %llu | %.2f |\n", r.scene.c_str(),
+                      r.shading ? "on" : "off", r.medianMs, r.medianCpuMs, static_cast<unsigned long long>(r.samples),
                       static_cast<unsigned long long>(r.gradients), r.samplesPerSecondPerThread / 1e6);
         md << line;
     }
