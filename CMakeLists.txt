@@ -55,6 +55,9 @@ find_package(cppzmq CONFIG REQUIRED)
 # Debian 12's OpenImageIO config names OpenCV's include folder even when only the core is wanted;
 # deploy/test.sh installs libopencv-core-dev so the folder exists.
 find_package(OpenImageIO CONFIG REQUIRED)
+# Google Highway: the ray caster's SIMD batches (one source for every x86 and ARM vector width,
+# instead of intrinsics per instruction set), at the build's static target.
+find_package(hwy CONFIG REQUIRED)
 
 add_subdirectory(common)
 add_subdirectory(proto)

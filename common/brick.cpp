@@ -1,8 +1,11 @@
 #include "brick.hpp"
 
 #include <algorithm>
+#include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace ertvr {
 
@@ -19,6 +22,38 @@ VoxelBox Brick::sourceBox(std::array<int, 3> volumeDims, std::array<int, 3> lo, 
     return box;
 }
 
+namespace {
+
+// Copies the stored elements into `out` as T; false (and `out` unfinished) as soon as a value is not
+// exactly a T.
+template <class T, class Source>
+bool copyAs(std::vector<std::byte>& out, const std::array<int, 3>& dims, const Source& source) {
+    out.resize(static_cast<std::size_t>(dims[0]) * dims[1] * dims[2] * sizeof(T) + Brick::kPadding);
+    T* values = reinterpret_cast<T*>(out.data());
+    std::size_t next = 0;
+    for (int k = 0; k < dims[2]; ++k)
+        for (int j = 0; j < dims[1]; ++j) {
+            const auto row = source(j, k);
+            for (int i = 0; i < dims[0]; ++i) {
+                const float v = row(i);
+                if constexpr (std::is_same_v<T, float>) {
+                    values[next++] = v;
+                } else {
+                    // Written so that NaN fails too.
+                    if (!(v >= static_cast<float>(std::numeric_limits<T>::min()) &&
+                          v <= static_cast<float>(std::numeric_limits<T>::max())))
+                        return false;
+                    const T t = static_cast<T>(v);
+                    if (static_cast<float>(t) != v) return false;
+                    values[next++] = t;
+                }
+            }
+        }
+    return true;
+}
+
+}  // namespace
+
 Brick Brick::fromRegion(const Volume& region, std::array<int, 3> regionLo, std::array<int, 3> volumeDims,
                         std::array<int, 3> lo, std::array<int, 3> hi, int ghost) {
     const VoxelBox needed = sourceBox(volumeDims, lo, hi, ghost);
@@ -33,21 +68,33 @@ Brick Brick::fromRegion(const Volume& region, std::array<int, 3> regionLo, std::
         brick.origin_[a] = lo[a] - ghost;
         brick.dims_[a] = hi[a] - lo[a] + 2 * ghost;
     }
-    brick.values_.resize(static_cast<std::size_t>(brick.dims_[0]) * brick.dims_[1] * brick.dims_[2]);
     // The volume index of a stored element, clamped to the volume (edge voxels repeat), then made
     // relative to the region.
-    const auto source = [&](int a, int stored) {
+    const auto sourceIndex = [&](int a, int stored) {
         return std::clamp(brick.origin_[a] + stored, 0, volumeDims[a] - 1) - regionLo[a];
     };
-    std::size_t out = 0;
-    for (int k = 0; k < brick.dims_[2]; ++k) {
-        const int rk = source(2, k);
-        for (int j = 0; j < brick.dims_[1]; ++j) {
-            const float* row = &region.values[region.index(0, source(1, j), rk)];
-            for (int i = 0; i < brick.dims_[0]; ++i) brick.values_[out++] = row[source(0, i)];
-        }
-    }
+    const auto source = [&](int j, int k) {
+        const float* row = &region.values[region.index(0, sourceIndex(1, j), sourceIndex(2, k))];
+        return [row, &sourceIndex](int i) { return row[sourceIndex(0, i)]; };
+    };
+    const bool native = withVoxelType(region.sourceType, [&](auto tag) {
+        using T = std::remove_cv_t<std::remove_pointer_t<decltype(tag)>>;
+        return copyAs<T>(brick.storage_, brick.dims_, source);
+    });
+    brick.type_ = native ? region.sourceType : VoxelType::Float32;
+    if (!native) copyAs<float>(brick.storage_, brick.dims_, source);
     return brick;
+}
+
+float Brick::atGlobal(int i, int j, int k) const {
+    const std::size_t index = static_cast<std::size_t>(i - origin_[0]) +
+                              static_cast<std::size_t>(dims_[0]) *
+                                  (static_cast<std::size_t>(j - origin_[1]) +
+                                   static_cast<std::size_t>(dims_[1]) * static_cast<std::size_t>(k - origin_[2]));
+    return withVoxelType(type_, [&](auto tag) {
+        using T = std::remove_cv_t<std::remove_pointer_t<decltype(tag)>>;
+        return static_cast<float>(values<T>()[index]);
+    });
 }
 
 }  // namespace ertvr

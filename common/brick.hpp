@@ -4,12 +4,19 @@
 // read one voxel further: a brick keeps `ghost` extra voxels (1, or 2 with shading) copied from the
 // neighbouring region. Outside the volume the edge voxels repeat (clamp to edge), so the sampler
 // never tests a bound.
+//
+// A brick stores its voxels in the type the file held (uint8, uint16, int16) whenever every value
+// still is one of that type (no rescale, no range mapping turned it into a fraction), and as float
+// otherwise: a uint8 volume takes a quarter of the memory and of the cache traffic. The kernel
+// converts each voxel to float exactly (every value of these types is a float), so the samples, and
+// so the image, do not depend on which type a brick chose.
 #pragma once
 
 #include "volume.hpp"
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace ertvr {
@@ -34,22 +41,41 @@ public:
     // Stored extent per axis, ghost included.
     const std::array<int, 3>& dims() const { return dims_; }
     int ghost() const { return ghost_; }
-    const float* data() const { return values_.data(); }
-    std::size_t bytes() const { return values_.size() * sizeof(float); }
+    // The type the voxels are stored in.
+    VoxelType type() const { return type_; }
+    // The stored voxels, x fastest; T must be the stored type.
+    template <class T>
+    const T* values() const {
+        return reinterpret_cast<const T*>(storage_.data());
+    }
+    std::size_t bytes() const { return storage_.size() - kPadding; }
+
+    // Bytes kept after the last voxel: the kernel reads voxels narrower than 32 bits in 32-bit
+    // words, which may reach up to 3 bytes past the last one.
+    static constexpr std::size_t kPadding = 4;
 
     // Value at a global voxel index that lies inside the stored extent.
-    float atGlobal(int i, int j, int k) const {
-        return values_[static_cast<std::size_t>(i - origin_[0]) +
-                       static_cast<std::size_t>(dims_[0]) *
-                           (static_cast<std::size_t>(j - origin_[1]) +
-                            static_cast<std::size_t>(dims_[1]) * static_cast<std::size_t>(k - origin_[2]))];
-    }
+    float atGlobal(int i, int j, int k) const;
 
 private:
     std::array<int, 3> origin_{0, 0, 0};
     std::array<int, 3> dims_{0, 0, 0};
     int ghost_ = 0;
-    std::vector<float> values_;
+    VoxelType type_ = VoxelType::Float32;
+    std::vector<std::byte> storage_;  // operator new aligns it for any voxel type
 };
+
+// Calls fn(static_cast<const T*>(nullptr)) with T the C++ type of `type`: one place that turns the
+// runtime voxel type into a template argument.
+template <class Fn>
+decltype(auto) withVoxelType(VoxelType type, Fn&& fn) {
+    switch (type) {
+        case VoxelType::UInt8: return fn(static_cast<const std::uint8_t*>(nullptr));
+        case VoxelType::Int16: return fn(static_cast<const std::int16_t*>(nullptr));
+        case VoxelType::UInt16: return fn(static_cast<const std::uint16_t*>(nullptr));
+        case VoxelType::Float32: break;
+    }
+    return fn(static_cast<const float*>(nullptr));
+}
 
 }  // namespace ertvr

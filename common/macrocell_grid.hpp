@@ -81,16 +81,24 @@ public:
     // Fills the value range of the cells in `region` from `brick`, which must hold those cells'
     // voxels and one ghost voxel around them.
     void computeRanges(const Brick& brick, const CellBox& region);
-    // Marks cells empty against `table`; with skipping off no cell is empty.
+    // Marks cells empty against `table`; with skipping off no cell is empty. Then measures, for
+    // every cell, how far the empty space around it reaches (emptyReach).
     void classify(const TransferTable& table, bool skippingEnabled);
 
-    bool empty(std::size_t cell) const { return empty_[cell] != 0; }
-    const std::uint8_t* emptyFlags() const { return empty_.data(); }
+    // The largest number of cells a ray may leap over from here: 0 for a non-empty cell; for an
+    // empty one, d >= 1 such that every cell within d - 1 cells of it (Chebyshev distance, the cube
+    // of side 2d - 1 centred on it) is empty, at most kMaxReach. A ray in an empty cell can so jump
+    // to where it leaves that cube, crossing empty cells only, instead of stepping cell by cell.
+    // Cells whose range is unknown (held by another renderer) count as non-empty: that makes the
+    // reach smaller, never wrong.
+    static constexpr int kMaxReach = 16;
+    const std::uint8_t* emptyReach() const { return reach_.data(); }
+    bool empty(std::size_t cell) const { return reach_[cell] != 0; }
     long long emptyCellCount() const;
 
 private:
     std::vector<float> min_, max_;
-    std::vector<std::uint8_t> empty_;
+    std::vector<std::uint8_t> reach_;
 };
 
 }  // namespace ertvr

@@ -56,6 +56,14 @@ public:
         return {p.r + f * (q.r - p.r), p.g + f * (q.g - p.g), p.b + f * (q.b - p.b), p.a + f * (q.a - p.a)};
     }
 
+    // What a vectorised lookup needs, to do what lookup() does: node i's premultiplied RGBA at
+    // rgba[4i .. 4i+3] (one extra copy of the last node after them), and the value -> node mapping.
+    struct Nodes {
+        const float* rgba;
+        float offset, scale, maxIndex;
+    };
+    Nodes nodes() const { return {&entries_.front().r, offset_, scale_, maxIndex_}; }
+
     // True when every sample with a value in [lo, hi] gets opacity 0 from lookup(): the nodes that
     // interpolation can reach from that range are all transparent. Used to classify macrocells.
     bool transparentOver(float lo, float hi) const;

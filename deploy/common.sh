@@ -9,7 +9,7 @@ ERTVR_PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libzmq3-dev cppzmq-dev
   libopenimageio-dev libopencv-core-dev openimageio-tools
-  nlohmann-json3-dev catch2 libcli11-dev zlib1g-dev
+  nlohmann-json3-dev catch2 libcli11-dev zlib1g-dev libhwy-dev
   python3 iproute2
 )
 

@@ -361,8 +361,10 @@ TEST_CASE("volume regions: bricks from regions equal bricks from the whole volum
                 CHECK(brick.origin() == expected.origin());
                 REQUIRE(brick.dims() == expected.dims());
                 CHECK(brick.ghost() == ghost);
+                REQUIRE(brick.type() == expected.type());
                 REQUIRE(brick.bytes() == expected.bytes());
-                CHECK(std::equal(brick.data(), brick.data() + brick.bytes() / sizeof(float), expected.data()));
+                const auto* stored = brick.values<std::byte>();
+                CHECK(std::equal(stored, stored + brick.bytes(), expected.values<std::byte>()));
             }
     }
 
