@@ -1,0 +1,92 @@
+#!/usr/bin/env python3
+"""The CPU a distributed frame costs against the sequential renderer's, on one host.
+
+For each scene and each r, runs `ertvr render SCENE --renderers r --compositors 1` (global ERT, the
+default ready schedule, the default blocks and tiles) and `ertvr render SCENE --sequential --threads 1`,
+interleaved, ROUNDS times, over the scene's first VIEWS views, and reads from their stats files:
+  - distributed: every renderer's and compositor's CPU time per frame (cpu_ms, which includes their
+    ZeroMQ threads) and the launcher's wall time per frame;
+  - sequential: the wall time per frame of its single rendering thread (its CPU time).
+Writes distributed-cpu.{json,csv,md} into --out-dir (default bench/results/<UTC date>/distributed-cpu)
+with the machine, date and commit: per scene and r the median over rounds and views of
+CPU(all processes) / CPU(sequential), and of wall(distributed) / wall(sequential).
+
+  bench/distributed-cpu.py [--ertvr build/bin/ertvr] [--scenes A.json B.json] [--renderers 2,4,8]
+                           [--views 4] [--rounds 2] [--out-dir DIR]
+"""
+import argparse, datetime, json, os, platform, statistics, subprocess, sys, tempfile
+
+root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def run(cmd):
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=root)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--ertvr", default=os.path.join(root, "build/bin/ertvr"))
+    ap.add_argument("--scenes", nargs="+")
+    ap.add_argument("--renderers", default="2,4,8")
+    ap.add_argument("--views", type=int, default=4)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--out-dir")
+    o = ap.parse_args()
+    scenes = o.scenes or [os.path.join(root, "deploy/scenes/hydrogen.json")] + (
+        [os.path.join(root, "deploy/scenes/ct-head.json")] if os.path.exists(os.path.join(root, "data/ct-head/ct-head.nhdr")) else [])
+    rs = [int(r) for r in o.renderers.split(",")]
+    day = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
+    out = o.out_dir or os.path.join(root, "bench/results", day, "distributed-cpu")
+    os.makedirs(out, exist_ok=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as work:
+        for rnd in range(o.rounds):
+            for scene in scenes:
+                name = os.path.splitext(os.path.basename(scene))[0]
+                seq = os.path.join(work, "seq.json")
+                run([o.ertvr, "render", scene, "--sequential", "--threads", "1", "--views", str(o.views),
+                     "--out", os.path.join(work, "seq.png"), "--stats", seq])
+                seq_frames = json.load(open(seq))["frames"]
+                for r in rs:
+                    dist = os.path.join(work, "dist.json")
+                    run([o.ertvr, "render", scene, "--renderers", str(r), "--compositors", "1", "--views", str(o.views),
+                         "--out", os.path.join(work, "dist.png"), "--stats", dist])
+                    for f, s in zip(json.load(open(dist))["frames"], seq_frames):
+                        cpu_r = sum(x["cpu_ms"] for x in f["renderers"])
+                        cpu_c = sum(x["cpu_ms"] for x in f["compositors"])
+                        rows.append({"scene": name, "renderers": r, "round": rnd, "view": f["view"],
+                                     "renderer_cpu_ms": cpu_r, "compositor_cpu_ms": cpu_c, "wall_ms": f["wall_ms"],
+                                     "samples": f["samples"], "sequential_ms": s["wall_ms"],
+                                     "sequential_samples": s["samples"]})
+                        print(f"{name} r={r} view {f['view']}: CPU {cpu_r:.0f} + {cpu_c:.0f} ms vs {s['wall_ms']:.0f} ms sequential"
+                              f" ({(cpu_r + cpu_c) / s['wall_ms']:.2f}x), wall {f['wall_ms']:.0f} ms", flush=True)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
+    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
+    meta = {"machine": {"cpu": cpu, "cores": os.cpu_count(), "host": platform.node()}, "date": day, "commit": commit,
+            "command": " ".join(sys.argv), "views": o.views, "rounds": o.rounds}
+    json.dump({"meta": meta, "rows": rows}, open(os.path.join(out, "distributed-cpu.json"), "w"), indent=1)
+    with open(os.path.join(out, "distributed-cpu.csv"), "w") as csv:
+        csv.write(",".join(rows[0].keys()) + "\n")
+        for row in rows:
+            csv.write(",".join(str(v) for v in row.values()) + "\n")
+    md = [f"# Distributed CPU per frame against the sequential renderer\n",
+          f"Machine: {cpu}, {os.cpu_count()} cores; date {day}; commit `{commit}`; `{meta['command']}`.",
+          f"Medians over {o.rounds} rounds x {o.views} views. CPU = all renderers + the compositor (their ZeroMQ threads included);",
+          "sequential = one rendering thread's time per frame. c = 1, global ERT, ready schedule, default blocks and tiles.\n",
+          "| scene | r | renderers CPU ms | compositor CPU ms | sequential ms | CPU / sequential | wall ms | wall / sequential | N / N_s |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        for r in rs:
+            sel = [x for x in rows if x["scene"] == scene and x["renderers"] == r]
+            med = lambda k: statistics.median(x[k] for x in sel)
+            ratio = statistics.median((x["renderer_cpu_ms"] + x["compositor_cpu_ms"]) / x["sequential_ms"] for x in sel)
+            wall = statistics.median(x["wall_ms"] / x["sequential_ms"] for x in sel)
+            nn = statistics.median(x["samples"] / x["sequential_samples"] for x in sel)
+            md.append(f"| {scene} | {r} | {med('renderer_cpu_ms'):.0f} | {med('compositor_cpu_ms'):.0f} | {med('sequential_ms'):.0f} |"
+                      f" **{ratio:.2f}x** | {med('wall_ms'):.0f} | {wall:.2f}x | {nn:.4f} |")
+    open(os.path.join(out, "distributed-cpu.md"), "w").write("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
