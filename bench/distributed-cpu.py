@@ -32,8 +32,9 @@ def main():
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--out-dir")
     o = ap.parse_args()
-    scenes = o.scenes or [os.path.join(root, "deploy/scenes/hydrogen.json")] + (
-        [os.path.join(root, "deploy/scenes/ct-head.json")] if os.path.exists(os.path.join(root, "data/ct-head/ct-head.nhdr")) else [])
+    scenes = o.scenes or [os.path.join(root, "deploy/scenes/hydrogen.json")] + [
+        os.path.join(root, "deploy/scenes", s) for s, data in (("ct-head.json", "data/ct-head/ct-head.nhdr"), ("chest-ct.json", "data/chest-ct/cxr.nii.gz"))
+        if os.path.exists(os.path.join(root, data))]
     rs = [int(r) for r in o.renderers.split(",")]
     day = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
     out = o.out_dir or os.path.join(root, "bench/results", day, "distributed-cpu")
@@ -51,13 +52,17 @@ def main():
                     dist = os.path.join(work, "dist.json")
                     run([o.ertvr, "render", scene, "--renderers", str(r), "--compositors", "1", "--views", str(o.views),
                          "--out", os.path.join(work, "dist.png"), "--stats", dist])
-                    for f, s in zip(json.load(open(dist))["frames"], seq_frames):
+                    stats = json.load(open(dist))
+                    share = stats["cluster"]["volume_bytes"] / r
+                    for f, s in zip(stats["frames"], seq_frames):
                         cpu_r = sum(x["cpu_ms"] for x in f["renderers"])
                         cpu_c = sum(x["cpu_ms"] for x in f["compositors"])
                         rows.append({"scene": name, "renderers": r, "round": rnd, "view": f["view"],
                                      "renderer_cpu_ms": cpu_r, "compositor_cpu_ms": cpu_c, "wall_ms": f["wall_ms"],
                                      "samples": f["samples"], "sequential_ms": s["wall_ms"],
-                                     "sequential_samples": s["samples"]})
+                                     "sequential_samples": s["samples"],
+                                     "renderer_peak_rss_max_bytes": max(x["peak_rss_bytes"] for x in f["renderers"]),
+                                     "renderer_share_bytes": share})
                         print(f"{name} r={r} view {f['view']}: CPU {cpu_r:.0f} + {cpu_c:.0f} ms vs {s['wall_ms']:.0f} ms sequential"
                               f" ({(cpu_r + cpu_c) / s['wall_ms']:.2f}x), wall {f['wall_ms']:.0f} ms", flush=True)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
@@ -72,9 +77,11 @@ def main():
     md = [f"# Distributed CPU per frame against the sequential renderer\n",
           f"Machine: {cpu}, {os.cpu_count()} cores; date {day}; commit `{commit}`; `{meta['command']}`.",
           f"Medians over {o.rounds} rounds x {o.views} views. CPU = all renderers + the compositor (their ZeroMQ threads included);",
-          "sequential = one rendering thread's time per frame. c = 1, global ERT, ready schedule, default blocks and tiles.\n",
-          "| scene | r | renderers CPU ms | compositor CPU ms | sequential ms | CPU / sequential | wall ms | wall / sequential | N / N_s |",
-          "|---|---|---|---|---|---|---|---|---|"]
+          "sequential = one rendering thread's time per frame. c = 1, global ERT, ready schedule, default blocks and tiles.",
+          "Memory: the largest renderer peak RSS against its share of the volume in the file's type (volume / r, ghost not",
+          "included) and the issue's bound 1.1 share + 32 MiB.\n",
+          "| scene | r | renderers CPU ms | compositor CPU ms | sequential ms | CPU / sequential | wall ms | wall / sequential | N / N_s | RSS max MiB | share MiB | bound MiB |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for scene in dict.fromkeys(r["scene"] for r in rows):
         for r in rs:
             sel = [x for x in rows if x["scene"] == scene and x["renderers"] == r]
@@ -83,7 +90,9 @@ def main():
             wall = statistics.median(x["wall_ms"] / x["sequential_ms"] for x in sel)
             nn = statistics.median(x["samples"] / x["sequential_samples"] for x in sel)
             md.append(f"| {scene} | {r} | {med('renderer_cpu_ms'):.0f} | {med('compositor_cpu_ms'):.0f} | {med('sequential_ms'):.0f} |"
-                      f" **{ratio:.2f}x** | {med('wall_ms'):.0f} | {wall:.2f}x | {nn:.4f} |")
+                      f" **{ratio:.2f}x** | {med('wall_ms'):.0f} | {wall:.2f}x | {nn:.4f} |"
+                      f" {max(x['renderer_peak_rss_max_bytes'] for x in sel) / 2**20:.1f} | {sel[0]['renderer_share_bytes'] / 2**20:.1f} |"
+                      f" {(1.1 * sel[0]['renderer_share_bytes'] + 32 * 2**20) / 2**20:.1f} |")
     open(os.path.join(out, "distributed-cpu.md"), "w").write("\n".join(md) + "\n")
     print("\n".join(md))
 

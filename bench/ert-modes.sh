@@ -33,7 +33,7 @@ cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.start
 result = {"scene": scene, "options": args, "date": datetime.date.today().isoformat(),
           "machine": {"cpu": cpu, "cores": os.cpu_count(), "kernel": platform.release()},
           "views": len(seq), "renderers": r, "compositors": cluster["compositors"],
-          "blocks": cluster["blocks"], "tiles": cluster["tiles"], "volume_bytes_float32": volume_bytes,
+          "blocks": cluster["blocks"], "tiles": cluster["tiles"], "volume_bytes": volume_bytes,
           "sequential_samples_mean": statistics.mean(seq), "modes": {}}
 for mode, run in runs.items():
     frames = run["frames"]

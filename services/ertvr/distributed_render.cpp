@@ -178,7 +178,9 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
         shutdownServices();
         throw;
     }
-    setupStats_["volume_bytes"] = header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * 4u;
+    // In the file's own type, as the renderers' bricks hold it (a float file, or a scene that maps
+    // the values to fractions, holds 4 bytes a voxel).
+    setupStats_["volume_bytes"] = header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * voxelSize(header.type);
 }
 
 DistributedRenderer::~DistributedRenderer() { shutdownServices(); }
