@@ -162,13 +162,12 @@ HWY_INLINE float sample(const KernelContext& c, float x, float y, float z) {
 }
 
 // The transfer table's premultiplied RGBA at `value`, as TransferTable::lookup() computes it.
-HWY_INLINE V4 lookup(const TransferTable::Nodes& t, float value) {
-    float x = (value - t.offset) * t.scale;
-    x = x > 0.0f ? x : 0.0f;  // NaN lands on node 0
-    x = x < t.maxIndex ? x : t.maxIndex;
+HWY_INLINE V4 lookup(const TransferTable& table, float value) {
+    const float x = table.nodePosition(value);
     const int i = static_cast<int>(x);
     const float f = x - static_cast<float>(i);
-    const V4 p = hn::LoadU(D4(), t.rgba + 4 * i), q = hn::LoadU(D4(), t.rgba + 4 * i + 4);
+    const float* node = table.rgba() + 4 * i;
+    const V4 p = hn::LoadU(D4(), node), q = hn::LoadU(D4(), node + 4);
     return hn::MulAdd(hn::Set(D4(), f), q - p, p);
 }
 
@@ -376,7 +375,6 @@ private:
     // Samples kBegin..kEnd-1 of a run through non-empty space; sets terminated_ at the threshold.
     // With float accumulation the colour is one vector (lane 3 unused); with double, scalars.
     void march(const KernelContext& c, long long kBegin, long long kEnd) {
-        const TransferTable::Nodes nodes = c.table->nodes();
         const float gradScaleX = static_cast<float>(0.5 / c.spacing[0]), gradScaleY = static_cast<float>(0.5 / c.spacing[1]),
                     gradScaleZ = static_cast<float>(0.5 / c.spacing[2]);
         simd::V4 colour = colour_;
@@ -386,7 +384,7 @@ private:
         for (; k < count; ++k) {
             const float fk = static_cast<float>(kBegin + k);
             const float x = first_[0] + fk * step_[0], y = first_[1] + fk * step_[1], z = first_[2] + fk * step_[2];
-            simd::V4 s = simd::lookup(nodes, simd::sample<V, kInterp>(c, x, y, z));
+            simd::V4 s = simd::lookup(*c.table, simd::sample<V, kInterp>(c, x, y, z));
             const float alpha = hn::ExtractLane(s, 3);
             if constexpr (kShaded) {
                 if (alpha > 0.0f) {

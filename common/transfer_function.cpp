@@ -48,13 +48,6 @@ TransferTable::TransferTable(const TransferFunction& function, double step, int 
         opaqueBefore_[i + 1] = opaqueBefore_[i] + (entries_[i].a > 0.0f ? 1u : 0u);
 }
 
-float TransferTable::nodePosition(float value) const {
-    // The same arithmetic as lookup(), so classification and sampling agree to the last bit.
-    float x = (value - offset_) * scale_;
-    x = x > 0.0f ? x : 0.0f;
-    return x < maxIndex_ ? x : maxIndex_;
-}
-
 bool TransferTable::transparentOver(float lo, float hi) const {
     // lookup() at position x reads nodes floor(x) and floor(x)+1, the latter with weight x - floor(x):
     // values in [lo, hi] reach nodes floor(x(lo)) .. ceil(x(hi)) with non-zero weight.

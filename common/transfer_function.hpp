@@ -42,13 +42,19 @@ public:
 
     TransferTable(const TransferFunction& function, double step, int nodes = kDefaultNodes);
 
-    // Premultiplied, opacity-corrected RGBA of one sample. Inline: this is on the hot path.
+    // Where `value` falls among the nodes, continuous: node i at i, clamped to [0, last node]. Written
+    // so that a NaN lands on node 0 (both comparisons are false for NaN): no index can leave the
+    // table, whatever the value. lookup(), the kernel's vectorised lookup and transparentOver() all
+    // use it, so classification and sampling agree to the last bit.
+    float nodePosition(float value) const {
+        const float x = (value - offset_) * scale_;
+        const float low = x > 0.0f ? x : 0.0f;
+        return low < maxIndex_ ? low : maxIndex_;
+    }
+
+    // Premultiplied, opacity-corrected RGBA of one sample: the scalar form of the kernel's lookup.
     Rgba lookup(float value) const {
-        float x = (value - offset_) * scale_;
-        // Written so that a NaN lands on node 0 (both comparisons are false for NaN): no index can
-        // leave the table, whatever the value.
-        x = x > 0.0f ? x : 0.0f;
-        x = x < maxIndex_ ? x : maxIndex_;
+        const float x = nodePosition(value);
         const int i = static_cast<int>(x);
         const float f = x - static_cast<float>(i);
         const Rgba& p = entries_[i];
@@ -56,13 +62,9 @@ public:
         return {p.r + f * (q.r - p.r), p.g + f * (q.g - p.g), p.b + f * (q.b - p.b), p.a + f * (q.a - p.a)};
     }
 
-    // What a vectorised lookup needs, to do what lookup() does: node i's premultiplied RGBA at
-    // rgba[4i .. 4i+3] (one extra copy of the last node after them), and the value -> node mapping.
-    struct Nodes {
-        const float* rgba;
-        float offset, scale, maxIndex;
-    };
-    Nodes nodes() const { return {&entries_.front().r, offset_, scale_, maxIndex_}; }
+    // Node i's premultiplied RGBA at rgba()[4i .. 4i+3], the extra copy of the last node after them:
+    // what a vectorised lookup reads.
+    const float* rgba() const { return &entries_.front().r; }
 
     // True when every sample with a value in [lo, hi] gets opacity 0 from lookup(): the nodes that
     // interpolation can reach from that range are all transparent. Used to classify macrocells.
@@ -71,8 +73,6 @@ public:
     double step() const { return step_; }
 
 private:
-    float nodePosition(float value) const;
-
     std::vector<Rgba> entries_;
     std::vector<std::uint32_t> opaqueBefore_;  // opaqueBefore_[i] = nodes with opacity > 0 among [0, i)
     float offset_ = 0, scale_ = 0, maxIndex_ = 0;
