@@ -74,6 +74,7 @@ struct KernelContext {
     // orthographic camera, the rays' direction in voxel coordinates and its inverse.
     double volumePlanes[3][2], regionPlanes[3][2];
     double inverseSpacing[3], inverseCellSize;
+    float gradientScale[3];  // 1 / (2 spacing): a central difference per world unit
     bool orthographic;
     double direction[3], inverse[3];
 };
@@ -375,8 +376,6 @@ private:
     // Samples kBegin..kEnd-1 of a run through non-empty space; sets terminated_ at the threshold.
     // With float accumulation the colour is one vector (lane 3 unused); with double, scalars.
     void march(const KernelContext& c, long long kBegin, long long kEnd) {
-        const float gradScaleX = static_cast<float>(0.5 / c.spacing[0]), gradScaleY = static_cast<float>(0.5 / c.spacing[1]),
-                    gradScaleZ = static_cast<float>(0.5 / c.spacing[2]);
         simd::V4 colour = colour_;
         Accum T = T_;
         const long long count = kEnd - kBegin;
@@ -388,9 +387,9 @@ private:
             const float alpha = hn::ExtractLane(s, 3);
             if constexpr (kShaded) {
                 if (alpha > 0.0f) {
-                    const float gx = (simd::sample<V, kInterp>(c, x + 1, y, z) - simd::sample<V, kInterp>(c, x - 1, y, z)) * gradScaleX;
-                    const float gy = (simd::sample<V, kInterp>(c, x, y + 1, z) - simd::sample<V, kInterp>(c, x, y - 1, z)) * gradScaleY;
-                    const float gz = (simd::sample<V, kInterp>(c, x, y, z + 1) - simd::sample<V, kInterp>(c, x, y, z - 1)) * gradScaleZ;
+                    const float gx = (simd::sample<V, kInterp>(c, x + 1, y, z) - simd::sample<V, kInterp>(c, x - 1, y, z)) * c.gradientScale[0];
+                    const float gy = (simd::sample<V, kInterp>(c, x, y + 1, z) - simd::sample<V, kInterp>(c, x, y - 1, z)) * c.gradientScale[1];
+                    const float gz = (simd::sample<V, kInterp>(c, x, y, z + 1) - simd::sample<V, kInterp>(c, x, y, z - 1)) * c.gradientScale[2];
                     ++gradients_;
                     const float g2 = gx * gx + gy * gy + gz * gz;
                     // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
@@ -539,7 +538,10 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
         c.regionPlanes[a][0] = grid_.plane(a, region.lo[a]);
         c.regionPlanes[a][1] = grid_.plane(a, region.hi[a]);
     }
-    for (int a = 0; a < 3; ++a) c.inverseSpacing[a] = 1.0 / spacing_[a];
+    for (int a = 0; a < 3; ++a) {
+        c.inverseSpacing[a] = 1.0 / spacing_[a];
+        c.gradientScale[a] = static_cast<float>(0.5 / spacing_[a]);
+    }
     c.inverseCellSize = 1.0 / grid_.cellSize();
     c.orthographic = camera.projection() == Projection::Orthographic;
     const Vec3 forward = camera.forward();
