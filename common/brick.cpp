@@ -78,7 +78,7 @@ Brick Brick::fromRegion(const Volume& region, std::array<int, 3> regionLo, std::
         return [row, &sourceIndex](int i) { return row[sourceIndex(0, i)]; };
     };
     const bool native = withVoxelType(region.sourceType, [&](auto tag) {
-        using T = std::remove_cv_t<std::remove_pointer_t<decltype(tag)>>;
+        using T = typename decltype(tag)::type;
         return copyAs<T>(brick.storage_, brick.dims_, source);
     });
     brick.type_ = native ? region.sourceType : VoxelType::Float32;
@@ -92,7 +92,7 @@ float Brick::atGlobal(int i, int j, int k) const {
                                   (static_cast<std::size_t>(j - origin_[1]) +
                                    static_cast<std::size_t>(dims_[1]) * static_cast<std::size_t>(k - origin_[2]));
     return withVoxelType(type_, [&](auto tag) {
-        using T = std::remove_cv_t<std::remove_pointer_t<decltype(tag)>>;
+        using T = typename decltype(tag)::type;
         return static_cast<float>(values<T>()[index]);
     });
 }

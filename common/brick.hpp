@@ -17,6 +17,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 namespace ertvr {
@@ -65,17 +66,17 @@ private:
     std::vector<std::byte> storage_;  // operator new aligns it for any voxel type
 };
 
-// Calls fn(static_cast<const T*>(nullptr)) with T the C++ type of `type`: one place that turns the
-// runtime voxel type into a template argument.
+// Calls fn(std::type_identity<T>{}) with T the C++ type of `type` (the callee takes T as
+// `typename decltype(tag)::type`): one place that turns the runtime voxel type into a template argument.
 template <class Fn>
 decltype(auto) withVoxelType(VoxelType type, Fn&& fn) {
     switch (type) {
-        case VoxelType::UInt8: return fn(static_cast<const std::uint8_t*>(nullptr));
-        case VoxelType::Int16: return fn(static_cast<const std::int16_t*>(nullptr));
-        case VoxelType::UInt16: return fn(static_cast<const std::uint16_t*>(nullptr));
+        case VoxelType::UInt8: return fn(std::type_identity<std::uint8_t>{});
+        case VoxelType::Int16: return fn(std::type_identity<std::int16_t>{});
+        case VoxelType::UInt16: return fn(std::type_identity<std::uint16_t>{});
         case VoxelType::Float32: break;
     }
-    return fn(static_cast<const float*>(nullptr));
+    return fn(std::type_identity<float>{});
 }
 
 }  // namespace ertvr

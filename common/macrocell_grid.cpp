@@ -19,7 +19,7 @@ MacrocellGrid::MacrocellGrid(std::array<int, 3> volumeDims, int cellSize) : Cell
 
 void MacrocellGrid::computeRanges(const Brick& brick, const CellBox& region) {
     withVoxelType(brick.type(), [&](auto tag) {
-        using T = std::remove_cv_t<std::remove_pointer_t<decltype(tag)>>;
+        using T = typename decltype(tag)::type;
         const T* values = brick.values<T>();
         const std::array<int, 3>& origin = brick.origin();
         const std::size_t strideY = static_cast<std::size_t>(brick.dims()[0]),

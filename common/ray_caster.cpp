@@ -515,7 +515,7 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     c.table = &table_;
     c.camera = &camera;
     c.voxels = withVoxelType(brick.type(), [&](auto tag) -> const void* {
-        return brick.values<std::remove_cv_t<std::remove_pointer_t<decltype(tag)>>>();
+        return brick.values<typename decltype(tag)::type>();
     });
     for (int a = 0; a < 3; ++a) c.shift[a] = brick.origin()[a] + static_cast<int>(kPositionOffset);
     c.strideY = static_cast<std::size_t>(brick.dims()[0]);
@@ -551,7 +551,7 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     }
 
     const RowKernel kernel = withVoxelType(brick.type(), [&](auto tag) {
-        return selectKernel<std::remove_cv_t<std::remove_pointer_t<decltype(tag)>>>(spec_);
+        return selectKernel<typename decltype(tag)::type>(spec_);
     });
     std::atomic<int> nextRow{rect.y0};
     threads = std::clamp(threads, 1, std::max(1, rect.height()));
