@@ -48,12 +48,22 @@ export TSAN_OPTIONS="$common:second_deadlock_stack=1:suppressions=$ERTVR_ROOT/de
 status=0
 ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" \
   -E "does not hold the volume" "$@" || status=$?
-if compgen -G "$reports/report*" >/dev/null; then
-  echo "sanitizer reports ($sanitize), one file per process, in $reports:" >&2
-  for f in "$reports"/report*; do
+# LeakSanitizer's exit-time tracer writes "Unable to get registers from thread N." when ptrace cannot
+# read a thread (seen on CI's VM for every thread of a process that had exited cleanly); it then
+# scans that thread's whole stack instead, so the line reports nothing wrong. A file holding only such
+# lines is shown as a note; any other line in any file fails the run.
+tracer_notice='^==[0-9]+==Unable to get registers from thread [0-9]+\.$'
+failed=0
+for f in "$reports"/report*; do
+  [ -e "$f" ] || continue
+  if grep -qvE "$tracer_notice" "$f"; then
+    [ "$failed" = 1 ] || echo "sanitizer reports ($sanitize), one file per process, in $reports:" >&2
+    failed=1
     echo "=== $f" >&2
     cat "$f" >&2
-  done
-  exit 1
-fi
+  else
+    echo "note: $f holds only LeakSanitizer tracer notices ($(wc -l <"$f") lines), not a report" >&2
+  fi
+done
+[ "$failed" = 0 ] || exit 1
 exit "$status"
