@@ -12,6 +12,13 @@ TileGrid::TileGrid(int width, int height, std::array<int, 2> counts) : width_(wi
                                     " tiles; need at least 1 along each axis");
     if (width < 0 || height < 0) throw std::invalid_argument("tile grid: negative image size");
     const std::array<int, 2> extent{width, height};
+    // At most one tile per pixel along each axis, so that no tile is empty: every tile then has an
+    // owner with something to send, and the launcher's count of tiles to wait for is met.
+    for (int a = 0; a < 2; ++a)
+        if (counts[a] > extent[a])
+            throw std::invalid_argument("--tiles: " + std::to_string(counts[a]) + " tiles along " + (a == 0 ? "x" : "y") +
+                                        " but the image is only " + std::to_string(extent[a]) + " pixels " +
+                                        (a == 0 ? "wide" : "high") + "; need at most one tile per pixel");
     for (int a = 0; a < 2; ++a)
         for (int i = 0; i <= counts[a]; ++i)
             bounds_[a].push_back(static_cast<int>(static_cast<long long>(i) * extent[a] / counts[a]));

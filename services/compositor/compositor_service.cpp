@@ -32,7 +32,7 @@ void CompositorService::onSetup(const std::string& peer, const proto::Setup& set
     answeredHeld_.clear();
     session_ = std::make_unique<Session>(setup);
     log_.info("setup: %d tiles, %d blocks, %u renderers", session_->tiles.count(), session_->blocks.count(), setup.renderers);
-    transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes()});
+    sendToLauncher(proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes()});
 }
 
 void CompositorService::onFrameStart(const proto::FrameStart& start) {
@@ -41,6 +41,7 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
     tiles_.clear();
     held_.clear();
     answeredHeld_.clear();
+    disconnected_.clear();
     for (int t = 0; t < session_->tiles.count(); ++t)
         if (session_->tileOwner(t) == static_cast<int>(session_->setup.rank)) {
             std::vector<int> order = plan.blocksOverlapping(session_->tiles, t);
@@ -59,7 +60,7 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
     log_.debug("frame %u: %zu tiles", start.frameId, tiles_.size());
     // The launcher starts the renderers only after every compositor has acknowledged the frame, so
     // no request or subimage of this frame can arrive before the frame's lists exist.
-    transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Compositor, session_->setup.rank, peakRssBytes()});
+    sendToLauncher(proto::Ready{proto::Role::Compositor, session_->setup.rank, peakRssBytes()});
     if (session_->setup.renderers == 0) finishFrame();
 }
 
@@ -108,7 +109,12 @@ void CompositorService::reply(const std::string& peer, TileCompositor& t, const 
     reply.transparency.resize(static_cast<std::size_t>(request.rect.area()));
     reply.exact = t.serve(static_cast<int>(request.blockId), request.rect, reply.transparency.data());
     ++requestsServed_;
-    transport_.sendTo(router_, peer, reply);
+    // A renderer that has gone is the launcher's to notice (its connection watch), which deals its
+    // blocks to the others and starts the frame again; the reply itself is worth nothing then.
+    if (!transport_.sendTo(router_, peer, reply) && disconnected_.insert(peer).second)
+        log_.warn("frame %u: a renderer has disconnected; its transparency replies (block %u tile %u and any later) "
+                  "are not delivered",
+                  request.frameId, request.blockId, request.tileId);
 }
 
 void CompositorService::answerHeld(int tileId, int blockId) {
@@ -155,7 +161,7 @@ void CompositorService::finishFrame() {
         early += t.bufferedEarly();
     }
     for (const auto& [id, t] : tiles_)
-        transport_.sendTo(router_, launcher_, proto::TileResult{*frame_, static_cast<std::uint32_t>(id), t.rect(), t.pixels()});
+        sendToLauncher(proto::TileResult{*frame_, static_cast<std::uint32_t>(id), t.rect(), t.pixels()});
     const TrafficByType received = transport_.received().since(receivedBefore_);
     proto::CompositorFinish finish{*frame_, session_->setup.rank, composited, early, requestsServed_,
                                    received.total().messages, received.total().bytes, peakRssBytes(),
@@ -166,7 +172,7 @@ void CompositorService::finishFrame() {
         finish.stalenessCount += t.staleness().count;
     }
     finish.requestsHeld = requestsHeld_;
-    transport_.sendTo(router_, launcher_, finish);
+    sendToLauncher(finish);
     frame_.reset();
 }
 

@@ -51,6 +51,7 @@ private:
     using RequestKey = std::tuple<std::uint32_t, std::uint32_t, std::string>;
     std::map<RequestKey, proto::TransparencyRequest> held_;
     std::set<RequestKey> answeredHeld_;
+    std::set<std::string> disconnected_;  // renderers this frame's replies could not reach (said once each)
     TrafficByType receivedBefore_;  // at the frame's start
     FaultInjection fault_;
     std::optional<std::uint32_t> abandoned_;  // the frame a setup interrupted, whose stragglers are expected

@@ -12,6 +12,7 @@
 #include "render_stats.hpp"
 #include "sequential_renderer.hpp"
 #include "simulation_run.hpp"
+#include "transport.hpp"
 #include "volume_source.hpp"
 
 #include <cstdio>
@@ -131,10 +132,17 @@ void run(const SimulateOptions& o) {
             frame["max_abs_diff_sequential"] = diff;
             std::printf(", N/N_s %.4f, max difference to sequential %.2g", ratio, diff);
         }
-        std::printf(", renderer busy %.2f ms mean / %.2f max, compositor share %.3f, %llu messages\n",
+        const auto pairQueue = f.simulation["peer_queue_max"].get<std::size_t>();
+        std::printf(", renderer busy %.2f ms mean / %.2f max, compositor share %.3f, %llu messages, at most %zu queued "
+                    "between one pair\n",
                     f.simulation["renderer_busy_ms_mean"].get<double>(), f.simulation["renderer_busy_ms_max"].get<double>(),
                     f.simulation["compositor_share"].get<double>(),
-                    static_cast<unsigned long long>(f.simulation["messages"].get<std::uint64_t>()));
+                    static_cast<unsigned long long>(f.simulation["messages"].get<std::uint64_t>()), pairQueue);
+        if (pairQueue > static_cast<std::size_t>(service::kDealerHighWaterMark))
+            std::printf("  over ZeroMQ's high-water mark (%d): where the sender is a DEALER (renderer, launcher) it "
+                        "waits there for its peer to read, a ROUTER (compositor, renderer replying) queues on; nothing "
+                        "is dropped\n",
+                        service::kDealerHighWaterMark);
         stats["frames"].push_back(frame);
     }
     writeImage(frames.front().frame.image, out, scene.image.background);

@@ -48,7 +48,8 @@ nlohmann::json nodeJson(const std::string& role, int rank, const sim::NodeStats&
             {"messages_out", now.messagesOut - before.messagesOut},
             {"bytes_out", now.bytesOut - before.bytesOut},
             {"queue_max", now.queueMax},
-            {"queue_mean", now.queueMean}};
+            {"queue_mean", now.queueMean},
+            {"peer_queue_max", now.peerQueueMax}};
 }
 
 }  // namespace
@@ -88,12 +89,13 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
             nlohmann::json processes = nlohmann::json::array();
             double rendererBusy = 0, rendererBusyMax = 0, compositorBusy = 0, compositorBusyMax = 0;
             std::uint64_t messages = 0, bytes = 0;
-            std::size_t queueMax = 0;
+            std::size_t queueMax = 0, peerQueueMax = after[0].peerQueueMax;
             double queueMeanMax = 0;
             const auto add = [&](const std::string& role, int rank, int node) {
                 const std::size_t i = static_cast<std::size_t>(node);
                 nlohmann::json e = nodeJson(role, rank, after[i], before[i], frameMs);
                 const double busy = e["busy_ms"].get<double>();
+                peerQueueMax = std::max(peerQueueMax, after[i].peerQueueMax);
                 if (role == "renderer") {
                     rendererBusy += busy;
                     rendererBusyMax = std::max(rendererBusyMax, busy);
@@ -123,6 +125,7 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
                                                      ? compositorBusy / (rendererBusy + compositorBusy) : 0.0},
                             {"compositor_queue_max", queueMax},
                             {"compositor_queue_mean_max", queueMeanMax},
+                            {"peer_queue_max", peerQueueMax},
                             {"messages", messages},
                             {"bytes", bytes},
                             {"processes", processes}};

@@ -68,7 +68,7 @@ void RendererService::onSetup(const std::string& peer, const proto::Setup& setup
     std::size_t bytes = 0;
     for (const auto& b : owned_) bytes += b.brick.bytes();
     log_.info("setup: %zu blocks, %.1f MiB of voxels (ghost included)", owned_.size(), bytes / 1048576.0);
-    transport_.sendTo(router_, launcher_, proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes()});
+    sendToLauncher(proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes()});
 }
 
 void RendererService::loadHoldings() {
@@ -166,7 +166,7 @@ void RendererService::renderFrame(const proto::FrameStart& start) {
         start.frameId, totals, std::chrono::duration<double, std::milli>(transport_.now() - begin).count(),
         sentBefore, cpuBefore);
     for (int socket : compositorSockets_) transport_.send(socket, finish);
-    transport_.sendTo(router_, launcher_, finish);
+    sendToLauncher(finish);
 }
 
 void RendererService::renderReady(std::uint32_t frameId, const std::vector<Work>& work, const FramePlan& plan,

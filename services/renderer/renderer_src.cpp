@@ -95,14 +95,13 @@ void RendererService::renderSrcFrame(const proto::FrameStart& start) {
         compositeRect(full, step.keep, piece.pixels, step.partnerInFront);
         transport_.spent({0, 0, static_cast<std::uint64_t>(step.keep.area())});
     }
-    transport_.sendTo(router_, launcher_,
-                      proto::TileResult{start.frameId, setup.rank, schedule.finalPiece, copyRect(full, schedule.finalPiece)});
+    sendToLauncher(proto::TileResult{start.frameId, setup.rank, schedule.finalPiece, copyRect(full, schedule.finalPiece)});
 
     FrameTotals totals;
     totals.counters = counters;
     totals.blocksRendered = 1;
     const proto::RendererFinish finish = finishMessage(start.frameId, totals, renderMs, sentBefore, cpuBefore);
-    transport_.sendTo(router_, launcher_, finish);
+    sendToLauncher(finish);
 }
 
 }  // namespace ertvr::service

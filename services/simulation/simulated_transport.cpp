@@ -48,7 +48,7 @@ bool SimulatedTransport::trySend(int socket, const proto::Message& message) {
     return true;  // a simulated peer's queue is never full
 }
 
-void SimulatedTransport::sendTo(int socket, const std::string& peer, const proto::Message& message) {
+bool SimulatedTransport::sendTo(int socket, const std::string& peer, const proto::Message& message) {
     (void)socketAt(socket, true);
     const auto colon = peer.find(':');
     if (colon == std::string::npos) throw std::logic_error("simulated transport: malformed peer id '" + peer + "'");
@@ -56,6 +56,7 @@ void SimulatedTransport::sendTo(int socket, const std::string& peer, const proto
     std::vector<std::uint8_t> bytes = proto::encode(message);
     sent_.add(proto::typeOf(message), bytes.size());
     network_.post(node_, node, {dealer, "", std::move(bytes)});
+    return true;  // simulated processes do not go away
 }
 
 std::optional<service::Incoming> SimulatedTransport::receive(std::chrono::milliseconds timeout) {

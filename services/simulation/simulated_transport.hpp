@@ -21,7 +21,7 @@ public:
     // Throws std::runtime_error when no simulated process has that name.
     int connectDealer(const std::string& endpoint) override;
     void send(int socket, const proto::Message& message) override;
-    void sendTo(int socket, const std::string& peer, const proto::Message& message) override;
+    bool sendTo(int socket, const std::string& peer, const proto::Message& message) override;
     bool trySend(int socket, const proto::Message& message) override;
     std::optional<service::Incoming> receive(std::chrono::milliseconds timeout) override;
     Clock::time_point now() const override;

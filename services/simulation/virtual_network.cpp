@@ -98,7 +98,9 @@ void VirtualNetwork::post(int from, int to, Envelope envelope) {
     receiver.rxFree = at;
     ++sender.stats.messagesOut;
     sender.stats.bytesOut += size;
-    receiver.inbox.push_back({at, seq_++, std::move(envelope)});
+    if (receiver.unread.size() < nodes_.size()) receiver.unread.resize(nodes_.size(), 0);
+    receiver.stats.peerQueueMax = std::max(receiver.stats.peerQueueMax, ++receiver.unread[static_cast<std::size_t>(from)]);
+    receiver.inbox.push_back({at, seq_++, from, std::move(envelope)});
     std::push_heap(receiver.inbox.begin(), receiver.inbox.end(), std::greater<>());
 }
 
@@ -120,6 +122,7 @@ std::optional<Envelope> VirtualNetwork::receive(int node, SimTime timeout) {
     n.queueSum += static_cast<double>(backlog);
     ++n.takes;
     std::pop_heap(n.inbox.begin(), n.inbox.end(), std::greater<>());
+    --n.unread[static_cast<std::size_t>(n.inbox.back().from)];
     Envelope envelope = std::move(n.inbox.back().envelope);
     n.inbox.pop_back();
     ++n.stats.messagesIn;
@@ -186,6 +189,7 @@ void VirtualNetwork::resetQueueStats() {
     const std::lock_guard lock(mutex_);
     for (Node& n : nodes_) {
         n.stats.queueMax = 0;
+        n.stats.peerQueueMax = n.unread.empty() ? 0 : *std::max_element(n.unread.begin(), n.unread.end());
         n.queueSum = 0;
         n.takes = 0;
     }

@@ -40,6 +40,10 @@ struct NodeStats {
     std::uint64_t messagesIn = 0, bytesIn = 0, messagesOut = 0, bytesOut = 0;
     std::size_t queueMax = 0;   // messages arrived and not yet taken, at most (seen at each take)
     double queueMean = 0;       // the same, averaged over the takes
+    // Messages from one sender posted to it and not yet taken, at most over its senders: what
+    // ZeroMQ would hold for that pair (the sender's queue, the wire, its own). Past the send
+    // high-water mark a real DEALER waits for room, a ROUTER's queue grows (zmq_transport.cpp).
+    std::size_t peerQueueMax = 0;
 };
 
 class VirtualNetwork {
@@ -84,6 +88,7 @@ private:
     struct Arrival {
         SimTime at;
         std::uint64_t seq;  // posting order, so ties keep the order of sending
+        int from;
         Envelope envelope;
         bool operator>(const Arrival& o) const { return at != o.at ? at > o.at : seq > o.seq; }
     };
@@ -98,6 +103,7 @@ private:
         NodeStats stats;
         double queueSum = 0;
         std::uint64_t takes = 0;
+        std::vector<std::size_t> unread;  // by sender: posted to this node, not yet taken
         std::condition_variable turn;
     };
     // When `n` has something to do next.

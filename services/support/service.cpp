@@ -45,9 +45,15 @@ int Service::run() {
             }
         } catch (const std::exception& e) {
             log_.error("%s", e.what());
-            if (!launcher_.empty()) transport_.sendTo(router_, launcher_, proto::Error{1, e.what()});
+            if (!launcher_.empty()) sendToLauncher(proto::Error{1, e.what()});
         }
     }
+}
+
+void Service::sendToLauncher(const proto::Message& message) {
+    if (!transport_.sendTo(router_, launcher_, message))
+        log_.warn("the launcher has disconnected: a %s for it is not delivered",
+                  std::string(proto::typeName(proto::typeOf(message))).c_str());
 }
 
 void Service::ignore(const Incoming& in, const char* when) const {
@@ -88,6 +94,7 @@ int serviceMain(int argc, char** argv, const std::string& name, const std::strin
         options.replyTimeout = std::chrono::seconds(replySeconds);
         options.launcherTimeout = std::chrono::milliseconds(static_cast<long long>(launcherSeconds * 1000));
         ZmqTransport transport(log);
+        transport.setSendTimeout(options.replyTimeout);
         if (!options.curveKey.empty()) {
             if (options.curveAllowed.empty())
                 throw std::invalid_argument("--curve-key needs --curve-allowed: the public keys of the clients to admit");

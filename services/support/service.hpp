@@ -40,6 +40,9 @@ protected:
     // timeout.
     virtual bool handle(Incoming& in) = 0;
     void ignore(const Incoming& in, const char* when) const;
+    // To the launcher of the current session. One that has disconnected gets nothing; that is said
+    // here, and its silence ends the session after the launcher timeout (run()).
+    void sendToLauncher(const proto::Message& message);
 
     ServiceOptions options_;
     Logger& log_;

@@ -18,6 +18,12 @@
 
 namespace ertvr::service {
 
+// Messages a DEALER queues to its peer before a send waits for room (ZeroMQ's default send
+// high-water mark, set explicitly): the production transport's only queue limit, since ROUTERs
+// have none (zmq_transport.cpp says why). `ertvr simulate` reports the longest queue between one
+// pair against it.
+inline constexpr int kDealerHighWaterMark = 1000;
+
 struct Traffic {
     std::uint64_t messages = 0, bytes = 0;
 };
@@ -66,7 +72,8 @@ public:
     virtual int connectDealer(const std::string& endpoint) = 0;
 
     virtual void send(int socket, const proto::Message& message) = 0;                           // on a DEALER
-    virtual void sendTo(int socket, const std::string& peer, const proto::Message& message) = 0;  // on the ROUTER
+    // On the ROUTER: false if `peer` is not connected (it has gone; its messages cannot be routed).
+    [[nodiscard]] virtual bool sendTo(int socket, const std::string& peer, const proto::Message& message) = 0;
     // On a DEALER, without blocking: false if the message could not be queued (peer gone, queue full).
     virtual bool trySend(int socket, const proto::Message& message) = 0;
 

@@ -1,6 +1,7 @@
 #include "zmq_transport.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <stdexcept>
 
@@ -72,18 +73,31 @@ void ZmqTransport::configureCurve(zmq::socket_t& socket, bool server) const {
     }
 }
 
-namespace {
-void configure(zmq::socket_t& socket, std::chrono::milliseconds linger) {
+void ZmqTransport::configure(zmq::socket_t& socket, bool router) const {
     // Bounded shutdown: unsent messages are kept at most this long after close.
-    socket.set(zmq::sockopt::linger, static_cast<int>(linger.count()));
+    socket.set(zmq::sockopt::linger, static_cast<int>(linger_.count()));
     // The transport refuses anything larger than the protocol allows before it is even buffered.
     socket.set(zmq::sockopt::maxmsgsize, static_cast<std::int64_t>(proto::kMaxMessageBytes));
+    if (router) {
+        // A ROUTER drops silently what it cannot route, and what goes to a peer whose queue holds
+        // its send high-water mark (1000 by default: tile results, transparency replies). So: an
+        // unroutable send is an error (ROUTER_MANDATORY), and no limit on the queue (SNDHWM 0), which
+        // is safe because a ROUTER here only answers and streams a frame's results, whose count per
+        // peer the frame bounds (Setup's tiles and blocks); the peers read them as they come.
+        socket.set(zmq::sockopt::router_mandatory, true);
+        socket.set(zmq::sockopt::sndhwm, 0);
+    } else {
+        // A DEALER at its high-water mark blocks rather than drops: that is the back pressure that
+        // keeps a fast renderer (or the launcher shipping blocks) from queueing without bound. The
+        // peer's ROUTER never blocks, so the wait ends as it reads; bounded all the same.
+        socket.set(zmq::sockopt::sndhwm, kDealerHighWaterMark);
+        socket.set(zmq::sockopt::sndtimeo, static_cast<int>(sendTimeout_.count()));
+    }
 }
-}  // namespace
 
 int ZmqTransport::bindRouter(const std::string& endpoint, std::string& bound) {
     zmq::socket_t socket(context_, zmq::socket_type::router);
-    configure(socket, linger_);
+    configure(socket, true);
     configureCurve(socket, true);
     try {
         socket.bind(endpoint);
@@ -99,7 +113,7 @@ int ZmqTransport::bindRouter(const std::string& endpoint, std::string& bound) {
 
 int ZmqTransport::connectDealer(const std::string& endpoint) {
     zmq::socket_t socket(context_, zmq::socket_type::dealer);
-    configure(socket, linger_);
+    configure(socket, false);
     configureCurve(socket, false);
     const int index = static_cast<int>(sockets_.size());
     if (peerTimeout_) {
@@ -143,28 +157,43 @@ bool ZmqTransport::connectionLost(std::size_t m) {
     return true;
 }
 
-bool ZmqTransport::sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message,
+bool ZmqTransport::sendFrames(int socket, const std::string* peer, const proto::Message& message,
                               zmq::send_flags flags) {
+    zmq::socket_t& s = sockets_.at(static_cast<std::size_t>(socket));
     // The encoded bytes are handed to ZeroMQ without a copy; it frees them once sent.
     auto* bytes = new std::vector<std::uint8_t>(proto::encode(message));
-    sent_.add(proto::typeOf(message), bytes->size());
+    const std::size_t size = bytes->size();
     zmq::message_t body(
         bytes->data(), bytes->size(), [](void*, void* hint) { delete static_cast<std::vector<std::uint8_t>*>(hint); },
         bytes);
-    if (peer) socket.send(zmq::buffer(*peer), zmq::send_flags::sndmore);
-    return socket.send(body, flags).has_value();
+    try {
+        if (peer && !s.send(zmq::buffer(*peer), flags | zmq::send_flags::sndmore)) return false;
+        if (!s.send(body, flags)) return false;
+    } catch (const zmq::error_t& e) {
+        // EHOSTUNREACH from ROUTER_MANDATORY: the peer has disconnected.
+        if (peer && e.num() == EHOSTUNREACH) return false;
+        throw std::runtime_error("cannot send a " + std::string(proto::typeName(proto::typeOf(message))) + " on " +
+                                 endpoints_[static_cast<std::size_t>(socket)] + ": " + e.what());
+    }
+    sent_.add(proto::typeOf(message), size);
+    return true;
 }
 
 bool ZmqTransport::trySend(int socket, const proto::Message& message) {
-    return sendFrames(sockets_.at(static_cast<std::size_t>(socket)), nullptr, message, zmq::send_flags::dontwait);
+    return sendFrames(socket, nullptr, message, zmq::send_flags::dontwait);
 }
 
 void ZmqTransport::send(int socket, const proto::Message& message) {
-    sendFrames(sockets_.at(static_cast<std::size_t>(socket)), nullptr, message);
+    if (!sendFrames(socket, nullptr, message))
+        throw std::runtime_error("cannot queue a " + std::string(proto::typeName(proto::typeOf(message))) + " to " +
+                                 endpoints_[static_cast<std::size_t>(socket)] + " within " +
+                                 std::to_string(sendTimeout_.count() / 1000) +
+                                 " s: its queue stays full, the peer is not reading");
 }
 
-void ZmqTransport::sendTo(int socket, const std::string& peer, const proto::Message& message) {
-    sendFrames(sockets_.at(static_cast<std::size_t>(socket)), &peer, message);
+bool ZmqTransport::sendTo(int socket, const std::string& peer, const proto::Message& message) {
+    // False only for a peer that is gone: a ROUTER's queues have no limit (configure()).
+    return sendFrames(socket, &peer, message);
 }
 
 std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout) {

@@ -53,9 +53,12 @@ public:
     // How long the sockets made after this call keep undelivered messages once closed (default
     // 500 ms: a Shutdown reaches a live peer in far less; one that is gone must not hold up the exit).
     void setLinger(std::chrono::milliseconds linger) { linger_ = linger; }
+    // How long a send on a DEALER made after this call may wait for room in its queue (its peer
+    // reading too slowly) before it throws (default 60 s, a service's default reply timeout).
+    void setSendTimeout(std::chrono::milliseconds timeout) { sendTimeout_ = timeout; }
 
     void send(int socket, const proto::Message& message) override;                           // on a DEALER
-    void sendTo(int socket, const std::string& peer, const proto::Message& message) override;  // on a ROUTER
+    bool sendTo(int socket, const std::string& peer, const proto::Message& message) override;  // on a ROUTER
     // On a DEALER, without blocking: false if the message could not be queued (peer gone, queue full).
     bool trySend(int socket, const proto::Message& message) override;
 
@@ -68,8 +71,11 @@ public:
     const std::string& endpointOf(int socket) const override { return endpoints_[static_cast<std::size_t>(socket)]; }
 
 private:
-    bool sendFrames(zmq::socket_t& socket, const std::string* peer, const proto::Message& message,
+    // False if the message could not be queued: a DEALER's queue full past the wait `flags` allow, or
+    // a ROUTER's peer not connected. Counted as sent only once queued.
+    bool sendFrames(int socket, const std::string* peer, const proto::Message& message,
                     zmq::send_flags flags = zmq::send_flags::none);
+    void configure(zmq::socket_t& socket, bool router) const;
     // Reads one event of a watched socket's monitor; true if it says the connection went down.
     bool connectionLost(std::size_t monitor);
 
@@ -92,6 +98,7 @@ private:
     std::vector<std::string> endpoints_;
     std::optional<std::chrono::milliseconds> peerTimeout_;
     std::chrono::milliseconds linger_{500};
+    std::chrono::milliseconds sendTimeout_{std::chrono::seconds(60)};
     std::vector<Monitor> monitors_;
     std::chrono::steady_clock::time_point lastHeartbeat_ = std::chrono::steady_clock::now();
 };

@@ -1,5 +1,5 @@
-// Screen tiles: an exact partition of the image (also with empty tiles), overlap queries against
-// brute force, and the deal of tiles to compositors.
+// Screen tiles: an exact partition of the image into non-empty tiles (more tiles than pixels along an
+// axis is refused), overlap queries against brute force, and the deal of tiles to compositors.
 #include "tile_grid.hpp"
 
 #include <catch2/catch.hpp>
@@ -21,12 +21,12 @@ struct TileCase {
 };
 
 const std::vector<TileCase> kCases = {
-    {64, 48, {7, 5}}, {1, 1, {1, 1}}, {33, 17, {1, 1}}, {5, 3, {8, 4}}, {10, 10, {10, 10}}, {512, 512, {23, 23}}, {7, 40, {3, 13}},
+    {64, 48, {7, 5}}, {1, 1, {1, 1}}, {33, 17, {1, 1}}, {5, 3, {5, 2}}, {10, 10, {10, 10}}, {512, 512, {23, 23}}, {7, 40, {3, 13}},
 };
 
 }  // namespace
 
-TEST_CASE("tiles partition the image exactly with empty tiles included", "[decomposition]") {
+TEST_CASE("tiles partition the image exactly, none empty", "[decomposition]") {
     for (const TileCase& c : kCases) {
         INFO(c.width << "x" << c.height << " in " << c.counts[0] << "x" << c.counts[1] << " tiles");
         const TileGrid grid(c.width, c.height, c.counts);
@@ -46,10 +46,14 @@ TEST_CASE("tiles partition the image exactly with empty tiles included", "[decom
         }
         CHECK(problems == 0);
         CHECK(std::all_of(cover.begin(), cover.end(), [](int n) { return n == 1; }));
-        if (c.counts[0] > c.width || c.counts[1] > c.height) CHECK(empty > 0);
+        CHECK(empty == 0);
     }
     CHECK_THROWS_AS(TileGrid(8, 8, {0, 2}), std::invalid_argument);
     CHECK_THROWS_AS(TileGrid(8, 8, {2, -1}), std::invalid_argument);
+    // A tile narrower than a pixel along either axis.
+    CHECK_THROWS_AS(TileGrid(5, 3, {6, 1}), std::invalid_argument);
+    CHECK_THROWS_AS(TileGrid(5, 3, {1, 4}), std::invalid_argument);
+    CHECK_NOTHROW(TileGrid(5, 3, {5, 3}));
 }
 
 TEST_CASE("overlapping lists exactly the tiles sharing a pixel with the rectangle in id order", "[decomposition]") {

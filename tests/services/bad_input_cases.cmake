@@ -110,6 +110,10 @@ bad_input(blocks-finer-than-macrocells "more blocks along x than macrocells" "--
   ${ertvr} render ${slab} --blocks 8x1x1 --out @OUT@/a.png)
 bad_input(tiles-fewer-than-compositors "s < c (1 tile, 2 compositors)" "--tiles: 1 tiles for 2 compositors. need s >= c"
   ${ertvr} render ${slab} --tiles 1x1 --compositors 2 --out @OUT@/a.png)
+bad_input(tiles-finer-than-pixels "more tiles than pixels along x (--tiles 100x2 on a 64-pixel-wide image)" "--tiles: 100 tiles along x but the image is only 64 pixels wide. need at most one tile per pixel"
+  ${ertvr} render ${slab} --tiles 100x2 --out @OUT@/a.png)
+bad_input(simulate-tiles-finer-than-pixels "ertvr simulate, more tiles than pixels along y" "--tiles: 600 tiles along y but the image is only 64 pixels high"
+  ${ertvr} simulate ${slab} --renderers 2 --tiles 2x600 --cost 1,0,1 --out @OUT@/s.png)
 bad_input(renderers-zero "r = 0" "--renderers: expected an integer >= 1, got '0'"
   ${ertvr} render ${slab} --renderers 0 --out @OUT@/a.png)
 bad_input(compositors-zero "c = 0" "--compositors: expected an integer >= 1, got '0'"

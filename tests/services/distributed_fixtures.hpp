@@ -100,7 +100,7 @@ inline const std::string kNoise = R"({"generator": "noise", "size": [24, 20, 18]
 inline const std::string kHydrogen = R"({"generator": "hydrogen", "size": 28, "extent": 20})";
 
 // The configuration grid of the distributed tests: r = 1..5, c = 1..3, v from 1x1x1 to 8x8x8
-// including v = r (v < r is refused), tiles 1x1 to 64x1, axis, diagonal and perspective views,
+// including v = r (v < r is refused), tiles 1x1 to 48x1 (one per pixel column), axis, diagonal and perspective views,
 // shading on and off.
 inline const std::vector<Config> kGrid{
     {1, 1, "1x1x1", "1x1", 0, 0, false, false, kNoise},
@@ -108,7 +108,7 @@ inline const std::vector<Config> kGrid{
     {3, 1, "3x1x1", "2x3", 30, 20, false, false, kHydrogen},  // v = r
     {3, 2, "4x4x4", "8x8", 45, 35.264389682754654, false, false, kNoise},  // exactly along the diagonal
     {5, 3, "3x2x2", "32x32", 200, -40, true, false, kNoise},  // v not a multiple of r
-    {2, 3, "5x4x4", "64x1", 0, 90, false, false, kBall},      // more tiles than pixels in a row
+    {2, 3, "5x4x4", "48x1", 0, 90, false, false, kBall},      // one tile per pixel column (more are refused)
     {3, 1, "6x5x4", "16x16", 120, 60, true, true, kHydrogen},
     {5, 2, "5x1x1", "4x4", 270, 0, false, true, kNoise},      // v = r
     {2, 2, "5x4x3", "7x5", 315, -20, true, false, kBall},
