@@ -414,7 +414,7 @@ void check(const TileResult& m) {
 void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffic) {
     for (const TrafficEntry& e : traffic)
         if (static_cast<std::uint16_t>(e.type) < static_cast<std::uint16_t>(MessageType::Setup) ||
-            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Heartbeat))
+            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Release))
             fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
 }
 void check(const RendererFinish& m) {
@@ -431,6 +431,7 @@ void check(const CompositorFinish& m) {
 void check(const Error&) {}
 void check(const Shutdown&) {}
 void check(const Heartbeat&) {}
+void check(const Release&) {}
 void check(const BlockData& m) {
     std::uint64_t voxels = 1;
     for (int a = 0; a < 3; ++a) {
@@ -515,6 +516,7 @@ void write(Writer& w, const Setup& s) {
     w.u8(static_cast<std::uint8_t>(s.subimageEncoding));
     w.u8(static_cast<std::uint8_t>(s.schedule));
     w.u32(s.readyWaitMs);
+    w.str("session", s.session);
 }
 
 void read(Reader& r, Setup& s) {
@@ -544,6 +546,7 @@ void read(Reader& r, Setup& s) {
     s.subimageEncoding = static_cast<PixelEncoding>(r.u8("subimageEncoding"));
     s.schedule = static_cast<Schedule>(r.u8("schedule"));
     s.readyWaitMs = r.u32("readyWaitMs");
+    s.session = r.str("session");
 }
 
 void write(Writer& w, const Ready& m) {
@@ -749,8 +752,10 @@ void read(Reader& r, Error& m) {
 
 void write(Writer&, const Shutdown&) {}
 void read(Reader&, Shutdown&) {}
-void write(Writer&, const Heartbeat&) {}
-void read(Reader&, Heartbeat&) {}
+void write(Writer& w, const Heartbeat& m) { w.str("session", m.session); }
+void read(Reader& r, Heartbeat& m) { m.session = r.str("session"); }
+void write(Writer& w, const Release& m) { w.str("session", m.session); }
+void read(Reader& r, Release& m) { m.session = r.str("session"); }
 
 template <typename T>
 Message readAs(Reader& r) {
@@ -775,6 +780,7 @@ Message readBody(MessageType type, Reader& r) {
         case MessageType::SwapPiece: return readAs<SwapPiece>(r);
         case MessageType::BlockData: return readAs<BlockData>(r);
         case MessageType::Heartbeat: return readAs<Heartbeat>(r);
+        case MessageType::Release: return readAs<Release>(r);
     }
     throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
 }
@@ -782,14 +788,15 @@ Message readBody(MessageType type, Reader& r) {
 // typeOf maps the variant index to the enum; these keep the two lists in the same order.
 template <MessageType type, typename T>
 constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Heartbeat));
+static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Release));
 static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
               kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
               kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
               kAt<MessageType::RendererFinish, RendererFinish> && kAt<MessageType::TileResult, TileResult> &&
               kAt<MessageType::CompositorFinish, CompositorFinish> && kAt<MessageType::Error, Error> &&
               kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece> &&
-              kAt<MessageType::BlockData, BlockData> && kAt<MessageType::Heartbeat, Heartbeat>);
+              kAt<MessageType::BlockData, BlockData> && kAt<MessageType::Heartbeat, Heartbeat> &&
+              kAt<MessageType::Release, Release>);
 
 }  // namespace
 
@@ -843,6 +850,7 @@ std::string_view typeName(MessageType type) {
         case MessageType::SwapPiece: return "swap_piece";
         case MessageType::BlockData: return "block_data";
         case MessageType::Heartbeat: return "heartbeat";
+        case MessageType::Release: return "release";
     }
     return "unknown";
 }

@@ -23,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 3;
+inline constexpr std::uint16_t kVersion = 4;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -41,7 +41,8 @@ enum class MessageType : std::uint16_t {
     Shutdown,
     SwapPiece,
     BlockData,
-    Heartbeat
+    Heartbeat,
+    Release
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
 // Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
@@ -88,6 +89,9 @@ struct Setup {
     PixelEncoding subimageEncoding = PixelEncoding::Float32;
     Schedule schedule = Schedule::Paper;
     std::uint32_t readyWaitMs = 20;  // Schedule::Ready: how long a renderer waits for exact transparency
+    // The launcher's session ("ID@HOST"): a service in another launcher's live session refuses this
+    // setup (Error kErrorBusy); its heartbeats carry the same id.
+    std::string session;
 };
 
 // Service -> launcher, after Setup.
@@ -179,6 +183,8 @@ struct CompositorFinish {
     std::uint64_t requestsHeld = 0;  // requests answered only once their block was ready
 };
 
+// Error codes: the service failed at what it was asked; or it serves another launcher's session.
+inline constexpr std::uint32_t kErrorFailed = 1, kErrorBusy = 2;
 struct Error {
     std::uint32_t code = 0;
     std::string text;
@@ -205,12 +211,21 @@ struct BlockData {
 };
 
 // Launcher -> every service, every second from a thread of its own while a run lasts: a service
-// that hears none for its --launcher-timeout knows the launcher is gone and exits.
-struct Heartbeat {};
+// that hears none of its session's for its --launcher-timeout knows the launcher is gone and ends the
+// session (a service the launcher started, with --die-with-parent, is gone with it already).
+struct Heartbeat {
+    std::string session;
+};
+
+// Launcher -> every service at the end of its run on a shared cluster: the session ends, the service
+// frees what it held for it and waits for the next launcher (Shutdown would end the service).
+struct Release {
+    std::string session;
+};
 
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
                              RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData,
-                             Heartbeat>;
+                             Heartbeat, Release>;
 
 class ProtocolError : public std::runtime_error {
 public:

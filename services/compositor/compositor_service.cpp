@@ -5,7 +5,7 @@
 namespace ertvr::service {
 
 bool CompositorService::handle(Incoming& in) {
-    if (auto* m = std::get_if<proto::Setup>(&in.message)) onSetup(in.peer, *m);
+    if (auto* m = std::get_if<proto::Setup>(&in.message)) onSetup(*m);
     else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) onFrameStart(*f);
     else if (auto* r = std::get_if<proto::TransparencyRequest>(&in.message)) onTransparencyRequest(in.peer, *r);
     else if (auto* sub = std::get_if<proto::Subimage>(&in.message)) onSubimage(*sub);
@@ -15,8 +15,16 @@ bool CompositorService::handle(Incoming& in) {
     return true;
 }
 
-void CompositorService::onSetup(const std::string& peer, const proto::Setup& setup) {
-    launcher_ = peer;
+void CompositorService::onSessionEnd() {
+    frame_.reset();
+    tiles_.clear();
+    held_.clear();
+    answeredHeld_.clear();
+    disconnected_.clear();
+    session_.reset();
+}
+
+void CompositorService::onSetup(const proto::Setup& setup) {
     if (setup.role != proto::Role::Compositor) throw std::invalid_argument("setup: sent to a compositor for another role");
     log_.setName("ertvr-composite " + std::to_string(setup.rank));
     fault_.onSetup(setup.rank);

@@ -30,7 +30,8 @@ public:
 
 private:
     bool handle(Incoming& in) override;
-    void onSetup(const std::string& peer, const proto::Setup& setup);
+    void onSetup(const proto::Setup& setup);
+    void onSessionEnd() override;
     void onFrameStart(const proto::FrameStart& start);
     void onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request);
     void onSubimage(const proto::Subimage& sub);

@@ -12,15 +12,29 @@
 #include <netdb.h>
 #include <netinet/in.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <set>
 #include <stdexcept>
+#include <thread>
 
 namespace ertvr::cli {
 
 namespace {
+
+// "ID@HOST": random enough that two launchers never share one, readable in a busy service's refusal.
+std::string newSessionId() {
+    char host[256] = "localhost";
+    (void)gethostname(host, sizeof host - 1);
+    char id[16];
+    std::snprintf(id, sizeof id, "%08x", std::random_device{}());
+    return std::string(id) + "@" + host;
+}
 
 // "dns://NAME:PORT": every address NAME resolves to, as tcp:// endpoints in sorted order, so that a
 // scaled compose service or a Kubernetes headless service is found by its name.
@@ -113,7 +127,8 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
       options_(options),
       log_(log),
       zmq_(external ? nullptr : std::make_unique<service::ZmqTransport>(log)),
-      transport_(external ? *external : *zmq_) {
+      transport_(external ? *external : *zmq_),
+      session_(newSessionId()) {
     const int r = static_cast<int>(endpoints.renderers.size()), c = static_cast<int>(endpoints.compositors.size());
     const VolumeHeader header = describeVolume(scene.volume);
     volumeDims_ = header.dims;
@@ -123,6 +138,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
 
     setup_ = sceneSetup(scene, header);
     proto::Setup& setup = setup_;
+    setup.session = session_;
     setup.ert = options.ert;
     setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
     setup.prefetch = options.prefetch;
@@ -166,7 +182,8 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     for (const auto& e : endpoints.renderers) renderers_.push_back({transport_.connectDealer(e), e});
     std::vector<std::string> everyone = endpoints.compositors;
     everyone.insert(everyone.end(), endpoints.renderers.begin(), endpoints.renderers.end());
-    if (zmq_) heartbeat_ = std::make_unique<service::HeartbeatSender>(everyone, options.curve, std::chrono::seconds(1), log);
+    if (zmq_)
+        heartbeat_ = std::make_unique<service::HeartbeatSender>(everyone, options.curve, session_, std::chrono::seconds(1), log);
     try {
         try {
             configure();
@@ -174,9 +191,9 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
             (void)recover(lost);  // a service lost during the first setup: start with the others
         }
     } catch (...) {
-        // No destructor runs for a half-built object: tell the services that answered to go now,
-        // rather than leave them to the launcher timeout.
-        shutdownServices();
+        // No destructor runs for a half-built object: tell the services that answered to go now (or
+        // to end the session), rather than leave them to the launcher timeout.
+        endServices();
         throw;
     }
     // In the file's own type, as the renderers' bricks hold it (a float file, or a scene that maps
@@ -184,14 +201,31 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     setupStats_["volume_bytes"] = header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * voxelSize(header.type);
 }
 
-DistributedRenderer::~DistributedRenderer() { shutdownServices(); }
+DistributedRenderer::~DistributedRenderer() { endServices(); }
 
-void DistributedRenderer::shutdownServices() {
-    for (const Peer& p : compositors_) (void)transport_.trySend(p.socket, proto::Shutdown{});
-    for (const Peer& p : renderers_) (void)transport_.trySend(p.socket, proto::Shutdown{});
+void DistributedRenderer::endServices() {
+    const proto::Message end = options_.shutdownServices ? proto::Message(proto::Shutdown{}) : proto::Release{session_};
+    for (const Peer& p : compositors_) (void)transport_.trySend(p.socket, end);
+    for (const Peer& p : renderers_) (void)transport_.trySend(p.socket, end);
 }
 
 void DistributedRenderer::configure() {
+    // A shared cluster serves one launcher at a time. Refused by a busy service, this launcher lets go
+    // of those that accepted (so two launchers never hold half a cluster each) and retries after a
+    // random pause while --wait lasts.
+    const auto giveUp = transport_.now() + options_.wait;
+    std::mt19937 random(std::random_device{}());
+    for (std::string busy;;) {
+        if (trySetup(busy)) return;
+        const auto pause = std::chrono::milliseconds(std::uniform_int_distribution<int>(200, 800)(random));
+        if (transport_.now() + pause > giveUp)
+            throw std::runtime_error(busy + (options_.wait.count() > 0 ? " (waited " + std::to_string(options_.wait.count()) + " s)" : ""));
+        log_.info("%s; trying again in %lld ms", busy.c_str(), static_cast<long long>(pause.count()));
+        std::this_thread::sleep_for(pause);
+    }
+}
+
+bool DistributedRenderer::trySetup(std::string& busy) {
     const int r = static_cast<int>(renderers_.size()), c = static_cast<int>(compositors_.size());
     proto::Setup setup = setup_;
     setup.renderers = static_cast<std::uint32_t>(r);
@@ -215,7 +249,7 @@ void DistributedRenderer::configure() {
         if (setup.shipBlocks) shipHoldings(setup);
     }
     nlohmann::json ready = nlohmann::json::array();
-    std::set<int> answered;
+    std::set<int> answered, refused;
     while (static_cast<int>(answered.size()) < r + c) {
         service::Incoming in;
         try {
@@ -228,13 +262,26 @@ void DistributedRenderer::configure() {
             for (const Peer& p : renderers_) if (!answered.count(p.socket)) missing += " " + p.endpoint;
             throw std::runtime_error(std::string(e.what()) + " (no ready from:" + missing + ")");
         }
-        // After a recovery, the abandoned frame's last messages may still come in: only readies count.
+        // After a recovery, the abandoned frame's last messages may still come in: only answers to
+        // this setup count, a ready or a refusal (each service sends one).
+        if (const auto* e = std::get_if<proto::Error>(&in.message); e && e->code == proto::kErrorBusy) {
+            answered.insert(in.socket);
+            refused.insert(in.socket);
+            busy = "service at " + transport_.endpointOf(in.socket) + " is " + e->text;
+            continue;
+        }
         const auto* m = std::get_if<proto::Ready>(&in.message);
         if (!m) continue;
         answered.insert(in.socket);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes}});
+    }
+    if (!refused.empty()) {
+        for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
+            for (const Peer& p : *peers)
+                if (!refused.count(p.socket)) transport_.send(p.socket, proto::Release{session_});
+        return false;
     }
     const bool cyclic = !tree_;
     setupStats_["method"] = cyclic ? "cyclic" : (options_.method == proto::Method::Src ? "src" : "srclb");
@@ -250,6 +297,8 @@ void DistributedRenderer::configure() {
     setupStats_["block_owner"] = setup.blockOwner;
     setupStats_["tile_owner"] = setup.tileOwner;
     setupStats_["ready"] = ready;
+    setupStats_["session"] = session_;
+    return true;
 }
 
 nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
@@ -333,7 +382,7 @@ service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waiting
         if (!in)
             throw std::runtime_error("no answer within " + std::to_string(options_.timeout.count()) + " s while waiting for " +
                                      waitingFor + "; a service is gone or stuck");
-        if (const auto* e = std::get_if<proto::Error>(&in->message))
+        if (const auto* e = std::get_if<proto::Error>(&in->message); e && e->code != proto::kErrorBusy)
             throw std::runtime_error("service at " + transport_.endpointOf(in->socket) + " reported: " + e->text);
         return std::move(*in);
     }

@@ -55,6 +55,13 @@ struct DistributedOptions {
     // A connection silent this long (ZeroMQ heartbeats every peerTimeout / 4) counts as a lost service.
     std::chrono::milliseconds peerTimeout{5000};
     std::optional<service::CurveKeys> curve;  // CURVE: the launcher's key pair and the services' public key
+    // At the end: Shutdown ends the services (they are this launcher's: --local, the simulation, or
+    // --shutdown-services); otherwise Release ends only the session, and the services wait for the
+    // next launcher.
+    bool shutdownServices = true;
+    // A service busy with another launcher's session refuses the setup; retry for up to this long
+    // (0: fail at once, naming that session).
+    std::chrono::seconds wait{0};
 };
 
 struct DistributedFrame {
@@ -94,8 +101,12 @@ private:
     };
     // Sends every live service its setup for the current assignment and waits until all are ready.
     void configure();
-    // Shutdown to every live service, without blocking on one that is gone.
-    void shutdownServices();
+    // Shutdown (or Release, as options.shutdownServices says) to every live service, without
+    // blocking on one that is gone.
+    void endServices();
+    // One round of setups: true when every service is ready; false when some refused as busy (those
+    // that accepted are released again). `busy` receives a refusal's text.
+    bool trySetup(std::string& busy);
     // One attempt at a frame; throws service::PeerLost when a live service is lost meanwhile.
     DistributedFrame renderOnce(int viewIndex);
     // Removes the lost service, deals its blocks or tiles to the survivors and sets everyone up again;
@@ -113,6 +124,7 @@ private:
     std::unique_ptr<service::ZmqTransport> zmq_;  // unless another transport was given
     service::Transport& transport_;
     std::unique_ptr<service::HeartbeatSender> heartbeat_;
+    std::string session_;                        // "ID@HOST", in every setup and heartbeat
     std::vector<Peer> renderers_, compositors_;  // the live services, in rank order
     proto::Setup setup_;                         // what every setup shares; owners and ranks per service
     std::array<int, 3> volumeDims_{};

@@ -45,6 +45,8 @@ struct RenderOptions {
     std::string blocks = "4x4x4", tiles = "8x8";
     std::string ert = "global";
     std::string cluster;
+    bool shutdownServices = false;  // --cluster: Shutdown instead of Release at the end
+    int waitSeconds = 0;            // --cluster: how long to retry a busy cluster
     bool local = false;  // the default unless --cluster is given
     int timeout = 60;
     bool compareSequential = false;
@@ -154,7 +156,13 @@ void run(const RenderOptions& o) {
         d.marginVoxels = o.marginVoxels;
         ClusterEndpoints endpoints;
         if (o.local && !o.cluster.empty()) throw std::invalid_argument("--local and --cluster exclude each other");
+        if ((o.shutdownServices || o.waitSeconds > 0) && o.cluster.empty())
+            throw std::invalid_argument(std::string(o.shutdownServices ? "--shutdown-services" : "--wait") +
+                                        ": only with --cluster (--local services are this run's own)");
         if (!o.cluster.empty()) {
+            // Services someone else started outlive this run unless it is told to end them.
+            d.shutdownServices = o.shutdownServices;
+            d.wait = std::chrono::seconds(o.waitSeconds);
             endpoints = readClusterFile(o.cluster);
             if (method != proto::Method::Cyclic) endpoints.compositors.clear();
             if (method == proto::Method::Cyclic) checkEveryRendererHasABlock(d.blocks, endpoints.renderers.size());
@@ -312,6 +320,12 @@ void addRenderCommand(CLI::App& app) {
                     "Use services already running at the endpoints of this file (deploy/cluster.example.json)");
     cmd->add_option("--timeout", options->timeout, "Seconds to wait for any answer from a service (default 60)")
         ->check(service::integerAtLeast(1));
+    cmd->add_flag("--shutdown-services", options->shutdownServices,
+                  "With --cluster: end the services when done (by default they stay for the next launcher)");
+    cmd->add_option("--wait", options->waitSeconds,
+                    "With --cluster: when a service is busy with another launcher's session, retry for up to this many "
+                    "seconds (default 0: fail at once with the busy message)")
+        ->check(CLI::Range(0, 86400));
     cmd->add_flag("--prefetch", options->prefetch,
                   "Renderers request the next block's transparency before rendering the current one (overlaps "
                   "communication with rendering; the transparency then misses the current block)");

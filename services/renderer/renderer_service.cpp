@@ -10,14 +10,14 @@ namespace ertvr::service {
 
 bool RendererService::handle(Incoming& in) {
     if (auto* s = std::get_if<proto::Setup>(&in.message)) {
-        onSetup(in.peer, *s);
+        onSetup(*s);
     } else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) {
         try {
             if (session_ && session_->setup.method != proto::Method::Cyclic) renderSrcFrame(*f);
             else renderFrame(*f);
         } catch (FrameInterrupted& interrupted) {
             log_.warn("frame %u abandoned: a new setup arrived (the launcher lost a service)", f->frameId);
-            onSetup(interrupted.peer, interrupted.setup);
+            onSetup(interrupted.setup);
         }
     } else if (auto* piece = std::get_if<proto::SwapPiece>(&in.message)) {
         swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);  // a partner ahead of us
@@ -30,24 +30,19 @@ bool RendererService::handle(Incoming& in) {
 }
 
 void RendererService::unexpectedDuringFrame(Incoming& in, const char* when) {
-    if (auto* setup = std::get_if<proto::Setup>(&in.message)) throw FrameInterrupted{in.peer, std::move(*setup)};
+    if (!admit(in)) return;  // another launcher's: refused, the frame goes on
+    if (auto* setup = std::get_if<proto::Setup>(&in.message)) throw FrameInterrupted{std::move(*setup)};
     if (std::holds_alternative<proto::Shutdown>(in.message)) throw std::runtime_error("shutdown during a frame");
     ignore(in, when);
 }
 
-void RendererService::onSetup(const std::string& peer, const proto::Setup& setup) {
-    launcher_ = peer;
+void RendererService::onSetup(const proto::Setup& setup) {
     if (setup.role != proto::Role::Renderer) throw std::invalid_argument("setup: sent to a renderer for another role");
     fault_.onSetup(setup.rank);
     delay_.onSetup(setup.rank);
     log_.setName("ertvr-render " + std::to_string(setup.rank));
     // A new setup replaces whatever an earlier one (complete or failed) left.
-    caster_.reset();
-    tree_.reset();
-    owned_.clear();
-    compositorSockets_.clear();
-    peerSockets_.clear();
-    swapInbox_.clear();
+    onSessionEnd();
     session_ = std::make_unique<Session>(setup);
     RenderSpec render = session_->scene.render;
     if (setup.ert == proto::ErtMode::None) render.ertThreshold = 1.0;
@@ -57,11 +52,11 @@ void RendererService::onSetup(const std::string& peer, const proto::Setup& setup
     loadHoldings();
     if (setup.method == proto::Method::Cyclic) {
         for (const std::string& endpoint : setup.compositorEndpoints)
-            compositorSockets_.push_back(transport_.connectDealer(endpoint));
+            compositorSockets_.push_back(dealerTo(endpoint));
     } else {
         tree_ = std::make_unique<KdDecomposition>(session_->geometry, static_cast<int>(setup.renderers));
         for (std::size_t i = 0; i < setup.peerEndpoints.size(); ++i)
-            peerSockets_.push_back(i == setup.rank ? -1 : transport_.connectDealer(setup.peerEndpoints[i]));
+            peerSockets_.push_back(i == setup.rank ? -1 : dealerTo(setup.peerEndpoints[i]));
     }
     grid_->classify(*table_, render.emptySpaceSkipping);
     caster_ = std::make_unique<RayCaster>(*grid_, *table_, render, setup.spacing);
@@ -69,6 +64,20 @@ void RendererService::onSetup(const std::string& peer, const proto::Setup& setup
     for (const auto& b : owned_) bytes += b.brick.bytes();
     log_.info("setup: %zu blocks, %.1f MiB of voxels (ghost included)", owned_.size(), bytes / 1048576.0);
     sendToLauncher(proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes()});
+}
+
+void RendererService::onSessionEnd() {
+    caster_.reset();
+    grid_.reset();
+    table_.reset();
+    function_.reset();
+    tree_.reset();
+    owned_.clear();
+    compositorSockets_.clear();
+    peerSockets_.clear();
+    swapInbox_.clear();
+    fetches_.clear();
+    session_.reset();
 }
 
 void RendererService::loadHoldings() {
@@ -102,6 +111,7 @@ std::vector<Volume> RendererService::receiveShippedRegions(const std::vector<Vox
             throw std::runtime_error("setup: the launcher shipped no block data for " +
                                      std::to_string(options_.replyTimeout.count() / 1000) + " s (" +
                                      std::to_string(missing) + " voxels missing)");
+        if (!admit(*in)) continue;
         const auto* piece = std::get_if<proto::BlockData>(&in->message);
         if (!piece) {
             ignore(*in, " while receiving block data");

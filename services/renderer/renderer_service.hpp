@@ -47,7 +47,6 @@ private:
     // work again, so this frame is abandoned (its late messages carry an old frame id and are
     // dropped) and the new setup takes over.
     struct FrameInterrupted {
-        std::string peer;
         proto::Setup setup;
     };
     // What a wait inside a frame does with a message that is not the one it waits for: throws
@@ -70,7 +69,8 @@ private:
         std::vector<int> tiles;
     };
 
-    void onSetup(const std::string& peer, const proto::Setup& setup);
+    void onSetup(const proto::Setup& setup);
+    void onSessionEnd() override;
     // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges.
     void loadHoldings();
     // The launcher's BlockData pieces of `boxes` (setup with shipBlocks).

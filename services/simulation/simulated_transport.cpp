@@ -80,7 +80,7 @@ service::Transport::Clock::time_point SimulatedTransport::now() const {
     return Clock::time_point(std::chrono::nanoseconds(network_.now(node_)));
 }
 
-service::Transport::Clock::time_point SimulatedTransport::lastHeartbeat() const {
+service::Transport::Clock::time_point SimulatedTransport::lastHeartbeat(const std::string&) const {
     const SimTime silent = network_.silentSince();
     return silent == kNever ? now() : Clock::time_point(std::chrono::nanoseconds(silent));
 }

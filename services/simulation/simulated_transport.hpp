@@ -25,7 +25,8 @@ public:
     bool trySend(int socket, const proto::Message& message) override;
     std::optional<service::Incoming> receive(std::chrono::milliseconds timeout) override;
     Clock::time_point now() const override;
-    Clock::time_point lastHeartbeat() const override;
+    // Whatever the session: the simulated launcher is heard until it falls silent.
+    Clock::time_point lastHeartbeat(const std::string& session) const override;
     double cpuMilliseconds() const override { return network_.stats(node_).busyMs; }
     void spent(const service::WorkDone& work) override { network_.charge(node_, work); }
     const std::string& endpointOf(int socket) const override { return sockets_.at(static_cast<std::size_t>(socket)).endpoint; }

@@ -4,9 +4,10 @@
 
 namespace ertvr::service {
 
-HeartbeatSender::HeartbeatSender(std::vector<std::string> endpoints, std::optional<CurveKeys> curve,
+HeartbeatSender::HeartbeatSender(std::vector<std::string> endpoints, std::optional<CurveKeys> curve, std::string session,
                                  std::chrono::milliseconds interval, const Logger& log)
-    : interval_(interval), log_(log), thread_(&HeartbeatSender::run, this, std::move(endpoints), std::move(curve)) {}
+    : session_(std::move(session)),
+      interval_(interval), log_(log), thread_(&HeartbeatSender::run, this, std::move(endpoints), std::move(curve)) {}
 
 HeartbeatSender::~HeartbeatSender() {
     {
@@ -27,7 +28,7 @@ void HeartbeatSender::run(std::vector<std::string> endpoints, std::optional<Curv
     std::unique_lock lock(mutex_);
     while (!stop_) {
         // Never blocks: a service that is gone just has its heartbeats dropped.
-        for (int s : sockets) (void)transport.trySend(s, proto::Heartbeat{});
+        for (int s : sockets) (void)transport.trySend(s, proto::Heartbeat{session_});
         wake_.wait_for(lock, interval_, [this] { return stop_; });
     }
 }

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
+#include <ctime>
 
 namespace ertvr::service {
 
@@ -25,18 +26,27 @@ int Service::run() {
     for (;;) {
         const bool inSession = !launcher_.empty();
         auto in = transport_.receive(inSession ? std::min(options_.idleTimeout, options_.launcherTimeout) : options_.idleTimeout);
-        if (in && in->peer == launcher_) heardFromLauncher = transport_.now();
-        heardFromLauncher = std::max(heardFromLauncher, transport_.lastHeartbeat());
-        if (inSession && transport_.now() - heardFromLauncher > options_.launcherTimeout) {
-            log_.error("no heartbeat from the launcher for %.1f s: it is gone; exiting",
-                       options_.launcherTimeout.count() / 1000.0);
-            return 1;
+        if (inSession) {
+            if (in && in->peer == launcher_) heardFromLauncher = transport_.now();
+            heardFromLauncher = std::max(heardFromLauncher, transport_.lastHeartbeat(sessionId_));
+            if (transport_.now() - heardFromLauncher > options_.launcherTimeout) {
+                log_.warn("no heartbeat from the launcher for %.1f s: it is gone",
+                          options_.launcherTimeout.count() / 1000.0);
+                endSession("its launcher is gone");
+            }
         }
         if (!in) {
-            if (inSession) continue;
+            if (!launcher_.empty() || inSession) continue;
             log_.error("no message for %lld s and no launcher: exiting",
                        static_cast<long long>(options_.idleTimeout.count() / 1000));
             return 1;
+        }
+        if (!admit(*in)) continue;
+        if (in->peer == launcher_ || launcher_.empty()) heardFromLauncher = transport_.now();
+        if (const auto* release = std::get_if<proto::Release>(&in->message)) {
+            if (!launcher_.empty() && release->session == sessionId_) endSession("its launcher released it");
+            else ignore(*in, " for a session that is not this service's");
+            continue;
         }
         try {
             if (!handle(*in)) {
@@ -45,9 +55,61 @@ int Service::run() {
             }
         } catch (const std::exception& e) {
             log_.error("%s", e.what());
-            if (!launcher_.empty()) sendToLauncher(proto::Error{1, e.what()});
+            if (!launcher_.empty()) sendToLauncher(proto::Error{proto::kErrorFailed, e.what()});
         }
     }
+}
+
+bool Service::admit(const Incoming& in) {
+    const auto* setup = std::get_if<proto::Setup>(&in.message);
+    const bool launcherOnly = setup || std::holds_alternative<proto::FrameStart>(in.message) ||
+                              std::holds_alternative<proto::BlockData>(in.message) ||
+                              std::holds_alternative<proto::Shutdown>(in.message) ||
+                              std::holds_alternative<proto::Release>(in.message);
+    // The session's launcher also when it reconnects (a new routing id, the same session).
+    const bool ours = launcher_.empty() || in.peer == launcher_ || (setup && setup->session == sessionId_);
+    if (!launcherOnly || ours) {
+        if (setup) {
+            if (launcher_.empty() || setup->session != sessionId_) {
+                sessionId_ = setup->session;
+                sessionSince_ = std::chrono::system_clock::now();
+                log_.info("session %s begins", sessionId_.c_str());
+            }
+            launcher_ = in.peer;
+        }
+        return true;
+    }
+    if (setup) {
+        const std::time_t since = std::chrono::system_clock::to_time_t(sessionSince_);
+        char when[32];
+        std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&since));
+        const long long ago =
+            std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now() - sessionSince_).count();
+        const std::string text = "busy with session " + sessionId_ + " since " + when + " (" + std::to_string(ago) +
+                                 " s); retry, or give the launcher --wait SECONDS";
+        log_.info("refused session %s: %s", setup->session.c_str(), text.c_str());
+        if (!transport_.sendTo(router_, in.peer, proto::Error{proto::kErrorBusy, text}))
+            log_.warn("the refused launcher of session %s has disconnected", setup->session.c_str());
+        return false;
+    }
+    if (foreignLaunchers_.insert(in.peer).second)
+        log_.warn("ignored a %s (and ignores any more) from a launcher outside session %s",
+                  std::string(proto::typeName(proto::typeOf(in.message))).c_str(), sessionId_.c_str());
+    return false;
+}
+
+void Service::endSession(const char* why) {
+    log_.info("session %s ends: %s", sessionId_.c_str(), why);
+    launcher_.clear();
+    sessionId_.clear();
+    foreignLaunchers_.clear();
+    onSessionEnd();
+}
+
+int Service::dealerTo(const std::string& endpoint) {
+    const auto found = dealers_.find(endpoint);
+    if (found != dealers_.end()) return found->second;
+    return dealers_[endpoint] = transport_.connectDealer(endpoint);
 }
 
 void Service::sendToLauncher(const proto::Message& message) {
@@ -69,14 +131,14 @@ int serviceMain(int argc, char** argv, const std::string& name, const std::strin
     double launcherSeconds = 10;
     bool dieWithParent = false;
     app.add_option("--bind", options.bind, "ZeroMQ endpoint to bind (port * picks a free one)")->envname("ERTVR_BIND");
-    app.add_option("--idle-timeout", idleSeconds, "Before any setup, exit after this many seconds without a message")
+    app.add_option("--idle-timeout", idleSeconds, "Without a session (none yet, or the last one ended), exit after this many seconds without a message")
         ->envname("ERTVR_IDLE_TIMEOUT")
         ->check(integerAtLeast(1));
     app.add_option("--reply-timeout", replySeconds, "Seconds to wait for an answer from a peer during a frame")
         ->envname("ERTVR_REPLY_TIMEOUT")
         ->check(integerAtLeast(1));
     app.add_option("--launcher-timeout", launcherSeconds,
-                   "Once set up, exit when the launcher (which sends a heartbeat every second) is silent this many seconds")
+                   "End the session when its launcher (which sends a heartbeat every second) is silent this many seconds; the service then waits for the next launcher")
         ->envname("ERTVR_LAUNCHER_TIMEOUT")
         ->check(CLI::Range(0.5, 86400.0));
     app.add_option("--log-level", level, "error, warn, info or debug")->envname("ERTVR_LOG_LEVEL");

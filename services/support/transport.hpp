@@ -84,8 +84,8 @@ public:
     // The clock every wait and every reported time of the flows is measured on: real time in
     // production, the process's virtual time in the simulation.
     virtual Clock::time_point now() const = 0;
-    // The last heartbeat from the launcher.
-    virtual Clock::time_point lastHeartbeat() const = 0;
+    // The last heartbeat of `session`'s launcher (the transport's creation if none yet).
+    virtual Clock::time_point lastHeartbeat(const std::string& session) const = 0;
     // CPU time this process has used, in ms: measured in production, charged in the simulation.
     virtual double cpuMilliseconds() const = 0;
     // Called after each piece of charged work (a block rendered, a subimage composited). In

@@ -142,6 +142,11 @@ int ZmqTransport::connectDealer(const std::string& endpoint) {
 
 void ZmqTransport::watchPeers(std::chrono::milliseconds timeout) { peerTimeout_ = timeout; }
 
+Transport::Clock::time_point ZmqTransport::lastHeartbeat(const std::string& session) const {
+    const auto found = heartbeats_.find(session);
+    return found == heartbeats_.end() ? created_ : found->second;
+}
+
 bool ZmqTransport::connectionLost(std::size_t m) {
     Monitor& monitor = monitors_[m];
     // An event is two frames: u16 event and u32 value (native order), then the endpoint.
@@ -238,8 +243,8 @@ std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout)
                 continue;
             }
             received_.add(proto::typeOf(in.message), body.size());
-            if (std::holds_alternative<proto::Heartbeat>(in.message)) {
-                lastHeartbeat_ = std::chrono::steady_clock::now();
+            if (const auto* beat = std::get_if<proto::Heartbeat>(&in.message)) {
+                heartbeats_[beat->session] = std::chrono::steady_clock::now();
                 continue;
             }
             return in;

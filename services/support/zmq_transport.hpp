@@ -19,6 +19,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <thread>
@@ -63,10 +64,11 @@ public:
     bool trySend(int socket, const proto::Message& message) override;
 
     // The next valid message on any socket, or nothing once `timeout` has passed. Heartbeat messages
-    // are consumed here (they only move lastHeartbeat()); a lost watched peer throws PeerLost.
+    // are consumed here (they only move lastHeartbeat() of their session); a lost watched peer throws
+    // PeerLost.
     std::optional<Incoming> receive(std::chrono::milliseconds timeout) override;
     Clock::time_point now() const override { return Clock::now(); }
-    Clock::time_point lastHeartbeat() const override { return lastHeartbeat_; }
+    Clock::time_point lastHeartbeat(const std::string& session) const override;
     double cpuMilliseconds() const override { return service::cpuMilliseconds(); }
     const std::string& endpointOf(int socket) const override { return endpoints_[static_cast<std::size_t>(socket)]; }
 
@@ -100,7 +102,8 @@ private:
     std::chrono::milliseconds linger_{500};
     std::chrono::milliseconds sendTimeout_{std::chrono::seconds(60)};
     std::vector<Monitor> monitors_;
-    std::chrono::steady_clock::time_point lastHeartbeat_ = std::chrono::steady_clock::now();
+    const std::chrono::steady_clock::time_point created_ = std::chrono::steady_clock::now();
+    std::map<std::string, std::chrono::steady_clock::time_point> heartbeats_;  // by session
 };
 
 }  // namespace ertvr::service

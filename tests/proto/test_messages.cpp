@@ -49,7 +49,7 @@ bool same(const Setup& a, const Setup& b) {
         return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
                         s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
                         s.tileOwner, s.compositorEndpoints, s.ert, s.threads, s.prefetch, s.method, s.peerEndpoints,
-                        s.marginCells, s.shipBlocks, s.subimageEncoding, s.schedule, s.readyWaitMs);
+                        s.marginCells, s.shipBlocks, s.subimageEncoding, s.schedule, s.readyWaitMs, s.session);
     };
     return fields(a) == fields(b);
 }
@@ -190,6 +190,9 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
     SECTION("setup") {
         const Setup s = sampleSetup();
         CHECK(same(s, roundTrip(s)));
+        Setup named = s;
+        named.session = "5e1f0a2c@render-host";
+        CHECK(same(named, roundTrip(named)));
     }
     SECTION("setup for a compositor without endpoints") {
         Setup s = sampleSetup();
@@ -323,7 +326,18 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK(same(e, roundTrip(e)));
     }
     SECTION("shutdown") { CHECK(same(Shutdown{}, roundTrip(Shutdown{}))); }
-    SECTION("heartbeat") { CHECK(std::holds_alternative<Heartbeat>(decode(encode(Heartbeat{}).data(), 8))); }
+    SECTION("heartbeat") {
+        const Bytes bytes = encode(Heartbeat{"9c0d@host-a"});
+        const Message m = decode(bytes.data(), bytes.size());
+        REQUIRE(std::holds_alternative<Heartbeat>(m));
+        CHECK(std::get<Heartbeat>(m).session == "9c0d@host-a");
+    }
+    SECTION("release") {
+        const Bytes bytes = encode(Release{"9c0d@host-a"});
+        const Message m = decode(bytes.data(), bytes.size());
+        REQUIRE(std::holds_alternative<Release>(m));
+        CHECK(std::get<Release>(m).session == "9c0d@host-a");
+    }
 }
 
 TEST_CASE("subimage pixels in half and 8-bit precision", "[proto]") {
@@ -390,9 +404,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x03, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x04, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x03, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x04, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
@@ -432,7 +446,7 @@ TEST_CASE("header errors", "[proto]") {
     SECTION("other version") {
         Bytes bytes = valid;
         bytes[4] = 1;
-        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("version 1") && Contains("speaks 3"));
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("version 1") && Contains("speaks " + std::to_string(kVersion)));
     }
     SECTION("unknown type") {
         Bytes bytes = valid;
@@ -536,27 +550,27 @@ TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
     }
     SECTION("ert mode 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 22] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells, shipBlocks, subimageEncoding, schedule, readyWaitMs
+        bytes[bytes.size() - 26] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells, shipBlocks, subimageEncoding, schedule, readyWaitMs, session (empty)
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: ert"));
     }
     SECTION("prefetch byte 2") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 17] = 2;
+        bytes[bytes.size() - 21] = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: prefetch: invalid bool byte 2"));
     }
     SECTION("method 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 16] = 3;
+        bytes[bytes.size() - 20] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: method"));
     }
     SECTION("subimage encoding 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 6] = 3;
+        bytes[bytes.size() - 10] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: subimageEncoding"));
     }
     SECTION("schedule 2") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 5] = 2;
+        bytes[bytes.size() - 9] = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: schedule"));
     }
     SECTION("exact byte 2") {

@@ -142,7 +142,7 @@ def main():
                 f.write('{"renderers": ["%s"], "compositors": ["%s"]}' % (services[0][2], services[1][2]))
             image = os.path.join(out, "after.png")
             render = subprocess.run([os.path.join(bin_dir, "ertvr"), "render", scene, "--cluster", cluster,
-                                     "--timeout", "20", "--out", image], capture_output=True, text=True, timeout=60)
+                                     "--timeout", "20", "--shutdown-services", "--out", image], capture_output=True, text=True, timeout=60)
             if render.returncode != 0 or not os.path.exists(image):
                 print(f"FAIL: rendering through the services afterwards failed: {render.stderr}")
                 failed = True

@@ -228,7 +228,7 @@ EOF
 # ---- 5. The launcher in its namespace (in the background, so a signal reaches the trap at once),
 # then the sequential reference here.
 timeout -k 5 120 ip netns exec "$(ns l)" "$bin/ertvr" render "$work/scene.json" --cluster "$work/cluster.json" \
-    --blocks 4x4x4 --tiles 8x8 --timeout 30 --out "$work/dist.exr" >"$work/launcher.log" 2>&1 </dev/null &
+    --blocks 4x4x4 --tiles 8x8 --timeout 30 --shutdown-services --out "$work/dist.exr" >"$work/launcher.log" 2>&1 </dev/null &
 launcher=$!
 pids+=("$launcher")
 pid_name[$launcher]="ertvr render (launcher)"

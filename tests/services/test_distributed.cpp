@@ -24,6 +24,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <thread>
 
 using namespace ertvr;
 using namespace ertvr::test;
@@ -105,13 +106,18 @@ bool renderThroughCluster(const fs::path& dir, const fs::path& cluster, const Co
 
 }  // namespace
 
-TEST_CASE("with a cluster file the launcher uses services that are already running, and Shutdown ends them",
+TEST_CASE("with a cluster file the launcher uses services that are already running; they stay for the next "
+          "launcher until one is given --shutdown-services",
           "[distributed]") {
     const fs::path dir = distTempDir();
     RunningServices services(2);
     const Config k{2, 1, "3x3x3", "4x4", 40, 25, true, false, kNoise};
     REQUIRE(renderThroughCluster(dir, services.clusterFile(dir), k));
     const Run seq = runSequential(dir / "on.json");
+    CHECK(maxDifference(readImage(dir / "c.exr"), seq.image) <= 0.01 + 1e-5);
+    fs::remove(dir / "c.exr");
+    // Released, not shut down: the same services serve the next launcher.
+    REQUIRE(renderThroughCluster(dir, services.clusterFile(dir), k, "--shutdown-services"));
     CHECK(maxDifference(readImage(dir / "c.exr"), seq.image) <= 0.01 + 1e-5);
     for (int status : services.close()) CHECK(status == 0);  // each exited cleanly on the launcher's Shutdown
     fs::remove_all(dir);
@@ -146,7 +152,7 @@ TEST_CASE("malformed messages on a service's socket are dropped: the service liv
         }
     }
     const Config k{2, 1, "3x3x3", "4x4", 40, 25, false, false, kNoise};
-    REQUIRE(renderThroughCluster(dir, services.clusterFile(dir), k));
+    REQUIRE(renderThroughCluster(dir, services.clusterFile(dir), k, "--shutdown-services"));
     const Run seq = runSequential(dir / "on.json");
     CHECK(maxDifference(readImage(dir / "c.exr"), seq.image) <= 0.01 + 1e-5);
     for (int status : services.close()) CHECK(status == 0);
@@ -238,7 +244,14 @@ bool answers(zmq::context_t& context, const std::string& endpoint, const proto::
     const auto bytes = proto::encode(message);
     (void)socket.send(zmq::buffer(bytes), zmq::send_flags::dontwait);
     zmq::pollitem_t item{socket.handle(), 0, ZMQ_POLLIN, 0};
-    return zmq::poll(&item, 1, std::chrono::milliseconds(1500)) > 0;
+    const bool answered = zmq::poll(&item, 1, std::chrono::milliseconds(1500)) > 0;
+    // A setup that was answered began a session: end it, as a launcher does, for the next one.
+    if (answered && std::holds_alternative<proto::Setup>(message)) {
+        const auto release = proto::encode(proto::Release{std::get<proto::Setup>(message).session});
+        (void)socket.send(zmq::buffer(release), zmq::send_flags::dontwait);
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));  // linger 0: let it leave first
+    }
+    return answered;
 }
 }  // namespace
 
@@ -260,6 +273,7 @@ TEST_CASE("curve: services with CURVE admit only allowed keys and serve the allo
     // A compositor answers a valid setup with "ready": it does for the allowed launcher key, and a peer
     // without CURVE or with a key that is not allowed gets nothing back.
     proto::Setup setup;
+    setup.session = "curve-test@localhost";
     setup.role = proto::Role::Compositor;
     setup.sceneJson = sceneJson(k, 0.99).dump();
     setup.sceneDir = dir.string();
@@ -288,8 +302,8 @@ TEST_CASE("curve: services with CURVE admit only allowed keys and serve the allo
 
     // The allowed launcher renders through the encrypted connections.
     REQUIRE(renderThroughCluster(dir, cluster, k,
-                                 "--curve-key " + (dir / "keys" / "launcher.key").string() + " --curve-server " +
-                                     (dir / "keys" / "service.pub").string()));
+                                 "--shutdown-services --curve-key " + (dir / "keys" / "launcher.key").string() +
+                                     " --curve-server " + (dir / "keys" / "service.pub").string()));
     CHECK(maxDifference(readImage(dir / "c.exr"), runSequential(dir / "on.json").image) <= 0.01 + 1e-5);
     for (int status : services.close()) CHECK(status == 0);
     fs::remove_all(dir);
@@ -329,7 +343,7 @@ TEST_CASE("with --ship-blocks renderers that cannot see the data still render it
     };
     const auto render = [&](RunningServices& services) {
         return kErtvr + " render " + (dir / "on.json").string() + " --cluster " + services.clusterFile(dir).string() +
-               " --blocks 2x2x2 --tiles 4x4 --timeout 10 --out " + (dir / "c.exr").string();
+               " --blocks 2x2x2 --tiles 4x4 --timeout 10 --shutdown-services --out " + (dir / "c.exr").string();
     };
     {
         // Reading the data themselves, the renderers fail and say which file they could not open.

@@ -30,10 +30,14 @@ nlohmann::json readJson(const fs::path& path) {
     return nlohmann::json::parse(in);
 }
 
-// Messages by type, heartbeats left out (the real launcher sends one a second, the simulated one none).
-nlohmann::json withoutHeartbeats(nlohmann::json traffic) {
-    traffic.erase("heartbeat");
-    return traffic;
+// Messages by type (not bytes: a subimage's size depends on what was rendered, which the paper
+// schedule's transparency-as-it-stands makes depend on timing), heartbeats left out (the real
+// launcher sends one a second, the simulated one none).
+nlohmann::json messageCounts(const nlohmann::json& traffic) {
+    nlohmann::json counts = nlohmann::json::object();
+    for (const auto& [type, entry] : traffic.items())
+        if (type != "heartbeat") counts[type] = entry.at("messages");
+    return counts;
 }
 
 }  // namespace
@@ -71,7 +75,8 @@ TEST_CASE("v = 16x16x16 with r = 8 and c = 4 renders the sequential image", "[di
 TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as many as the simulation sends",
           "[distributed][scale][simulation]") {
     // Paper schedule: one request and one subimage per (block, tile) piece, fixed by the geometry,
-    // so the real and the simulated run must send the same messages, not just about as many.
+    // so the real and the simulated run must send the same messages, not just about as many (their
+    // samples may differ: each reply is the transparency as it stands when asked).
     const Config k{2, 1, "8x8x8", "128x128", 30, 20, false, false, R"({"generator": "hydrogen", "size": 48, "extent": 20})"};
     const fs::path dir = distTempDir();
     const fs::path on = writeScene(dir, k, 512, 512, 0.99);
@@ -85,8 +90,7 @@ TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as
                                  (dir / "sim.json").string() + " > " + (dir / "sim.txt").string() + " 2>&1";
     REQUIRE(std::system(simulate.c_str()) == 0);
     const nlohmann::json sim = readJson(dir / "sim.json").at("frames")[0];
-    CHECK(maxDifference(readImage(dir / "sim.exr"), real.image) <= 1e-6);
-    CHECK(sim.at("samples") == real.frame.at("samples"));
+    CHECK(maxDifference(readImage(dir / "sim.exr"), seqOn.image) <= 0.01 + 1e-5);
 
     // One compositor: each renderer's messages all go to it, and it sends every tile to the launcher.
     const auto byRank = [](const nlohmann::json& list, std::size_t rank) {
@@ -99,11 +103,11 @@ TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as
         const nlohmann::json r = byRank(real.frame.at("renderers"), rank), s = byRank(sim.at("renderers"), rank);
         INFO("renderer " << rank);
         CHECK(r.at("messages_sent").get<int>() >= 20 * service::kDealerHighWaterMark);
-        CHECK(r.at("sent") == s.at("sent"));
+        CHECK(messageCounts(r.at("sent")) == messageCounts(s.at("sent")));
         CHECK(r.at("transparency_requests") == s.at("transparency_requests"));
     }
     const nlohmann::json rc = byRank(real.frame.at("compositors"), 0), sc = byRank(sim.at("compositors"), 0);
-    CHECK(withoutHeartbeats(rc.at("received")) == withoutHeartbeats(sc.at("received")));
+    CHECK(messageCounts(rc.at("received")) == messageCounts(sc.at("received")));
     CHECK(rc.at("transparency_requests_served") == sc.at("transparency_requests_served"));
     CHECK(rc.at("subimages_composited") == sc.at("subimages_composited"));
     // The longest queue between one pair, in the simulation, is past the high-water mark too.

@@ -106,7 +106,8 @@ TEST_CASE("fault: one of two renderers killed: the survivor renders every block"
     fs::remove_all(dir);
 }
 
-TEST_CASE("fault: the launcher killed: services it did not start notice the missing heartbeat and exit in time",
+TEST_CASE("fault: the launcher killed: services it did not start notice the missing heartbeat, end its session in "
+          "time and serve the next launcher",
           "[fault]") {
     const fs::path dir = distTempDir();
     RunningServices services(2, "--launcher-timeout 2");
@@ -131,9 +132,16 @@ TEST_CASE("fault: the launcher killed: services it did not start notice the miss
     waitpid(launcher, &launcherStatus, 0);
     CHECK(WIFSIGNALED(launcherStatus));
     const auto killed = std::chrono::steady_clock::now();
-    const std::vector<int> status = services.close();  // waits for every service to exit
+    // The next launcher is refused as busy until the dead one's session ends (--wait retries), then
+    // renders one view on the same services and shuts them down.
+    std::ofstream(dir / "one.json") << sceneJson(kScene, 0.99).dump();
+    const std::string next = kErtvr + " render " + (dir / "one.json").string() + " --cluster " +
+                             services.clusterFile(dir).string() + " --blocks 3x3x3 --tiles 4x4 --wait 20" +
+                             " --shutdown-services --out " + (dir / "next.exr").string() + " > /dev/null 2>&1";
+    CHECK(std::system(next.c_str()) == 0);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
-    CHECK(seconds < 2 + 3);  // the launcher timeout, plus one receive slice and exit
-    for (int s : status) CHECK(WEXITSTATUS(s) == 1);  // "the launcher is gone", not a clean shutdown
+    CHECK(seconds < 2 + 4);  // the launcher timeout, one receive slice, a retry pause and the frame
+    CHECK(maxDifference(readImage(dir / "next.exr"), runSequential(dir / "one.json").image) <= 0.01 + 1e-5);
+    for (int s : services.close()) CHECK(WEXITSTATUS(s) == 0);  // the next launcher's Shutdown
     fs::remove_all(dir);
 }
