@@ -135,3 +135,26 @@ def p_axis(ax, ps):
     lo, hi = min(ps), max(ps)
     ax.set_xlim(lo / 1.25, hi * 1.25)
     ax.set_xlabel("p (processes)")
+
+
+def machine_meta(repo):
+    """The machine (CPU model, cores, host), the UTC date and the commit (marked when the work tree is
+    modified), for a benchmark's results."""
+    import datetime
+    import platform
+    cpu = platform.processor() or "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((l.split(":", 1)[1].strip() for l in f if l.startswith("model name")), cpu)
+    except OSError:
+        pass
+    try:
+        commit = subprocess.run(["git", "-C", repo, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                check=True).stdout.strip()
+        if subprocess.run(["git", "-C", repo, "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                          text=True).stdout.strip():
+            commit += " (work tree modified)"
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown"
+    return {"machine": {"cpu": cpu, "cores": os.cpu_count(), "host": platform.node()},
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"), "commit": commit}

@@ -244,7 +244,12 @@ std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout)
             }
             received_.add(proto::typeOf(in.message), body.size());
             if (const auto* beat = std::get_if<proto::Heartbeat>(&in.message)) {
-                heartbeats_[beat->session] = std::chrono::steady_clock::now();
+                const auto now = std::chrono::steady_clock::now();
+                heartbeats_[beat->session] = now;
+                // A long-lived service hears many sessions: forget those silent for a minute (far past
+                // any launcher timeout), so the table stays small.
+                if (heartbeats_.size() > 64)
+                    std::erase_if(heartbeats_, [&](const auto& h) { return now - h.second > std::chrono::minutes(1); });
                 continue;
             }
             return in;

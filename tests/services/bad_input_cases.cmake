@@ -151,6 +151,10 @@ bad_input(cluster-bad-scheme "endpoint http:// instead of tcp://" "cannot connec
 # Nothing listens on port 1: the launcher must give up after --timeout (1 s; `timeout 10` catches a hang).
 bad_input(unreachable-endpoints "unreachable endpoints (tcp://127.0.0.1:1), --timeout 1" "no answer within 1 s while waiting for every service to finish its setup.*no ready from: tcp://127.0.0.1:1"
   timeout 10 ${ertvr} render ${slab} --cluster ${bad}/cluster-unreachable.json --timeout 1 --out @OUT@/a.png)
+bad_input(shutdown-services-without-cluster "--shutdown-services without --cluster" "--shutdown-services: only with --cluster"
+  ${ertvr} render ${slab} --shutdown-services --out @OUT@/a.png)
+bad_input(wait-without-cluster "--wait without --cluster" "--wait: only with --cluster"
+  ${ertvr} render ${slab} --wait 5 --out @OUT@/a.png)
 bad_input(local-and-cluster "--local with --cluster" "--local and --cluster exclude each other"
   ${ertvr} render ${slab} --local --cluster ${bad}/cluster-unreachable.json --out @OUT@/a.png)
 bad_input(curve-key-alone "--curve-key without --curve-server" "--curve-key and --curve-server go together"
