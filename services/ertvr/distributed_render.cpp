@@ -178,8 +178,12 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
         zmq_->watchPeers(options.peerTimeout);
         zmq_->setSendTimeout(options.timeout);
     }
-    for (const auto& e : endpoints.compositors) compositors_.push_back({transport_.connectDealer(e), e});
-    for (const auto& e : endpoints.renderers) renderers_.push_back({transport_.connectDealer(e), e});
+    for (const auto& e : endpoints.compositors)
+        compositors_.push_back({transport_.connectDealer(e), e, static_cast<int>(compositors_.size())});
+    for (const auto& e : endpoints.renderers)
+        renderers_.push_back({transport_.connectDealer(e), e, static_cast<int>(renderers_.size())});
+    firstBlockOwner_ = setup_.blockOwner;
+    firstTileOwner_ = setup_.tileOwner;
     std::vector<std::string> everyone = endpoints.compositors;
     everyone.insert(everyone.end(), endpoints.renderers.begin(), endpoints.renderers.end());
     if (zmq_)
@@ -301,6 +305,41 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     return true;
 }
 
+void DistributedRenderer::assignShares() {
+    // From the first assignment: every lost service's share, in the order they were lost, dealt in
+    // turn to the services of its role still live then; the others keep theirs. Ranks are then the
+    // live services' positions (they stay in their first order), so a service that rejoins gets
+    // exactly its first share back.
+    const auto deal = [&](const std::vector<std::int32_t>& first, bool renderer, const std::vector<Peer>& live) {
+        std::vector<std::int32_t> owners = first;
+        std::vector<int> alive;
+        for (const Peer& p : live) alive.push_back(p.firstRank);
+        for (const Lost& l : lost_) alive.push_back(l.peer.firstRank);
+        std::sort(alive.begin(), alive.end());
+        for (const Lost& l : lost_) {
+            if (l.renderer != renderer) continue;
+            alive.erase(std::find(alive.begin(), alive.end(), l.peer.firstRank));
+            std::size_t moved = 0;
+            for (std::int32_t& owner : owners)
+                if (owner == l.peer.firstRank) owner = alive[moved++ % alive.size()];
+        }
+        for (std::int32_t& owner : owners)
+            owner = static_cast<std::int32_t>(std::find_if(live.begin(), live.end(), [&](const Peer& p) {
+                                                  return p.firstRank == owner;
+                                              }) - live.begin());
+        return owners;
+    };
+    if (tree_) {
+        tree_ = std::make_unique<KdDecomposition>(CellGeometry(volumeDims_, scene_.render.macrocellSize),
+                                                  static_cast<int>(renderers_.size()));
+        splits_.clear();
+        expectedTiles_ = renderers_.size();
+    } else {
+        setup_.blockOwner = deal(firstBlockOwner_, true, renderers_);
+        setup_.tileOwner = deal(firstTileOwner_, false, compositors_);
+    }
+}
+
 nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
     const auto detected = transport_.now();
     const auto find = [&](std::vector<Peer>& peers) {
@@ -311,26 +350,15 @@ nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
     const auto it = find(peers);
     const int rank = static_cast<int>(it - peers.begin());
     const std::string endpoint = it->endpoint, role = isRenderer ? "renderer" : "compositor";
+    lost_.push_back({*it, isRenderer});
     peers.erase(it);
     if (peers.empty())
         throw std::runtime_error("lost " + role + " " + std::to_string(rank) + " at " + endpoint + " and no " + role +
                                  " is left; stopping");
-    // Its share goes to the survivors in turn; every other owner keeps its share, one rank lower if
-    // it came after the lost one.
+    int moved = tree_ && isRenderer ? 1 : 0;
+    for (std::int32_t owner : isRenderer ? setup_.blockOwner : setup_.tileOwner) moved += owner == rank;
+    assignShares();
     const int survivors = static_cast<int>(peers.size());
-    int moved = 0;
-    if (isRenderer && tree_) {
-        tree_ = std::make_unique<KdDecomposition>(CellGeometry(volumeDims_, scene_.render.macrocellSize), survivors);
-        splits_.clear();
-        expectedTiles_ = static_cast<std::size_t>(survivors);
-        moved = 1;
-    } else {
-        std::vector<std::int32_t>& owners = isRenderer ? setup_.blockOwner : setup_.tileOwner;
-        for (std::int32_t& owner : owners) {
-            if (owner == rank) owner = moved++ % survivors;
-            else if (owner > rank) --owner;
-        }
-    }
     log_.warn("lost %s %d at %s; its %d %s go to the %d others, and the frame is rendered again", role.c_str(), rank,
               endpoint.c_str(), moved, isRenderer ? (tree_ ? "box" : "blocks") : "tiles", survivors);
     nlohmann::json lostMeanwhile = nlohmann::json::array();
@@ -341,6 +369,30 @@ nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
     }
     return {{"lost", role}, {"rank", rank}, {"endpoint", endpoint}, {"moved", moved}, {"survivors", survivors}, {"also_lost", lostMeanwhile},
             {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - detected).count()}};
+}
+
+nlohmann::json DistributedRenderer::rejoin() {
+    nlohmann::json back = nlohmann::json::array();
+    for (auto it = lost_.begin(); it != lost_.end();) {
+        if (!transport_.reconnected(it->peer.socket)) {
+            ++it;
+            continue;
+        }
+        std::vector<Peer>& peers = it->renderer ? renderers_ : compositors_;
+        const int firstRank = it->peer.firstRank;
+        peers.insert(std::find_if(peers.begin(), peers.end(), [&](const Peer& p) { return p.firstRank > firstRank; }),
+                     it->peer);
+        log_.info("%s %d at %s is back: it takes its share again", it->renderer ? "renderer" : "compositor", firstRank,
+                  it->peer.endpoint.c_str());
+        back.push_back({{"role", it->renderer ? "renderer" : "compositor"}, {"rank", firstRank}, {"endpoint", it->peer.endpoint}});
+        it = lost_.erase(it);
+    }
+    if (back.empty()) return back;
+    const auto begin = transport_.now();
+    assignShares();
+    configure();  // a PeerLost here is the caller's to recover from, as in a frame
+    back.push_back({{"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - begin).count()}});
+    return back;
 }
 
 void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
@@ -391,11 +443,14 @@ service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waiting
 DistributedFrame DistributedRenderer::render(int viewIndex) {
     using Ms = std::chrono::duration<double, std::milli>;
     const auto begin = transport_.now();
-    nlohmann::json recoveries = nlohmann::json::array();
-    for (;;) {
+    nlohmann::json recoveries = nlohmann::json::array(), rejoined = nlohmann::json::array();
+    for (bool first = true;; first = false) {
         const auto attempt = transport_.now();
         try {
+            // At the frame boundary: a lost service that is back (restarted on its endpoint) rejoins.
+            if (first && !lost_.empty()) rejoined = rejoin();
             DistributedFrame frame = renderOnce(viewIndex);
+            if (!rejoined.empty()) frame.stats["rejoined"] = rejoined;
             if (!recoveries.empty()) {
                 frame.stats["recoveries"] = recoveries;
                 frame.stats["wall_ms_including_recoveries"] = Ms(transport_.now() - begin).count();

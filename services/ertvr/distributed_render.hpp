@@ -98,7 +98,18 @@ private:
     struct Peer {
         int socket;            // DEALER
         std::string endpoint;
+        int firstRank;         // its rank in the first assignment
     };
+    struct Lost {
+        Peer peer;
+        bool renderer;
+    };
+    // setup_'s owners (or the SRC tree) for the live services: the first assignment with each lost
+    // service's share dealt to the others (recover() says how).
+    void assignShares();
+    // At a frame boundary: every lost service whose connection is up again (restarted on its
+    // endpoint) gets its first share back, and everyone a new setup; returns who came back.
+    nlohmann::json rejoin();
     // Sends every live service its setup for the current assignment and waits until all are ready.
     void configure();
     // Shutdown (or Release, as options.shutdownServices says) to every live service, without
@@ -126,6 +137,8 @@ private:
     std::unique_ptr<service::HeartbeatSender> heartbeat_;
     std::string session_;                        // "ID@HOST", in every setup and heartbeat
     std::vector<Peer> renderers_, compositors_;  // the live services, in rank order
+    std::vector<Lost> lost_;                     // in the order they were lost
+    std::vector<std::int32_t> firstBlockOwner_, firstTileOwner_;
     proto::Setup setup_;                         // what every setup shares; owners and ranks per service
     std::array<int, 3> volumeDims_{};
     std::size_t expectedTiles_ = 0;              // tile results per frame

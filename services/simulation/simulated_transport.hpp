@@ -30,6 +30,7 @@ public:
     double cpuMilliseconds() const override { return network_.stats(node_).busyMs; }
     void spent(const service::WorkDone& work) override { network_.charge(node_, work); }
     const std::string& endpointOf(int socket) const override { return sockets_.at(static_cast<std::size_t>(socket)).endpoint; }
+    bool reconnected(int) override { return false; }  // simulated processes are never lost
 
     int node() const { return node_; }
 

@@ -94,6 +94,9 @@ public:
     virtual void spent(const WorkDone& work) { (void)work; }
 
     virtual const std::string& endpointOf(int socket) const = 0;
+    // A watched DEALER whose peer was lost: whether its connection is up again (the peer restarted
+    // on the same endpoint; ZeroMQ reconnects by itself). Reads that socket's connection events only.
+    virtual bool reconnected(int socket) = 0;
 
     const TrafficByType& sent() const { return sent_; }
     const TrafficByType& received() const { return received_; }

@@ -121,6 +121,10 @@ int ZmqTransport::connectDealer(const std::string& endpoint) {
         socket.set(zmq::sockopt::heartbeat_ivl, std::max(1, ms / 4));
         socket.set(zmq::sockopt::heartbeat_timeout, ms);
         socket.set(zmq::sockopt::heartbeat_ttl, ms);
+        // A lost peer restarted on its endpoint is found again within ~10 ms (then backing off to 1 s
+        // while it stays away), so it can rejoin at the next frame boundary.
+        socket.set(zmq::sockopt::reconnect_ivl, 10);
+        socket.set(zmq::sockopt::reconnect_ivl_max, 1000);
         // Events go to an inproc PAIR that receive() polls with the sockets (inproc names are per context).
         const std::string address = "inproc://ertvr-monitor-" + std::to_string(index);
         if (zmq_socket_monitor(socket.handle(), address.c_str(), ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED) != 0)
@@ -145,6 +149,16 @@ void ZmqTransport::watchPeers(std::chrono::milliseconds timeout) { peerTimeout_ 
 Transport::Clock::time_point ZmqTransport::lastHeartbeat(const std::string& session) const {
     const auto found = heartbeats_.find(session);
     return found == heartbeats_.end() ? created_ : found->second;
+}
+
+bool ZmqTransport::reconnected(int socket) {
+    for (std::size_t m = 0; m < monitors_.size(); ++m) {
+        if (monitors_[m].socket != socket) continue;
+        zmq::pollitem_t item{monitors_[m].pair.handle(), 0, ZMQ_POLLIN, 0};
+        while (zmq::poll(&item, 1, std::chrono::milliseconds(0)) > 0) (void)connectionLost(m);
+        return monitors_[m].up;
+    }
+    return false;  // not watched: a loss could not have been seen
 }
 
 bool ZmqTransport::connectionLost(std::size_t m) {
@@ -244,12 +258,12 @@ std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout)
             }
             received_.add(proto::typeOf(in.message), body.size());
             if (const auto* beat = std::get_if<proto::Heartbeat>(&in.message)) {
-                const auto now = std::chrono::steady_clock::now();
-                heartbeats_[beat->session] = now;
+                const auto heard = std::chrono::steady_clock::now();
+                heartbeats_[beat->session] = heard;
                 // A long-lived service hears many sessions: forget those silent for a minute (far past
                 // any launcher timeout), so the table stays small.
                 if (heartbeats_.size() > 64)
-                    std::erase_if(heartbeats_, [&](const auto& h) { return now - h.second > std::chrono::minutes(1); });
+                    std::erase_if(heartbeats_, [&](const auto& h) { return heard - h.second > std::chrono::minutes(1); });
                 continue;
             }
             return in;

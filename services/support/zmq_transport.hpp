@@ -71,6 +71,7 @@ public:
     Clock::time_point lastHeartbeat(const std::string& session) const override;
     double cpuMilliseconds() const override { return service::cpuMilliseconds(); }
     const std::string& endpointOf(int socket) const override { return endpoints_[static_cast<std::size_t>(socket)]; }
+    bool reconnected(int socket) override;
 
 private:
     // False if the message could not be queued: a DEALER's queue full past the wait `flags` allow, or

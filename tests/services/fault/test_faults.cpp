@@ -145,3 +145,75 @@ TEST_CASE("fault: the launcher killed: services it did not start notice the miss
     for (int s : services.close()) CHECK(WEXITSTATUS(s) == 0);  // the next launcher's Shutdown
     fs::remove_all(dir);
 }
+
+TEST_CASE("fault: a renderer killed and restarted on its endpoint takes its blocks back at a frame boundary; "
+          "every image still equals the sequential one",
+          "[fault][rejoin]") {
+    const fs::path dir = distTempDir();
+    const std::string bin = std::string(ERTVR_BINARY_DIR) + "/bin/";
+    const std::string serviceOptions = " --idle-timeout 60 --log-level error";
+    // Renderer 1 kills itself at its 40th block (in the fourth of 13 or so blocks a frame).
+    FILE* compositor = popen((bin + "ertvr-composite --bind 'tcp://127.0.0.1:*'" + serviceOptions).c_str(), "r");
+    FILE* r0 = popen((bin + "ertvr-render --bind 'tcp://127.0.0.1:*'" + serviceOptions).c_str(), "r");
+    FILE* r1 = popen(("ERTVR_FAULT=renderer:1:40 " + bin + "ertvr-render --bind 'tcp://127.0.0.1:*'" + serviceOptions).c_str(), "r");
+    const auto endpointOf = [](FILE* p) {
+        char line[256] = {};
+        REQUIRE(std::fgets(line, sizeof line, p));
+        const std::string text(line);
+        REQUIRE(text.rfind("ENDPOINT ", 0) == 0);
+        return text.substr(9, text.find('\n') - 9);
+    };
+    const std::string cEndpoint = endpointOf(compositor), r0Endpoint = endpointOf(r0), r1Endpoint = endpointOf(r1);
+    std::ofstream(dir / "cluster.json") << nlohmann::json{{"compositors", {cEndpoint}}, {"renderers", {r0Endpoint, r1Endpoint}}}.dump();
+    nlohmann::json scene = sceneJson(kScene, 0.99);
+    scene["camera"].erase("orbit");
+    scene["camera"]["ring"] = {{"count", 40}};
+    scene["image"] = {{"width", 192}, {"height", 160}};  // frames long enough to see the restart in a few
+    std::ofstream(dir / "ring.json") << scene.dump();
+    const std::string launch = kErtvr + " render " + (dir / "ring.json").string() + " --cluster " +
+                               (dir / "cluster.json").string() + " --blocks 3x3x3 --tiles 4x4 --peer-timeout 2" +
+                               " --shutdown-services --out " + (dir / "v.exr").string() + " --stats " +
+                               (dir / "v.json").string() + " > " + (dir / "log.txt").string() + " 2>&1";
+    FILE* launcher = popen(launch.c_str(), "r");
+    REQUIRE(launcher);
+    pclose(r1);  // returns once renderer 1 has killed itself
+    FILE* again = popen((bin + "ertvr-render --bind '" + r1Endpoint + "'" + serviceOptions).c_str(), "r");
+    CHECK(endpointOf(again) == r1Endpoint);
+    const int status = pclose(launcher);
+    std::ifstream logFile(dir / "log.txt");
+    INFO(std::string(std::istreambuf_iterator<char>(logFile), {}));
+    REQUIRE(status == 0);
+    const nlohmann::json frames = nlohmann::json::parse(std::ifstream(dir / "v.json")).at("frames");
+    REQUIRE(frames.size() == 40);
+    int lostAt = -1, backAt = -1;
+    for (int i = 0; i < 40; ++i) {
+        if (lostAt < 0 && frames[i].contains("recoveries")) lostAt = i;
+        if (backAt < 0 && frames[i].contains("rejoined")) backAt = i;
+    }
+    REQUIRE(lostAt >= 0);
+    REQUIRE(backAt > lostAt);
+    WARN("renderer 1 lost in frame " << lostAt << ", back in frame " << backAt);
+    CHECK(backAt - lostAt <= 2);  // restarted at once: found again within ~10 ms, taken in at the next boundary
+    CHECK(frames[backAt]["rejoined"][0]["rank"] == 1);
+    // From the rejoin on, both renderers render, renderer 1 its first share again.
+    const auto share = [](const nlohmann::json& frame, int rank) {
+        for (const auto& r : frame.at("renderers"))
+            if (r.at("rank") == rank) return r.at("blocks_rendered").get<int>() + r.at("blocks_culled").get<int>();
+        return -1;
+    };
+    for (int i = backAt; i < 40; ++i) {
+        CHECK(frames[i].at("renderers").size() == 2);
+        CHECK(share(frames[i], 1) == share(frames[0], 1));
+    }
+    for (int i = lostAt + 1; i < backAt; ++i) CHECK(frames[i].at("renderers").size() == 1);
+    const Scene s = loadScene(dir / "ring.json");
+    SequentialRenderer sequential(s, loadVolume(s.volume), 2);
+    for (int view : {0, lostAt, backAt, 39}) {
+        INFO("view " << view);
+        char name[32];
+        std::snprintf(name, sizeof name, "v_%02d.exr", view);
+        CHECK(maxDifference(readImage(dir / name), sequential.render(view).image) <= 0.01 + 1e-5);
+    }
+    for (FILE* p : {compositor, r0, again}) CHECK(pclose(p) == 0);
+    fs::remove_all(dir);
+}
