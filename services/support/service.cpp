@@ -118,8 +118,11 @@ void Service::sendToLauncher(const proto::Message& message) {
                   std::string(proto::typeName(proto::typeOf(message))).c_str());
 }
 
-void Service::ignore(const Incoming& in, const char* when) const {
-    log_.warn("ignored a %s message%s", std::string(proto::typeName(proto::typeOf(in.message))).c_str(), when);
+void Service::ignore(const Incoming& in, const char* when) {
+    const std::string what = std::string(proto::typeName(proto::typeOf(in.message))) + " message" + when;
+    const std::uint64_t n = ++ignored_[what];
+    if (n <= 3) log_.warn("ignored a %s", what.c_str());
+    else if (n % 1000 == 0) log_.warn("ignored a %s (%llu of them so far)", what.c_str(), static_cast<unsigned long long>(n));
 }
 
 int serviceMain(int argc, char** argv, const std::string& name, const std::string& description,

@@ -46,7 +46,9 @@ protected:
     virtual bool handle(Incoming& in) = 0;
     // The session has ended (Release, or the launcher's silence): free what it held.
     virtual void onSessionEnd() = 0;
-    void ignore(const Incoming& in, const char* when) const;
+    // Logs a message dropped as unexpected: the first three of each kind, then every 1000th with the
+    // count (a frame abandoned mid-way leaves thousands of stragglers).
+    void ignore(const Incoming& in, const char* when);
     // Every message passes here before it is acted on, in run() and in a service's own waits. True:
     // act on it (a setup then makes its sender the launcher). False: it was dealt with here (a setup
     // refused as busy; what only a launcher sends, from a launcher that is not the session's).
@@ -71,6 +73,7 @@ private:
     std::chrono::system_clock::time_point sessionSince_;  // when its first setup came
     std::set<std::string> foreignLaunchers_;              // peers already told about (logged once each)
     std::map<std::string, int> dealers_;
+    std::map<std::string, std::uint64_t> ignored_;  // by message type and circumstance
 };
 
 // main() of a service executable: parses --bind, --idle-timeout, --reply-timeout, --launcher-timeout, --log-level,
