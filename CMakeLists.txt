@@ -58,6 +58,10 @@ find_package(OpenImageIO CONFIG REQUIRED)
 # Google Highway: the ray caster's SIMD batches (one source for every x86 and ARM vector width,
 # instead of intrinsics per instruction set), at the build's static target.
 find_package(hwy CONFIG REQUIRED)
+# HDF5 (the C library, serial): volumes stored as datasets of HDF5 files, read one hyperslab per block.
+# Through pkg-config (Debian's hdf5.pc): CMake's FindHDF5 wants the C language enabled in the project.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
 
 add_subdirectory(common)
 add_subdirectory(proto)

@@ -4,4 +4,4 @@ add_library(ertvr_common STATIC ${ERTVR_COMMON_SOURCES})
 target_include_directories(ertvr_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ertvr_common
   PUBLIC nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE ZLIB::ZLIB OpenImageIO::OpenImageIO hwy::hwy)
+  PRIVATE ZLIB::ZLIB OpenImageIO::OpenImageIO hwy::hwy PkgConfig::HDF5)

@@ -290,7 +290,7 @@ GeneratorSpec parseGenerator(const Field& volume) {
                                                                   {"slab", GeneratorKind::Slab},
                                                                   {"sphere", GeneratorKind::Sphere},
                                                                   {"noise", GeneratorKind::Noise}});
-    volume.rejectKeys({"format", "raw"}, "a \"file\" volume");
+    volume.rejectKeys({"format", "raw", "dataset"}, "a \"file\" volume");
     rejectForeignGeneratorKeys(volume, spec.kind);
     if (auto f = volume.optional("size")) spec.dims = parseSize(*f);
     if (spec.kind == GeneratorKind::Hydrogen) parseHydrogen(volume, spec);
@@ -318,10 +318,20 @@ RawLayout parseRaw(const Field& raw) {
     return layout;
 }
 
-bool hasRawExtension(const fs::path& file) {
+std::string lowercaseExtension(const fs::path& file) {
     std::string ext = file.extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    return ext;
+}
+
+bool hasRawExtension(const fs::path& file) {
+    const std::string ext = lowercaseExtension(file);
     return ext == ".raw" || ext == ".dat" || ext == ".bin";
+}
+
+bool hasHdf5Extension(const fs::path& file) {
+    const std::string ext = lowercaseExtension(file);
+    return ext == ".h5" || ext == ".hdf5";
 }
 
 void parseFile(const Field& volume, const fs::path& baseDir, VolumeSpec& spec) {
@@ -337,7 +347,8 @@ void parseFile(const Field& volume, const fs::path& baseDir, VolumeSpec& spec) {
         spec.format = f->choice<VolumeFormat>({{"auto", VolumeFormat::Auto},
                                                {"raw", VolumeFormat::Raw},
                                                {"nrrd", VolumeFormat::Nrrd},
-                                               {"nifti", VolumeFormat::Nifti}});
+                                               {"nifti", VolumeFormat::Nifti},
+                                               {"hdf5", VolumeFormat::Hdf5}});
     // The reader ignores a layout unless told the format is raw, and detects only .raw by extension:
     // a .dat or .bin file with a layout is raw by this rule, so say so explicitly.
     const bool isRaw = spec.format == VolumeFormat::Raw || (spec.format == VolumeFormat::Auto && hasRawExtension(file));
@@ -347,10 +358,22 @@ void parseFile(const Field& volume, const fs::path& baseDir, VolumeSpec& spec) {
     if (isRaw && !raw) volume.failWith("missing required key 'raw' (the layout of a headerless raw file)");
     if (!isRaw && raw) raw->failWith("only allowed with \"format\": \"raw\" or a .raw, .dat or .bin file");
     if (raw) spec.raw = parseRaw(*raw);
+
+    // An HDF5 file holds many datasets: the scene names the one to render. Told by the format or by
+    // the extension (the reader detects .h5 and .hdf5 so), as for raw.
+    const bool isHdf5 = spec.format == VolumeFormat::Hdf5 || (spec.format == VolumeFormat::Auto && hasHdf5Extension(file));
+    if (isHdf5) spec.format = VolumeFormat::Hdf5;
+    const std::optional<Field> dataset = volume.optional("dataset");
+    if (isHdf5 && !dataset) volume.failWith("missing required key 'dataset' (the path of the volume in the HDF5 file, such as \"/group/name\")");
+    if (!isHdf5 && dataset) dataset->failWith("only allowed with \"format\": \"hdf5\" or a .h5 or .hdf5 file");
+    if (dataset) {
+        spec.dataset = dataset->string();
+        if (spec.dataset.empty()) dataset->fail("a non-empty dataset path");
+    }
 }
 
 VolumeSpec parseVolume(const Field& volume, const fs::path& baseDir) {
-    volume.expectObject({"file", "format", "raw", "generator", "size", "n", "l", "m", "extent", "value", "thickness",
+    volume.expectObject({"file", "format", "raw", "dataset", "generator", "size", "n", "l", "m", "extent", "value", "thickness",
                          "axis", "radius", "seed", "feature", "spacing", "range"});
     VolumeSpec spec;
     if (volume.exactlyOne({"file", "generator"}) == "file") {

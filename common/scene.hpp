@@ -28,6 +28,7 @@ struct VolumeSpec {
     std::optional<std::filesystem::path> file;  // resolved against the scene file's folder
     VolumeFormat format = VolumeFormat::Auto;
     std::optional<RawLayout> raw;  // required when format is Raw
+    std::string dataset;           // the dataset's path in the file; required when format is Hdf5
     std::optional<GeneratorSpec> generator;
     std::optional<std::array<double, 3>> spacing;  // overrides the file's spacing
     std::optional<std::array<double, 2>> range;    // maps [lo, hi] linearly onto [0, 1] (clamped)

@@ -1,5 +1,7 @@
 #include "volume_io.hpp"
 
+#include "volume_hdf5.hpp"
+
 #include <zlib.h>
 
 #include <unistd.h>
@@ -344,7 +346,7 @@ struct StreamedSamples {
 struct OpenVolume {
     VolumeHeader header;
     SampleCoding coding;
-    std::variant<SeekableSamples, StreamedSamples> samples;
+    std::variant<SeekableSamples, StreamedSamples, Hdf5Dataset> samples;
 };
 
 // ---- writing -----------------------------------------------------------------------------------
@@ -866,7 +868,14 @@ bool isGzipName(const fs::path& file) { return endsWith(lowercase(file.filename(
 
 // ---- regions -----------------------------------------------------------------------------------
 
-OpenVolume openVolume(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw) {
+OpenVolume openHdf5(const fs::path& file, const std::string& dataset) {
+    Hdf5Dataset opened(file, dataset);
+    const VolumeHeader header = opened.header();
+    return {header, {}, std::move(opened)};
+}
+
+OpenVolume openVolume(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                      const std::string& dataset) {
     if (format == VolumeFormat::Auto) format = detectVolumeFormat(file);
     switch (format) {
         case VolumeFormat::Raw:
@@ -874,6 +883,7 @@ OpenVolume openVolume(const fs::path& file, VolumeFormat format, const std::opti
             return openRaw(file, *raw);
         case VolumeFormat::Nrrd: return openNrrd(file);
         case VolumeFormat::Nifti: return openNifti(file);
+        case VolumeFormat::Hdf5: return openHdf5(file, dataset);
         case VolumeFormat::Auto: break;
     }
     fail(file, "format", "no format detected");
@@ -945,8 +955,11 @@ std::vector<Volume> readRegions(OpenVolume& volume, const fs::path& file, const 
     }
     if (auto* seekable = std::get_if<SeekableSamples>(&volume.samples))
         readRuns(*seekable, volume, boxes, regions);
+    else if (auto* streamed = std::get_if<StreamedSamples>(&volume.samples))
+        readSlices(*streamed, volume, boxes, regions);
     else
-        readSlices(std::get<StreamedSamples>(volume.samples), volume, boxes, regions);
+        for (std::size_t b = 0; b < boxes.size(); ++b)
+            std::get<Hdf5Dataset>(volume.samples).read(boxes[b], VoxelType::Float32, regions[b].values.data());
     // The rule for NaN and infinite voxels: the file is refused. Nothing downstream (interpolation,
     // the transfer table, the macrocell ranges) has a meaning for them.
     for (std::size_t b = 0; b < regions.size(); ++b) {
@@ -975,6 +988,7 @@ VolumeFormat detectVolumeFormat(const fs::path& file) {
     if (endsWith(name, ".nrrd") || endsWith(name, ".nhdr")) return VolumeFormat::Nrrd;
     if (endsWith(name, ".nii") || endsWith(name, ".nii.gz")) return VolumeFormat::Nifti;
     if (endsWith(name, ".raw") || endsWith(name, ".dat") || endsWith(name, ".bin")) return VolumeFormat::Raw;
+    if (endsWith(name, ".h5") || endsWith(name, ".hdf5")) return VolumeFormat::Hdf5;
 
     std::array<char, 348> head{};
     in.read(head.data(), head.size());
@@ -992,24 +1006,27 @@ VolumeFormat detectVolumeFormat(const fs::path& file) {
         std::array<char, 4> inner{};
         if (gz && gzread(gz.get(), inner.data(), inner.size()) == 4 && niftiAt(inner.data())) return VolumeFormat::Nifti;
     }
+    if (isHdf5File(file)) return VolumeFormat::Hdf5;
     fail(file, "format", std::string(got == 0 ? "the file is empty; " : "") +
                              "cannot tell the format from the name or the first bytes (supported: NRRD .nrrd/.nhdr, "
-                             "NIfTI-1 .nii/.nii.gz, raw .raw/.dat/.bin with a layout)");
+                             "NIfTI-1 .nii/.nii.gz, HDF5 .h5/.hdf5 with a dataset, raw .raw/.dat/.bin with a layout)");
 }
 
-Volume readVolume(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw) {
-    OpenVolume volume = openVolume(file, format, raw);
+Volume readVolume(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                  const std::string& dataset) {
+    OpenVolume volume = openVolume(file, format, raw, dataset);
     const VoxelBox whole{{0, 0, 0}, volume.header.dims};
     return std::move(readRegions(volume, file, {whole}).front());
 }
 
-VolumeHeader readVolumeHeader(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw) {
-    return openVolume(file, format, raw).header;
+VolumeHeader readVolumeHeader(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                              const std::string& dataset) {
+    return openVolume(file, format, raw, dataset).header;
 }
 
 std::vector<Volume> readVolumeRegions(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
-                                      const std::vector<VoxelBox>& boxes) {
-    OpenVolume volume = openVolume(file, format, raw);
+                                      const std::vector<VoxelBox>& boxes, const std::string& dataset) {
+    OpenVolume volume = openVolume(file, format, raw, dataset);
     return readRegions(volume, file, boxes);
 }
 

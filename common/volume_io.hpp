@@ -1,5 +1,6 @@
-// Reading and writing volume files: raw, NRRD (attached or detached header; raw or gzip encoding)
-// and NIfTI-1 (.nii, .nii.gz). Types uint8, int16, uint16, float32.
+// Reading and writing volume files: raw, NRRD (attached or detached header; raw or gzip encoding),
+// NIfTI-1 (.nii, .nii.gz) and, for reading, one 3-D dataset of an HDF5 file (volume_hdf5.hpp).
+// Types uint8, int16, uint16, float32.
 //
 // Every failure throws VolumeError whose message names the file, the field and what was expected;
 // a file whose size does not match its header is an error, never a short read.
@@ -22,7 +23,7 @@ public:
     using std::runtime_error::runtime_error;
 };
 
-enum class VolumeFormat { Auto, Raw, Nrrd, Nifti };
+enum class VolumeFormat { Auto, Raw, Nrrd, Nifti, Hdf5 };
 
 // How a headerless raw file is laid out (given in the scene file).
 struct RawLayout {
@@ -33,13 +34,15 @@ struct RawLayout {
     std::array<double, 3> spacing{1.0, 1.0, 1.0};
 };
 
-// Detects the format from the extension (.nrrd, .nhdr, .nii, .nii.gz, .raw) and, where that is not
-// conclusive, from the first bytes (the "NRRD" magic, a 348-byte NIfTI header, a gzip stream).
+// Detects the format from the extension (.nrrd, .nhdr, .nii, .nii.gz, .raw, .h5, .hdf5) and, where
+// that is not conclusive, from the first bytes (the "NRRD" magic, a 348-byte NIfTI header, a gzip
+// stream, the HDF5 signature).
 VolumeFormat detectVolumeFormat(const std::filesystem::path& file);
 
-// Reads a volume. `raw` is required for VolumeFormat::Raw and ignored otherwise.
+// Reads a volume. `raw` is required for VolumeFormat::Raw and `dataset` (the path of a dataset, such
+// as "/group/name") for VolumeFormat::Hdf5; each is ignored otherwise.
 Volume readVolume(const std::filesystem::path& file, VolumeFormat format = VolumeFormat::Auto,
-                  const std::optional<RawLayout>& raw = std::nullopt);
+                  const std::optional<RawLayout>& raw = std::nullopt, const std::string& dataset = {});
 
 // What a volume file's header says about its voxels.
 struct VolumeHeader {
@@ -51,16 +54,18 @@ struct VolumeHeader {
 // Reads only the header (for raw: takes the layout) and checks the data size against it as readVolume
 // would, without reading the data; a gzip stream's decompressed size is checked only when it is read.
 VolumeHeader readVolumeHeader(const std::filesystem::path& file, VolumeFormat format = VolumeFormat::Auto,
-                              const std::optional<RawLayout>& raw = std::nullopt);
+                              const std::optional<RawLayout>& raw = std::nullopt, const std::string& dataset = {});
 
 // Reads the voxels of each box (boxes may overlap): result[i] has dims boxes[i].dims(), the file's
 // spacing and exactly the values readVolume gives for those voxels. Holds the boxes plus about one z
 // slice, never the whole volume: uncompressed raw and NRRD data are read run by run where the boxes
 // lie; gzip NRRD and NIfTI are streamed once, slice by slice into every box that covers the slice, with
-// readVolume's size and corruption checks. A box that is empty or reaches outside the volume is an
-// error naming it.
+// readVolume's size and corruption checks; an HDF5 dataset is read one hyperslab per box (HDF5 reads
+// only the chunks the box touches). A box that is empty or reaches outside the volume is an error
+// naming it.
 std::vector<Volume> readVolumeRegions(const std::filesystem::path& file, VolumeFormat format,
-                                      const std::optional<RawLayout>& raw, const std::vector<VoxelBox>& boxes);
+                                      const std::optional<RawLayout>& raw, const std::vector<VoxelBox>& boxes,
+                                      const std::string& dataset = {});
 
 struct NrrdWriteOptions {
     VoxelType type = VoxelType::Float32;

@@ -18,7 +18,7 @@ void applySceneMapping(const VolumeSpec& spec, Volume& volume) {
 }  // namespace
 
 Volume loadVolume(const VolumeSpec& spec) {
-    Volume volume = spec.generator ? generateVolume(*spec.generator) : readVolume(*spec.file, spec.format, spec.raw);
+    Volume volume = spec.generator ? generateVolume(*spec.generator) : readVolume(*spec.file, spec.format, spec.raw, spec.dataset);
     applySceneMapping(spec, volume);
     return volume;
 }
@@ -26,7 +26,7 @@ Volume loadVolume(const VolumeSpec& spec) {
 VolumeHeader describeVolume(const VolumeSpec& spec) {
     VolumeHeader header = spec.generator
                               ? VolumeHeader{spec.generator->dims, spec.generator->spacing, VoxelType::Float32}
-                              : readVolumeHeader(*spec.file, spec.format, spec.raw);
+                              : readVolumeHeader(*spec.file, spec.format, spec.raw, spec.dataset);
     if (spec.spacing) header.spacing = *spec.spacing;
     return header;
 }
@@ -36,7 +36,7 @@ std::vector<Volume> loadVolumeRegions(const VolumeSpec& spec, const std::vector<
     if (spec.generator) {
         regions = generateVolumeRegions(*spec.generator, boxes);
     } else {
-        regions = readVolumeRegions(*spec.file, spec.format, spec.raw, boxes);
+        regions = readVolumeRegions(*spec.file, spec.format, spec.raw, boxes, spec.dataset);
     }
     for (Volume& region : regions) applySceneMapping(spec, region);
     return regions;

@@ -31,14 +31,16 @@ RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DERTVR_NATIVE=OFF -
 
 # --- runtime: the shared libraries the three binaries need, nothing else --------------------------------
 # NEEDED by the binaries: libzmq.so.5 (libzmq5), libOpenImageIO(_Util).so.2.4 (libopenimageio2.4, only
-# the launcher ertvr), libz.so.1 (zlib1g), libstdc++.so.6 (libstdc++6), libgcc_s.so.1 (libgcc-s1),
+# the launcher ertvr), libhdf5_serial.so.103 (libhdf5-103-1: the renderers read HDF5 volumes, the launcher
+# describes and ships them, and the compositor links the same static library of the volume readers),
+# libz.so.1 (zlib1g), libstdc++.so.6 (libstdc++6), libgcc_s.so.1 (libgcc-s1),
 # libm/libc (libc6). zlib1g, libstdc++6, libgcc-s1 and libc6 are already in debian:12-slim; they are
 # named anyway so the list says what the binaries use. bash (in the base image) runs the health checks.
 FROM debian:12-slim
 ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
-      libzmq5 libopenimageio2.4 zlib1g libstdc++6 libgcc-s1 \
+      libzmq5 libopenimageio2.4 libhdf5-103-1 zlib1g libstdc++6 libgcc-s1 \
  && rm -rf /var/lib/apt/lists/*
 
 # A fixed uid/gid, so bind-mounted folders (out/, keys) can be given to it on the host.

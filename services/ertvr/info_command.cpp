@@ -11,7 +11,7 @@ namespace {
 
 struct InfoOptions {
     std::string file;
-    std::string dims, type = "uint8", endian = "little";
+    std::string dims, type = "uint8", endian = "little", dataset;
     std::uint64_t headerBytes = 0;
 };
 
@@ -30,9 +30,10 @@ void run(const InfoOptions& o) {
         raw = layout;
         format = VolumeFormat::Raw;
     }
-    const Volume v = readVolume(o.file, format, raw);
+    const Volume v = readVolume(o.file, format, raw, o.dataset);
     const VolumeSummary s = summarizeVolume(v);
     std::printf("file:    %s\n", o.file.c_str());
+    if (!o.dataset.empty()) std::printf("dataset: %s\n", o.dataset.c_str());
     std::printf("dims:    %d x %d x %d (%zu voxels)\n", v.dims[0], v.dims[1], v.dims[2], v.voxelCount());
     std::printf("type:    %s\n", std::string(toString(v.sourceType)).c_str());
     std::printf("spacing: %g x %g x %g\n", v.spacing[0], v.spacing[1], v.spacing[2]);
@@ -49,7 +50,9 @@ void run(const InfoOptions& o) {
 void addInfoCommand(CLI::App& app) {
     auto options = std::make_shared<InfoOptions>();
     CLI::App* cmd = app.add_subcommand("info", "Print a volume file's dims, type, spacing, value range and histogram");
-    cmd->add_option("file", options->file, "Volume file: NRRD (.nrrd/.nhdr), NIfTI-1 (.nii/.nii.gz) or raw")->required();
+    cmd->add_option("file", options->file, "Volume file: NRRD (.nrrd/.nhdr), NIfTI-1 (.nii/.nii.gz), HDF5 (.h5/.hdf5) or raw")
+        ->required();
+    cmd->add_option("--dataset", options->dataset, "HDF5 files: the path of the volume's dataset, such as /group/name");
     cmd->add_option("--dims", options->dims, "Raw files: dimensions AxBxC (reads the file as raw)");
     cmd->add_option("--type", options->type, "Raw files: voxel type")
         ->check(CLI::IsMember({"uint8", "int16", "uint16", "float32"}));

@@ -40,6 +40,12 @@ add_test(NAME deploy/compose-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests
 ertvr_bad_input(unresolvable-cluster-host "cannot resolve no-such-host.invalid"
   ${ertvr} render ${CMAKE_SOURCE_DIR}/deploy/scenes/slab.json --cluster ${bad}/unresolvable-cluster.json --out @OUT@/a.png)
 
+# The HDF5 files of the HDF5 bad-input rows, written through the HDF5 library before those rows run.
+add_executable(make_hdf5_inputs make_hdf5_inputs.cpp)
+target_link_libraries(make_hdf5_inputs PRIVATE ertvr_common PkgConfig::HDF5)
+add_test(NAME cli/hdf5-inputs COMMAND make_hdf5_inputs ${CMAKE_CURRENT_BINARY_DIR}/hdf5-inputs)
+set_tests_properties(cli/hdf5-inputs PROPERTIES FIXTURES_SETUP hdf5_inputs)
+
 # Bad input end to end (the README's "Bad input" table): one test per case.
 include(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cases.cmake)
 

@@ -157,6 +157,27 @@ bad_input(curve-key-missing "CURVE key file does not exist" "no-such.key: cannot
 bad_input(out-folder-is-a-file "--out inside a file (not a folder)" "cannot create directories: Not a directory .*ten-bytes.raw"
   ${ertvr} render ${slab} --out ${bad}/ten-bytes.raw/a.png)
 
+# ---- HDF5 volumes: the files are written at test time by make_hdf5_inputs (the fixture hdf5_inputs).
+set(h5 ${CMAKE_CURRENT_BINARY_DIR}/hdf5-inputs)
+function(hdf5_bad_input name case regex)
+  bad_input(${name} "${case}" "${regex}" ${ARGN})
+  set_property(TEST cli/bad-input/${name} APPEND PROPERTY FIXTURES_REQUIRED hdf5_inputs)
+endfunction()
+bad_input(hdf5-no-dataset-key "HDF5 file without a dataset named in the scene" "volume: missing required key 'dataset'"
+  ${ertvr} render ${bad}/hdf5-no-dataset.json --out @OUT@/a.png)
+hdf5_bad_input(hdf5-missing-dataset "HDF5 dataset not in the file" "volume.h5: dataset /scans/missing: no such dataset in the file .datasets: /scans/ct."
+  ${ertvr} render ${h5}/missing-dataset.json --out @OUT@/a.png)
+hdf5_bad_input(hdf5-truncated "HDF5 file cut in half" "truncated.h5: open: HDF5 cannot open it: truncated file"
+  ${ertvr} render ${h5}/truncated.json --out @OUT@/a.png)
+hdf5_bad_input(hdf5-not-hdf5 "a .h5 file that is not HDF5" "not-hdf5.h5: format: not an HDF5 file"
+  ${ertvr} render ${h5}/not-hdf5.json --out @OUT@/a.png)
+hdf5_bad_input(info-hdf5-unsupported-type "ertvr info on an HDF5 dataset of int32" "int32.h5: dataset /v: unsupported type: int32"
+  ${ertvr} info ${h5}/int32.h5 --dataset /v)
+hdf5_bad_input(info-hdf5-rank-2 "ertvr info on a 2-D HDF5 dataset" "rank2.h5: dataset /v: rank 2; expected a 3-D dataset"
+  ${ertvr} info ${h5}/rank2.h5 --dataset /v)
+hdf5_bad_input(resample-hdf5-missing-dataset "ertvr resample naming a dataset not in the file" "volume.h5: dataset /nope: no such dataset"
+  ${ertvr} resample ${h5}/volume.h5 @OUT@/out.nrrd --dims 4x4x4 --dataset /nope)
+
 # ---- The services' command lines.
 bad_input(render-port-in-use "ertvr-render --bind on a port already bound" "cannot bind tcp://127.0.0.1:[0-9]+: Address already in use"
   python3 ${CMAKE_CURRENT_SOURCE_DIR}/hold_port.py ${render_bin} --bind tcp://127.0.0.1:@PORT@)

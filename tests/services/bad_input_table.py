@@ -26,6 +26,7 @@ def tests(build):
 def shorten(text, build):
     """Paths relative to the repository, binaries by their name, random ports as PORT."""
     text = text.replace(os.path.join(build, "bin") + "/", "")
+    text = text.replace(os.path.join(build, "tests/services/hdf5-inputs"), "hdf5-inputs")  # make_hdf5_inputs' files
     text = text.replace(os.path.join(build, "bin"), "BIN_DIR")
     text = text.replace(os.path.join(SOURCE, "deploy/scenes") + "/", "")
     text = text.replace(os.path.join(SOURCE, "tests/services") + "/", "")

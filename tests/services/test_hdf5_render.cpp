@@ -1,0 +1,84 @@
+// An HDF5 volume (chunked, gzip-compressed, written here through the HDF5 library) renders the same
+// image as the same voxels in a raw file, sequentially and distributed, with renderers reading their
+// own hyperslabs or the launcher shipping them.
+#include "distributed_fixtures.hpp"
+
+#include "../common/hdf5_fixtures.hpp"
+
+#include "volume_generators.hpp"
+
+#include <cmath>
+#include <fstream>
+
+using namespace ertvr;
+using namespace ertvr::test;
+
+namespace {
+
+// uint8 voxels with structure at several scales: smooth noise, quantised.
+Volume byteVolume() {
+    GeneratorSpec noise;
+    noise.kind = GeneratorKind::Noise;
+    noise.dims = {30, 26, 22};
+    noise.feature = 5;
+    noise.seed = 7;
+    Volume v = generateVolume(noise);
+    for (float& x : v.values) x = std::round(x * 255.0f);
+    v.sourceType = VoxelType::UInt8;
+    return v;
+}
+
+// The distributed tests' scene on a volume file, the transfer function's values on the uint8 scale.
+nlohmann::json fileScene(Config k, double threshold, const nlohmann::json& volume) {
+    k.volume = volume.dump();
+    nlohmann::json scene = sceneJson(k, threshold);
+    for (auto& point : scene["transfer_function"]["points"]) point["value"] = point["value"].get<double>() * 255.0;
+    return scene;
+}
+
+}  // namespace
+
+TEST_CASE("an HDF5 volume renders as the same voxels in raw, sequential and distributed", "[distributed][hdf5]") {
+    const fs::path dir = distTempDir();
+    const Volume volume = byteVolume();
+    Hdf5WriteOptions options;
+    options.chunk = std::array<hsize_t, 3>{7, 9, 8};  // (z, y, x), cut across the blocks
+    options.gzip = 6;
+    options.spacing = std::array<double, 3>{1.0, 1.2, 1.5};
+    writeHdf5(dir / "v.h5", "/simulation/density", volume, options);
+    {
+        std::vector<char> bytes(volume.values.begin(), volume.values.end());
+        std::ofstream(dir / "v.raw", std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    }
+    const nlohmann::json raw = {{"file", "v.raw"},
+                                {"raw", {{"dims", {30, 26, 22}}, {"type", "uint8"}}},
+                                {"spacing", {1.0, 1.2, 1.5}}};
+    const nlohmann::json hdf5 = {{"file", "v.h5"}, {"dataset", "/simulation/density"}};
+
+    for (const Config& k : {Config{3, 2, "4x3x3", "5x4", 30, 20, false, false, hdf5.dump()},
+                            Config{2, 1, "3x3x2", "4x4", 200, -40, true, true, hdf5.dump()}}) {
+        INFO(describe(k));
+        std::ofstream(dir / "raw.json") << fileScene(k, 1.0, raw).dump();
+        std::ofstream(dir / "h5.json") << fileScene(k, 1.0, hdf5).dump();
+        const Run fromRaw = runSequential(dir / "raw.json");
+        const Run fromHdf5 = runSequential(dir / "h5.json");
+        CHECK(maxDifference(fromHdf5.image, fromRaw.image) == 0.0);
+        CHECK(fromHdf5.samples == fromRaw.samples);
+        CHECK(fromHdf5.samples > 0);
+
+        // Without ERT the distributed image equals the sequential one to rounding, sample for sample.
+        const Run read = runDistributed(dir, dir / "h5.json", k, "none");
+        CHECK(maxDifference(read.image, fromHdf5.image) <= 1e-4);
+        CHECK(read.samples == fromHdf5.samples);
+        const Run shipped = runDistributed(dir, dir / "h5.json", k, "none", "--ship-blocks");
+        CHECK(maxDifference(shipped.image, fromHdf5.image) <= 1e-4);
+        CHECK(shipped.samples == fromHdf5.samples);
+
+        // With ERT the bound of the distributed tests: the remaining transparency times the brightest sample.
+        std::ofstream(dir / "h5-on.json") << fileScene(k, 0.99, hdf5).dump();
+        const Run seqOn = runSequential(dir / "h5-on.json");
+        const Run global = runDistributed(dir, dir / "h5-on.json", k, "global");
+        CHECK(maxDifference(global.image, seqOn.image) <= 0.01 * (k.shading ? 1.2 : 1.0) + 1e-5);
+    }
+    fs::remove_all(dir);
+}
