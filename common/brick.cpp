@@ -56,9 +56,24 @@ bool copyAs(std::vector<std::byte>& out, const std::array<int, 3>& dims, const S
 
 Brick Brick::fromRegion(const Volume& region, std::array<int, 3> regionLo, std::array<int, 3> volumeDims,
                         std::array<int, 3> lo, std::array<int, 3> hi, int ghost) {
+    return build(region.values.data(), region.dims, region.sourceType, regionLo, volumeDims, lo, hi, ghost);
+}
+
+Brick Brick::fromRegion(const VoxelRegion& region, std::array<int, 3> regionLo, std::array<int, 3> volumeDims,
+                        std::array<int, 3> lo, std::array<int, 3> hi, int ghost) {
+    return std::visit(
+        [&](const auto& values) {
+            return build(values.data(), region.dims, region.sourceType, regionLo, volumeDims, lo, hi, ghost);
+        },
+        region.values);
+}
+
+template <class S>
+Brick Brick::build(const S* values, std::array<int, 3> regionDims, VoxelType sourceType, std::array<int, 3> regionLo,
+                   std::array<int, 3> volumeDims, std::array<int, 3> lo, std::array<int, 3> hi, int ghost) {
     const VoxelBox needed = sourceBox(volumeDims, lo, hi, ghost);
     for (int a = 0; a < 3; ++a)
-        if (regionLo[a] > needed.lo[a] || regionLo[a] + region.dims[a] < needed.hi[a])
+        if (regionLo[a] > needed.lo[a] || regionLo[a] + regionDims[a] < needed.hi[a])
             throw std::invalid_argument("brick: the region starting at voxel (" + std::to_string(regionLo[0]) + ", " +
                                         std::to_string(regionLo[1]) + ", " + std::to_string(regionLo[2]) +
                                         ") does not cover the voxels " + toString(needed) + " the brick needs");
@@ -74,14 +89,18 @@ Brick Brick::fromRegion(const Volume& region, std::array<int, 3> regionLo, std::
         return std::clamp(brick.origin_[a] + stored, 0, volumeDims[a] - 1) - regionLo[a];
     };
     const auto source = [&](int j, int k) {
-        const float* row = &region.values[region.index(0, sourceIndex(1, j), sourceIndex(2, k))];
-        return [row, &sourceIndex](int i) { return row[sourceIndex(0, i)]; };
+        const S* row = values + static_cast<std::size_t>(regionDims[0]) *
+                                    (static_cast<std::size_t>(sourceIndex(1, j)) +
+                                     static_cast<std::size_t>(regionDims[1]) * static_cast<std::size_t>(sourceIndex(2, k)));
+        return [row, &sourceIndex](int i) { return static_cast<float>(row[sourceIndex(0, i)]); };
     };
-    const bool native = withVoxelType(region.sourceType, [&](auto tag) {
+    // Voxels stored in an integer type stay in it; floats become the source type when every value is one.
+    const VoxelType narrow = std::is_same_v<S, float> ? sourceType : voxelTypeOf<S>();
+    const bool native = withVoxelType(narrow, [&](auto tag) {
         using T = typename decltype(tag)::type;
         return copyAs<T>(brick.storage_, brick.dims_, source);
     });
-    brick.type_ = native ? region.sourceType : VoxelType::Float32;
+    brick.type_ = native ? narrow : VoxelType::Float32;
     if (!native) copyAs<float>(brick.storage_, brick.dims_, source);
     return brick;
 }

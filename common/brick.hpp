@@ -36,6 +36,10 @@ public:
     // std::invalid_argument.
     static Brick fromRegion(const Volume& region, std::array<int, 3> regionLo, std::array<int, 3> volumeDims,
                             std::array<int, 3> lo, std::array<int, 3> hi, int ghost);
+    // The same from voxels kept in their stored type: a region of uint8, int16 or uint16 makes a
+    // brick of that type; a float region is narrowed to its source type as above when it can be.
+    static Brick fromRegion(const VoxelRegion& region, std::array<int, 3> regionLo, std::array<int, 3> volumeDims,
+                            std::array<int, 3> lo, std::array<int, 3> hi, int ghost);
 
     // Global voxel index of stored element (0, 0, 0): lo - ghost.
     const std::array<int, 3>& origin() const { return origin_; }
@@ -59,24 +63,15 @@ public:
     float atGlobal(int i, int j, int k) const;
 
 private:
+    template <class S>
+    static Brick build(const S* values, std::array<int, 3> regionDims, VoxelType sourceType, std::array<int, 3> regionLo,
+                       std::array<int, 3> volumeDims, std::array<int, 3> lo, std::array<int, 3> hi, int ghost);
+
     std::array<int, 3> origin_{0, 0, 0};
     std::array<int, 3> dims_{0, 0, 0};
     int ghost_ = 0;
     VoxelType type_ = VoxelType::Float32;
     std::vector<std::byte> storage_;  // operator new aligns it for any voxel type
 };
-
-// Calls fn(std::type_identity<T>{}) with T the C++ type of `type` (the callee takes T as
-// `typename decltype(tag)::type`): one place that turns the runtime voxel type into a template argument.
-template <class Fn>
-decltype(auto) withVoxelType(VoxelType type, Fn&& fn) {
-    switch (type) {
-        case VoxelType::UInt8: return fn(std::type_identity<std::uint8_t>{});
-        case VoxelType::Int16: return fn(std::type_identity<std::int16_t>{});
-        case VoxelType::UInt16: return fn(std::type_identity<std::uint16_t>{});
-        case VoxelType::Float32: break;
-    }
-    return fn(std::type_identity<float>{});
-}
 
 }  // namespace ertvr

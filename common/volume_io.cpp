@@ -143,13 +143,13 @@ T byteSwapped(T v) {
 
 bool needsSwap(bool bigEndian) { return bigEndian != (std::endian::native == std::endian::big); }
 
-template <class T>
-void decodeAs(const unsigned char* in, std::size_t count, bool swap, float* out) {
+template <class T, class Out>
+void decodeAs(const unsigned char* in, std::size_t count, bool swap, Out* out) {
     for (std::size_t i = 0; i < count; ++i) {
         T v;
         std::memcpy(&v, in + i * sizeof(T), sizeof(T));
         if (swap) v = byteSwapped(v);
-        out[i] = static_cast<float>(v);
+        out[i] = static_cast<Out>(v);
     }
 }
 
@@ -170,6 +170,19 @@ void decodeSamples(const unsigned char* in, std::size_t count, VoxelType type, c
     if (!coding.rescale) return;
     const auto [slope, intercept] = *coding.rescale;
     for (std::size_t i = 0; i < count; ++i) out[i] = out[i] * slope + intercept;
+}
+
+// Decodes into a region's voxels from `at` on: as floats (decodeSamples) when the region stores
+// floats, else in the file's own type, which is then the region's (regionType() chose it so).
+void decodeInto(const unsigned char* in, std::size_t count, VoxelType type, const SampleCoding& coding,
+                VoxelRegion& region, std::size_t at) {
+    std::visit(
+        [&](auto& values) {
+            using T = typename std::decay_t<decltype(values)>::value_type;
+            if constexpr (std::is_same_v<T, float>) decodeSamples(in, count, type, coding, values.data() + at);
+            else decodeAs<T>(in, count, needsSwap(coding.bigEndian), values.data() + at);
+        },
+        region.values);
 }
 
 template <class T>
@@ -857,9 +870,11 @@ OpenVolume openNifti(const fs::path& file) {
     }
 
     SampleCoding coding{bigEndian, std::nullopt};
-    // NIfTI: a zero (or unusable) slope means the stored values are the values.
-    if (h.scl_slope != 0 && std::isfinite(h.scl_slope))
-        coding.rescale = std::array<float, 2>{h.scl_slope, std::isfinite(h.scl_inter) ? h.scl_inter : 0.0f};
+    // NIfTI: a zero (or unusable) slope means the stored values are the values; so does slope 1 with
+    // intercept 0 (as writers and scanners often write), and then the voxels keep their type.
+    const float intercept = std::isfinite(h.scl_inter) ? h.scl_inter : 0.0f;
+    if (h.scl_slope != 0 && std::isfinite(h.scl_slope) && !(h.scl_slope == 1.0f && intercept == 0.0f))
+        coding.rescale = std::array<float, 2>{h.scl_slope, intercept};
     auto stream = std::make_unique<NiftiStream>(std::move(gz), file, voxOffset, needed, describeData(dims, nt->type));
     return {{dims, spacing, nt->type}, coding, StreamedSamples{std::move(stream), 0}};
 }
@@ -899,7 +914,7 @@ std::uint64_t sampleIndex(const std::array<int, 3>& dims, int i, int j, int k) {
 // Reads each box run by run where it lies: one row of the box at a time, or all its rows of a slice
 // at once when the box spans whole rows, since those rows are contiguous in the file and in the box.
 void readRuns(SeekableSamples& samples, const OpenVolume& volume, const std::vector<VoxelBox>& boxes,
-              std::vector<Volume>& regions) {
+              std::vector<VoxelRegion>& regions) {
     const auto& dims = volume.header.dims;
     const std::size_t sampleBytes = voxelSize(volume.header.type);
     Bytes run;
@@ -912,8 +927,8 @@ void readRuns(SeekableSamples& samples, const OpenVolume& volume, const std::vec
             for (int j = box.lo[1]; j < box.hi[1]; j += rowsPerRun) {
                 samples.in.seekg(static_cast<std::streamoff>(samples.offset + sampleIndex(dims, box.lo[0], j, k) * sampleBytes));
                 readExactly(samples.in, run.data(), run.size(), samples.path);
-                decodeSamples(run.data(), runSamples, volume.header.type, volume.coding,
-                              &regions[b].at(0, j - box.lo[1], k - box.lo[2]));
+                decodeInto(run.data(), runSamples, volume.header.type, volume.coding, regions[b],
+                           regions[b].index(0, j - box.lo[1], k - box.lo[2]));
             }
     }
 }
@@ -921,7 +936,7 @@ void readRuns(SeekableSamples& samples, const OpenVolume& volume, const std::vec
 // Reads the whole stream z slice by z slice, so its size is checked as readVolume checks it, and copies
 // each slice's rows into every box that covers the slice.
 void readSlices(StreamedSamples& samples, const OpenVolume& volume, const std::vector<VoxelBox>& boxes,
-                std::vector<Volume>& regions) {
+                std::vector<VoxelRegion>& regions) {
     const auto& dims = volume.header.dims;
     const std::size_t sampleBytes = voxelSize(volume.header.type);
     Bytes slice(static_cast<std::size_t>(dims[0]) * static_cast<std::size_t>(dims[1]) * sampleBytes);
@@ -936,22 +951,23 @@ void readSlices(StreamedSamples& samples, const OpenVolume& volume, const std::v
             const VoxelBox& box = boxes[b];
             if (k < box.lo[2] || k >= box.hi[2]) continue;
             for (int j = box.lo[1]; j < box.hi[1]; ++j)
-                decodeSamples(slice.data() + sampleIndex(dims, box.lo[0], j, 0) * sampleBytes,
-                              static_cast<std::size_t>(box.hi[0] - box.lo[0]), volume.header.type, volume.coding,
-                              &regions[b].at(0, j - box.lo[1], k - box.lo[2]));
+                decodeInto(slice.data() + sampleIndex(dims, box.lo[0], j, 0) * sampleBytes,
+                           static_cast<std::size_t>(box.hi[0] - box.lo[0]), volume.header.type, volume.coding,
+                           regions[b], regions[b].index(0, j - box.lo[1], k - box.lo[2]));
         }
     }
     samples.stream->finish();
 }
 
-std::vector<Volume> readRegions(OpenVolume& volume, const fs::path& file, const std::vector<VoxelBox>& boxes) {
-    std::vector<Volume> regions;
+std::vector<VoxelRegion> readRegions(OpenVolume& volume, const fs::path& file, const std::vector<VoxelBox>& boxes) {
+    // The file's type unless a rescale makes other values of the stored ones.
+    const VoxelType stored = volume.coding.rescale ? VoxelType::Float32 : volume.header.type;
+    std::vector<VoxelRegion> regions;
     regions.reserve(boxes.size());
     for (const VoxelBox& box : boxes) {
         if (const std::string problem = boxProblem(box, volume.header.dims); !problem.empty())
             fail(file, "box " + toString(box), problem);
-        regions.emplace_back(box.dims(), volume.header.spacing);
-        regions.back().sourceType = volume.header.type;
+        regions.emplace_back(box.dims(), volume.header.spacing, stored, volume.header.type);
     }
     if (auto* seekable = std::get_if<SeekableSamples>(&volume.samples))
         readRuns(*seekable, volume, boxes, regions);
@@ -959,15 +975,17 @@ std::vector<Volume> readRegions(OpenVolume& volume, const fs::path& file, const 
         readSlices(*streamed, volume, boxes, regions);
     else
         for (std::size_t b = 0; b < boxes.size(); ++b)
-            std::get<Hdf5Dataset>(volume.samples).read(boxes[b], VoxelType::Float32, regions[b].values.data());
+            std::visit([&](auto& values) { std::get<Hdf5Dataset>(volume.samples).read(boxes[b], stored, values.data()); },
+                       regions[b].values);
     // The rule for NaN and infinite voxels: the file is refused. Nothing downstream (interpolation,
-    // the transfer table, the macrocell ranges) has a meaning for them.
+    // the transfer table, the macrocell ranges) has a meaning for them. Only floats can hold them.
     for (std::size_t b = 0; b < regions.size(); ++b) {
-        const Volume& r = regions[b];
-        const auto bad = std::find_if(r.values.begin(), r.values.end(), [](float v) { return !std::isfinite(v); });
-        if (bad == r.values.end()) continue;
-        const std::size_t at = static_cast<std::size_t>(bad - r.values.begin());
-        const std::size_t nx = static_cast<std::size_t>(r.dims[0]), ny = static_cast<std::size_t>(r.dims[1]);
+        const auto* floats = std::get_if<std::vector<float>>(&regions[b].values);
+        if (!floats) continue;
+        const auto bad = std::find_if(floats->begin(), floats->end(), [](float v) { return !std::isfinite(v); });
+        if (bad == floats->end()) continue;
+        const std::size_t at = static_cast<std::size_t>(bad - floats->begin());
+        const std::size_t nx = static_cast<std::size_t>(regions[b].dims[0]), ny = static_cast<std::size_t>(regions[b].dims[1]);
         const std::string voxel = "(" + std::to_string(boxes[b].lo[0] + at % nx) + ", " +
                                   std::to_string(boxes[b].lo[1] + (at / nx) % ny) + ", " +
                                   std::to_string(boxes[b].lo[2] + at / (nx * ny)) + ")";
@@ -1016,7 +1034,7 @@ Volume readVolume(const fs::path& file, VolumeFormat format, const std::optional
                   const std::string& dataset) {
     OpenVolume volume = openVolume(file, format, raw, dataset);
     const VoxelBox whole{{0, 0, 0}, volume.header.dims};
-    return std::move(readRegions(volume, file, {whole}).front());
+    return toVolume(std::move(readRegions(volume, file, {whole}).front()));
 }
 
 VolumeHeader readVolumeHeader(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
@@ -1024,10 +1042,17 @@ VolumeHeader readVolumeHeader(const fs::path& file, VolumeFormat format, const s
     return openVolume(file, format, raw, dataset).header;
 }
 
-std::vector<Volume> readVolumeRegions(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
-                                      const std::vector<VoxelBox>& boxes, const std::string& dataset) {
+std::vector<VoxelRegion> readVoxelRegions(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                                          const std::vector<VoxelBox>& boxes, const std::string& dataset) {
     OpenVolume volume = openVolume(file, format, raw, dataset);
     return readRegions(volume, file, boxes);
+}
+
+std::vector<Volume> readVolumeRegions(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                                      const std::vector<VoxelBox>& boxes, const std::string& dataset) {
+    std::vector<Volume> volumes;
+    for (VoxelRegion& region : readVoxelRegions(file, format, raw, boxes, dataset)) volumes.push_back(toVolume(std::move(region)));
+    return volumes;
 }
 
 void writeNrrd(const Volume& volume, const fs::path& file, const NrrdWriteOptions& options) {

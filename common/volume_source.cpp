@@ -15,6 +15,17 @@ void applySceneMapping(const VolumeSpec& spec, Volume& volume) {
     }
 }
 
+// The range mapping makes fractions: a region in its file's type becomes floats first.
+void applySceneMapping(const VolumeSpec& spec, VoxelRegion& region) {
+    if (!spec.range) {
+        if (spec.spacing) region.spacing = *spec.spacing;
+        return;
+    }
+    Volume volume = toVolume(std::move(region));
+    applySceneMapping(spec, volume);
+    region = VoxelRegion(std::move(volume));
+}
+
 }  // namespace
 
 Volume loadVolume(const VolumeSpec& spec) {
@@ -31,15 +42,21 @@ VolumeHeader describeVolume(const VolumeSpec& spec) {
     return header;
 }
 
-std::vector<Volume> loadVolumeRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes) {
-    std::vector<Volume> regions;
+std::vector<VoxelRegion> loadVoxelRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes) {
+    std::vector<VoxelRegion> regions;
     if (spec.generator) {
-        regions = generateVolumeRegions(*spec.generator, boxes);
+        for (Volume& generated : generateVolumeRegions(*spec.generator, boxes)) regions.emplace_back(std::move(generated));
     } else {
-        regions = readVolumeRegions(*spec.file, spec.format, spec.raw, boxes, spec.dataset);
+        regions = readVoxelRegions(*spec.file, spec.format, spec.raw, boxes, spec.dataset);
     }
-    for (Volume& region : regions) applySceneMapping(spec, region);
+    for (VoxelRegion& region : regions) applySceneMapping(spec, region);
     return regions;
+}
+
+std::vector<Volume> loadVolumeRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes) {
+    std::vector<Volume> volumes;
+    for (VoxelRegion& region : loadVoxelRegions(spec, boxes)) volumes.push_back(toVolume(std::move(region)));
+    return volumes;
 }
 
 }  // namespace ertvr

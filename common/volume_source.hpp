@@ -18,5 +18,8 @@ VolumeHeader describeVolume(const VolumeSpec& spec);
 // The voxels of each box as loadVolume would give them, holding only the boxes (see readVolumeRegions
 // and generateVolumeRegion).
 std::vector<Volume> loadVolumeRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes);
+// The same voxels kept in the file's type (readVoxelRegions) unless the scene's range mapping makes
+// fractions of them; generators give floats.
+std::vector<VoxelRegion> loadVoxelRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes);
 
 }  // namespace ertvr

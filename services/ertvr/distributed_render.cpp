@@ -299,7 +299,8 @@ void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
     const auto holdings = session.holdings(static_cast<int>(rendererSetup.rank));
     std::vector<VoxelBox> boxes;
     for (const auto& h : holdings) boxes.push_back(h.source);
-    const std::vector<Volume> regions = loadVolumeRegions(scene_.volume, boxes);
+    // In the file's type: the launcher holds one renderer's share as the renderer will, not 4x in floats.
+    const std::vector<VoxelRegion> regions = loadVoxelRegions(scene_.volume, boxes);
     constexpr std::size_t kSlabValues = std::size_t(8) << 20;  // 32 MiB of floats per message at most
     for (std::size_t i = 0; i < boxes.size(); ++i) {
         const VoxelBox& b = boxes[i];
@@ -308,8 +309,12 @@ void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
         for (int z = b.lo[2]; z < b.hi[2]; z += slabDepth) {
             proto::BlockData piece{static_cast<std::uint32_t>(i), {b.lo[0], b.lo[1], z},
                                    {b.hi[0], b.hi[1], std::min(z + slabDepth, b.hi[2])}, {}};
-            const auto first = regions[i].values.begin() + static_cast<std::ptrdiff_t>(slice * (z - b.lo[2]));
-            piece.values.assign(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
+            std::visit(
+                [&](const auto& values) {
+                    const auto first = values.begin() + static_cast<std::ptrdiff_t>(slice * (z - b.lo[2]));
+                    piece.values.assign(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
+                },
+                regions[i].values);
             transport_.send(renderers_[rendererSetup.rank].socket, piece);
         }
     }

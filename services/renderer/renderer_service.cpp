@@ -77,23 +77,25 @@ void RendererService::loadHoldings() {
     const std::vector<Session::Holding> holdings = session_->holdings(static_cast<int>(session_->setup.rank));
     std::vector<VoxelBox> boxes;
     for (const auto& h : holdings) boxes.push_back(h.source);
-    std::vector<Volume> regions =
-        session_->setup.shipBlocks ? receiveShippedRegions(boxes) : loadVolumeRegions(session_->scene.volume, boxes);
+    // In the file's type (uint8: a quarter of floats), so the peak is about the share itself.
+    std::vector<VoxelRegion> regions =
+        session_->setup.shipBlocks ? receiveShippedRegions(boxes) : loadVoxelRegions(session_->scene.volume, boxes);
     for (std::size_t i = 0; i < holdings.size(); ++i) {
         const VoxelBox voxels = session_->geometry.voxels(holdings[i].cells);
         owned_.push_back({holdings[i].id, Brick::fromRegion(regions[i], boxes[i].lo, session_->setup.volumeDims, voxels.lo,
                                                             voxels.hi, session_->ghost())});
-        regions[i] = Volume();  // freed as soon as its brick exists: the peak stays near one copy
+        regions[i] = VoxelRegion();  // freed as soon as its brick exists: the peak stays near one copy
         grid_->computeRanges(owned_.back().brick, holdings[i].cells);
     }
     if (session_->setup.method != proto::Method::Cyclic) holdings_ = holdings.front().cells;
 }
 
-std::vector<Volume> RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes) {
-    std::vector<Volume> regions;
+std::vector<VoxelRegion> RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes) {
+    // BlockData carries floats.
+    std::vector<VoxelRegion> regions;
     std::size_t missing = 0;
     for (const VoxelBox& box : boxes) {
-        regions.emplace_back(box.dims(), session_->setup.spacing);
+        regions.emplace_back(box.dims(), session_->setup.spacing, VoxelType::Float32, VoxelType::Float32);
         missing += regions.back().voxelCount();
     }
     while (missing > 0) {
@@ -114,7 +116,7 @@ std::vector<Volume> RendererService::receiveShippedRegions(const std::vector<Vox
                           piece->lo[2] >= boxes[i].lo[2] && piece->hi[2] <= boxes[i].hi[2];
         if (used) {
             std::copy(piece->values.begin(), piece->values.end(),
-                      regions[i].values.begin() +
+                      std::get<std::vector<float>>(regions[i].values).begin() +
                           static_cast<std::ptrdiff_t>(regions[i].index(0, 0, piece->lo[2] - boxes[i].lo[2])));
             missing -= piece->values.size();
         }

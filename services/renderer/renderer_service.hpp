@@ -74,7 +74,7 @@ private:
     // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges.
     void loadHoldings();
     // The launcher's BlockData pieces of `boxes` (setup with shipBlocks).
-    std::vector<Volume> receiveShippedRegions(const std::vector<VoxelBox>& boxes);
+    std::vector<VoxelRegion> receiveShippedRegions(const std::vector<VoxelBox>& boxes);
     void renderFrame(const proto::FrameStart& start);
     // Global ERT, schedule ready: renders the pieces (block x tile) of `work` as their exact
     // transparency arrives.

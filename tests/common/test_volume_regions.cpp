@@ -441,3 +441,57 @@ TEST_CASE("volume regions: reading one box of a gzip NRRD does not hold the volu
     CHECK(wholeKiB >= kVolumeKiB);
     CHECK(regionKiB < kVolumeKiB / 4);
 }
+
+TEST_CASE("voxel regions: kept in the file's type, the same voxels and bricks as floats", "[volume_regions]") {
+    TempDir dir;
+    for (const VoxelType type : kTypes) {
+        const Volume volume = sampleVolume(type);
+        for (const StoredVolume& stored : writeEveryFormat(dir, volume)) {
+            INFO(stored.name);
+            const bool rescaled = stored.name.find("scaled") != std::string::npos;
+            const std::vector<Volume> floats = readVolumeRegions(stored.file, stored.format, stored.raw, kBoxes);
+            std::vector<VoxelRegion> regions = readVoxelRegions(stored.file, stored.format, stored.raw, kBoxes);
+            REQUIRE(regions.size() == kBoxes.size());
+            for (std::size_t b = 0; b < kBoxes.size(); ++b) {
+                INFO("box " << toString(kBoxes[b]));
+                CHECK(regions[b].storedType() == (rescaled ? VoxelType::Float32 : type));
+                const Brick typed = Brick::fromRegion(regions[b], kBoxes[b].lo, volume.dims, kBoxes[b].lo, kBoxes[b].hi, 0);
+                const Brick fromFloats = Brick::fromRegion(floats[b], kBoxes[b].lo, volume.dims, kBoxes[b].lo, kBoxes[b].hi, 0);
+                REQUIRE(typed.type() == fromFloats.type());
+                REQUIRE(typed.bytes() == fromFloats.bytes());
+                CHECK(std::equal(typed.values<std::byte>(), typed.values<std::byte>() + typed.bytes(),
+                                 fromFloats.values<std::byte>()));
+                requireIdentical(floats[b], toVolume(std::move(regions[b])));
+            }
+        }
+    }
+    // The scene's range mapping makes fractions: floats.
+    writeNifti(sampleVolume(VoxelType::Int16), dir / "v.nii", VoxelType::Int16);
+    VolumeSpec spec;
+    spec.file = dir / "v.nii";
+    CHECK(loadVoxelRegions(spec, kBoxes).front().storedType() == VoxelType::Int16);
+    spec.range = std::array<double, 2>{-1000.0, 1000.0};
+    CHECK(loadVoxelRegions(spec, kBoxes).front().storedType() == VoxelType::Float32);
+}
+
+TEST_CASE("voxel regions: a uint8 box takes its own size in memory, floats four times it", "[volume_regions][memory]") {
+    TempDir dir;
+    const fs::path file = dir / "bytes.raw";
+    constexpr long kBytesKiB = 256 * 256 * 128 / 1024;  // 8 MiB of uint8
+    peakGrowthKiB([&] {
+        std::string bytes(static_cast<std::size_t>(kBytesKiB) * 1024, '\0');
+        for (std::size_t n = 0; n < bytes.size(); ++n) bytes[n] = static_cast<char>((n * 7) % 251);
+        writeFile(file, bytes);
+    });
+    const RawLayout layout{{256, 256, 128}, VoxelType::UInt8, false, 0, {1, 1, 1}};
+    const VoxelBox box{{0, 0, 0}, {256, 256, 128}};
+    const long typedKiB = peakGrowthKiB([&] {
+        const std::vector<VoxelRegion> regions = readVoxelRegions(file, VolumeFormat::Raw, layout, {box});
+        if (std::get<std::vector<std::uint8_t>>(regions.front().values)[1000] != (1000 * 7) % 251)
+            throw std::runtime_error("wrong value");
+    });
+    const long floatKiB = peakGrowthKiB([&] { readVolumeRegions(file, VolumeFormat::Raw, layout, {box}); });
+    INFO("peak RSS growth for 8 MiB of uint8: as uint8 " << typedKiB << " KiB, as floats " << floatKiB << " KiB");
+    CHECK(floatKiB >= 4 * kBytesKiB);
+    CHECK(typedKiB < kBytesKiB * 5 / 4);
+}
