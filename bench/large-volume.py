@@ -1,0 +1,247 @@
+#!/usr/bin/env python3
+"""A volume no single process here could hold: N^3 uint8 (default 2048^3, 8 G voxels) rendered with r renderers.
+
+Makes the input once (bench/make_large_volume.cpp, compiled here against the HDF5 library: an HDF5 file
+with one chunked, gzip-compressed uint8 dataset, written slab by slab; never committed), then runs
+  ertvr render SCENE --renderers R --compositors 1 --blocks BxBxB --views 1 --stats ...
+while it polls /proc for the peak RSS (VmHWM) of the launcher and of every renderer and compositor it
+started, and reads the stats file (the renderers' peak RSS as each reports it, setup and frame times,
+N). Then runs the sequential renderer (`--sequential`) under the renderers' memory bound as an address
+space limit (prlimit --as), to show it cannot hold the volume. With --setup-renderers it also measures
+the setup time against r (on the same file).
+
+Writes large-volume.{json,csv,md} into --out-dir (default bench/results/<UTC date>) with the machine,
+date, commit and this command. The bound, per process: 1.2 x its share (volume bytes / r for a
+renderer, 0 for the launcher and the compositor) + 64 MiB.
+
+  bench/large-volume.py [--ertvr build/bin/ertvr] [--size 2048] [--renderers 8] [--blocks 8]
+                        [--chunk 32] [--gzip 1] [--data /tmp/ertvr-large] [--setup-renderers 2,4,8]
+                        [--out-dir DIR]
+"""
+import argparse, datetime, json, os, platform, subprocess, sys, tempfile, threading, time
+
+root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MiB = 2 ** 20
+
+
+def make_volume(path, size, chunk, gzip):
+    if os.path.exists(path):
+        return None
+    exe = os.path.join(os.path.dirname(path), "make_large_volume")
+    flags = subprocess.run(["pkg-config", "--cflags", "--libs", "hdf5"], check=True, capture_output=True, text=True).stdout.split()
+    subprocess.run(["g++", "-O2", "-std=c++20", "-o", exe, os.path.join(root, "bench/make_large_volume.cpp")] + flags, check=True)
+    start = time.monotonic()
+    tmp = path + ".partial"  # renamed when complete, so an interrupted run is not taken for the input
+    subprocess.run([exe, tmp, str(size), str(chunk), str(gzip)], check=True)
+    os.rename(tmp, path)
+    return time.monotonic() - start
+
+
+def scene(path, data):
+    # The blobs' values run up to 255; the transfer function shows their outer shells faintly and
+    # their cores bright, leaving the space between them empty (skipped).
+    json.dump({"volume": {"file": data, "dataset": "/volume"},
+               "transfer_function": {"points": [
+                   {"value": 0, "color": [0, 0, 0], "opacity": 0},
+                   {"value": 40, "color": [0.2, 0.4, 1.0], "opacity": 0},
+                   {"value": 90, "color": [0.2, 0.9, 0.6], "opacity": 0.05},
+                   {"value": 255, "color": [1.0, 0.9, 0.8], "opacity": 0.6}]},
+               "camera": {"orbit": {"azimuth": 30, "elevation": 20}},
+               "image": {"width": 512, "height": 512},
+               "render": {"macrocell": 16}}, open(path, "w"))
+
+
+def vm_hwm(pid):
+    try:
+        for line in open(f"/proc/{pid}/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def descendants(pid):
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            children = open(f"/proc/{p}/task/{p}/children").read().split()
+        except OSError:
+            continue
+        for c in map(int, children):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def cmdline(pid):
+    try:
+        return open(f"/proc/{pid}/cmdline").read().split("\0")
+    except OSError:
+        return []
+
+
+def run_polled(cmd):
+    """Runs cmd; returns (exit code, stderr, {pid: (name, peak RSS bytes)}) for it and its descendants."""
+    peaks = {}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=root)
+    done = threading.Event()
+
+    def poll():
+        while not done.is_set():
+            for pid in [proc.pid] + descendants(proc.pid):
+                hwm = vm_hwm(pid)
+                if hwm is not None:
+                    name = os.path.basename((cmdline(pid) or ["?"])[0])
+                    peaks[pid] = (name, max(hwm, peaks.get(pid, (name, 0))[1]))
+            done.wait(0.2)
+
+    poller = threading.Thread(target=poll)
+    poller.start()
+    out, err = proc.communicate()
+    done.set()
+    poller.join()
+    return proc.returncode, out, err, peaks
+
+
+def baseline_rss(exe):
+    """Peak RSS of `exe --help`: what the process costs before it holds any data (its libraries)."""
+    code = ("import resource, subprocess, sys; subprocess.run([sys.argv[1], '--help'], stdout=subprocess.DEVNULL, check=True);"
+            " print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)")
+    return int(subprocess.run([sys.executable, "-c", code, exe], capture_output=True, text=True, check=True).stdout)
+
+
+def render(o, scene_path, r, work, tag):
+    stats_path = os.path.join(work, f"{tag}.json")
+    cmd = [o.ertvr, "render", scene_path, "--renderers", str(r), "--compositors", "1",
+           "--blocks", f"{o.blocks}x{o.blocks}x{o.blocks}", "--tiles", "8x8", "--views", "1", "--timeout", "3600",
+           "--out", os.path.join(work, f"{tag}.png"), "--stats", stats_path]
+    start = time.monotonic()
+    rc, out, err, peaks = run_polled(cmd)
+    wall = time.monotonic() - start
+    if rc != 0:
+        sys.exit(f"{' '.join(cmd)} failed ({rc}):\n{err}")
+    return cmd, json.load(open(stats_path)), peaks, wall, out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--ertvr", default=os.path.join(root, "build/bin/ertvr"))
+    ap.add_argument("--size", type=int, default=2048)
+    ap.add_argument("--renderers", type=int, default=8)
+    ap.add_argument("--blocks", type=int, default=8, help="blocks per axis")
+    ap.add_argument("--chunk", type=int, default=32)
+    ap.add_argument("--gzip", type=int, default=1)
+    ap.add_argument("--data", default="/tmp/ertvr-large")
+    ap.add_argument("--setup-renderers", default="", help="also measure setup for these r (comma-separated)")
+    ap.add_argument("--out-dir")
+    o = ap.parse_args()
+    day = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
+    out_dir = o.out_dir or os.path.join(root, "bench/results", day)
+    os.makedirs(out_dir, exist_ok=True)
+    os.makedirs(o.data, exist_ok=True)
+    data = os.path.join(o.data, f"volume-{o.size}-c{o.chunk}-gz{o.gzip}.h5")
+    made_s = make_volume(data, o.size, o.chunk, o.gzip)
+    voxels = o.size ** 3
+    bins = os.path.dirname(o.ertvr)
+    baselines = {name: baseline_rss(os.path.join(bins, name)) for name in ("ertvr", "ertvr-render", "ertvr-composite")}
+
+    with tempfile.TemporaryDirectory() as work:
+        scene_path = os.path.join(work, "large.json")
+        scene(scene_path, data)
+        cmd, stats, peaks, wall, _ = render(o, scene_path, o.renderers, work, "main")
+        frame = stats["frames"][0]
+        share = stats["cluster"]["volume_bytes"] / o.renderers
+        bound = lambda s: 1.2 * s + 64 * MiB
+        processes = []
+        for pid, (name, rss) in sorted(peaks.items()):
+            s = share if name == "ertvr-render" else 0
+            processes.append({"process": name, "pid": pid, "peak_rss_bytes": rss, "share_bytes": s,
+                              "bound_bytes": bound(s), "within_bound": rss <= bound(s),
+                              "baseline_bytes": baselines.get(name)})
+        # What a renderer reports (getrusage in the process itself) next to the poll's VmHWM.
+        frame_renderers = [{"rank": r["rank"], "peak_rss_bytes": r["peak_rss_bytes"], "cpu_ms": r.get("cpu_ms"),
+                            "render_ms": r.get("render_ms")} for r in frame["renderers"]]
+
+        # The sequential renderer under the same per-process limit: the address space a renderer may use.
+        limit = int(bound(share))
+        seq_cmd = ["prlimit", f"--as={limit}", o.ertvr, "render", scene_path, "--sequential", "--views", "1",
+                   "--out", os.path.join(work, "seq.png"), "--stats", os.path.join(work, "seq.json")]
+        start = time.monotonic()
+        seq_rc, _, seq_err, seq_peaks = run_polled(seq_cmd)
+        seq = {"command": " ".join(seq_cmd), "limit_bytes": limit, "exit_code": seq_rc, "seconds": time.monotonic() - start,
+               "stderr": seq_err.strip().splitlines()[-1] if seq_err.strip() else "",
+               "peak_rss_bytes": max((rss for n, rss in seq_peaks.values()), default=0),
+               "needs_bytes": voxels * 4 + voxels * 1}  # the float Volume, then its uint8 brick
+
+        setup_rows = []
+        for r in [int(x) for x in o.setup_renderers.split(",") if x]:
+            _, st, pk, w, _ = render(o, scene_path, r, work, f"setup-{r}")
+            rss = max(v for n, v in pk.values() if n == "ertvr-render")
+            setup_rows.append({"renderers": r, "setup_ms": st["setup_ms"], "frame_ms": st["frames"][0]["wall_ms"],
+                               "renderer_peak_rss_max_bytes": rss, "share_bytes": st["cluster"]["volume_bytes"] / r})
+            print(f"setup r={r}: {st['setup_ms'] / 1000:.1f} s, frame {st['frames'][0]['wall_ms'] / 1000:.1f} s,"
+                  f" renderer RSS max {rss / MiB:.0f} MiB", flush=True)
+
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
+    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
+    mem = next(int(l.split()[1]) * 1024 for l in open("/proc/meminfo") if l.startswith("MemTotal"))
+    meta = {"machine": {"cpu": cpu, "cores": os.cpu_count(), "memory_bytes": mem, "host": platform.node()}, "date": day,
+            "commit": commit, "command": " ".join(sys.argv), "render_command": " ".join(cmd),
+            "baseline_rss_bytes": baselines,
+            "input": {"file": data, "bytes": os.path.getsize(data), "dims": [o.size] * 3, "type": "uint8",
+                      "chunk": [o.chunk] * 3, "gzip": o.gzip, "made_seconds": made_s}}
+    sequential_samples = None  # the sequential renderer cannot run here, so N_s is not known
+    result = {"meta": meta, "voxels": voxels, "renderers": o.renderers, "share_bytes": share,
+              "setup_ms": stats["setup_ms"], "frame_ms": frame["wall_ms"], "samples": frame["samples"],
+              "sequential_samples": sequential_samples, "launcher_wall_s": wall, "processes": processes,
+              "renderers_reported": frame_renderers, "sequential_under_limit": seq, "setup_against_r": setup_rows}
+    json.dump(result, open(os.path.join(out_dir, "large-volume.json"), "w"), indent=1)
+    with open(os.path.join(out_dir, "large-volume.csv"), "w") as csv:
+        csv.write("process,pid,peak_rss_bytes,share_bytes,bound_bytes,within_bound,baseline_rss_bytes\n")
+        for p in processes:
+            csv.write(f"{p['process']},{p['pid']},{p['peak_rss_bytes']},{p['share_bytes']:.0f},{p['bound_bytes']:.0f},"
+                      f"{p['within_bound']},{p['baseline_bytes']}\n")
+
+    services = [p for p in processes if p["process"] != "ertvr"]
+    worst = max(p["peak_rss_bytes"] / p["bound_bytes"] for p in services)
+    launcher = next(p for p in processes if p["process"] == "ertvr")
+    md = [f"# A volume larger than any one process: {o.size}^3 uint8 ({voxels / 2**30:.0f} Gi voxels), r = {o.renderers}\n",
+          f"Machine: {cpu}, {os.cpu_count()} cores, {mem / 2**30:.1f} GiB RAM; date {day}; commit `{commit}`.",
+          f"Command: `{meta['command']}`; the render: `{meta['render_command']}`.\n",
+          f"Input: `{data}` ({os.path.getsize(data) / 2**30:.2f} GiB), one HDF5 dataset {o.size}^3 uint8, chunks {o.chunk}^3,"
+          f" gzip level {o.gzip}" + (f", made in {made_s:.0f} s" if made_s else " (made by an earlier run)") +
+          " by bench/make_large_volume.cpp. Each renderer reads its blocks (with their ghost layer) as hyperslabs.\n",
+          f"- setup (launch, every renderer reading its share, macrocells): **{stats['setup_ms'] / 1000:.1f} s**",
+          f"- frame (512 x 512, global ERT): **{frame['wall_ms'] / 1000:.1f} s**, N = {frame['samples']:,} samples",
+          f"- N / N_s: not computable here: the sequential renderer cannot hold the volume (below)",
+          f"- renderers and compositor: largest peak RSS / bound **{worst:.3f}** ({'within' if worst <= 1 else 'OVER'} the bound)",
+          f"- launcher (`ertvr`, share 0): peak RSS {launcher['peak_rss_bytes'] / MiB:.1f} MiB against the bound of 64 MiB: its"
+          f" baseline (`ertvr --help`: the libraries it links, OpenImageIO with OpenVDB, GDAL, ...) is already"
+          f" {launcher['baseline_bytes'] / MiB:.1f} MiB; the volume adds {(launcher['peak_rss_bytes'] - launcher['baseline_bytes']) / MiB:.1f} MiB\n",
+          "Peak RSS per process (VmHWM polled from /proc every 0.2 s; the renderers' own getrusage figures are in the JSON),",
+          "against its share of the volume in the file's type (volume bytes / r; 0 for the launcher and the compositor)",
+          "and the bound 1.2 x share + 64 MiB; baseline: the same executable's peak RSS for `--help` (its libraries and",
+          "their initialisers, before it holds any data):\n",
+          "| process | pid | peak RSS MiB | share MiB | bound MiB | peak / bound | baseline MiB |", "|---|---|---|---|---|---|---|"]
+    for p in processes:
+        md.append(f"| {p['process']} | {p['pid']} | {p['peak_rss_bytes'] / MiB:.1f} | {p['share_bytes'] / MiB:.1f} |"
+                  f" {p['bound_bytes'] / MiB:.1f} | {p['peak_rss_bytes'] / p['bound_bytes']:.3f} | {p['baseline_bytes'] / MiB:.1f} |")
+    md += ["", f"The sequential renderer under the same limit (`prlimit --as={limit}`, {limit / MiB:.0f} MiB of address space):"
+               f" exit code {seq['exit_code']} after {seq['seconds']:.1f} s, peak RSS {seq['peak_rss_bytes'] / MiB:.0f} MiB;"
+               f" it says: `{seq['stderr']}`. It needs the volume as floats and then its brick:"
+               f" {seq['needs_bytes'] / 2**30:.1f} GiB ({'more' if seq['needs_bytes'] > mem else 'less'} than this machine's"
+               f" {mem / 2**30:.1f} GiB)."]
+    if setup_rows:
+        md += ["", "Setup against r (same file, same scene; renderers read concurrently on the 2 cores):\n",
+               "| r | setup s | frame s | renderer peak RSS max MiB | share MiB |", "|---|---|---|---|---|"]
+        for s in setup_rows:
+            md.append(f"| {s['renderers']} | {s['setup_ms'] / 1000:.1f} | {s['frame_ms'] / 1000:.1f} |"
+                      f" {s['renderer_peak_rss_max_bytes'] / MiB:.0f} | {s['share_bytes'] / MiB:.0f} |")
+    open(os.path.join(out_dir, "large-volume.md"), "w").write("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
