@@ -10,7 +10,7 @@ N). Then runs the sequential renderer (`--sequential`) under the renderers' memo
 space limit (prlimit --as), to show it cannot hold the volume. With --setup-renderers it also measures
 the setup time against r (on the same file).
 
-Writes large-volume.{json,csv,md} into --out-dir (default bench/results/<UTC date>) with the machine,
+Writes large-volume.{json,csv,md} and the frame (large-volume.png) into --out-dir (default bench/results/<UTC date>) with the machine,
 date, commit and this command. The bound, per process: 1.2 x its share (volume bytes / r for a
 renderer, 0 for the launcher and the compositor) + 64 MiB.
 
@@ -18,7 +18,7 @@ renderer, 0 for the launcher and the compositor) + 64 MiB.
                         [--chunk 32] [--gzip 1] [--data /tmp/ertvr-large] [--setup-renderers 2,4,8]
                         [--out-dir DIR]
 """
-import argparse, datetime, json, os, platform, subprocess, sys, tempfile, threading, time
+import argparse, datetime, json, os, platform, shutil, subprocess, sys, tempfile, threading, time
 
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MiB = 2 ** 20
@@ -61,6 +61,15 @@ def vm_hwm(pid):
     return None
 
 
+def cpu_seconds(pid):
+    """User + system CPU time of the process so far."""
+    try:
+        fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def descendants(pid):
     out, todo = [], [pid]
     while todo:
@@ -83,7 +92,8 @@ def cmdline(pid):
 
 
 def run_polled(cmd):
-    """Runs cmd; returns (exit code, stderr, {pid: (name, peak RSS bytes)}) for it and its descendants."""
+    """Runs cmd; returns (exit code, stdout, stderr, {pid: (name, peak RSS bytes, CPU seconds)}) for it and its
+    descendants (the CPU time as last seen, up to 0.2 s before the process ended)."""
     peaks = {}
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=root)
     done = threading.Event()
@@ -91,10 +101,10 @@ def run_polled(cmd):
     def poll():
         while not done.is_set():
             for pid in [proc.pid] + descendants(proc.pid):
-                hwm = vm_hwm(pid)
-                if hwm is not None:
+                hwm, cpu = vm_hwm(pid), cpu_seconds(pid)
+                if hwm is not None and cpu is not None:
                     name = os.path.basename((cmdline(pid) or ["?"])[0])
-                    peaks[pid] = (name, max(hwm, peaks.get(pid, (name, 0))[1]))
+                    peaks[pid] = (name, max(hwm, peaks.get(pid, (name, 0, 0))[1]), cpu)
             done.wait(0.2)
 
     poller = threading.Thread(target=poll)
@@ -151,13 +161,14 @@ def main():
         scene_path = os.path.join(work, "large.json")
         scene(scene_path, data)
         cmd, stats, peaks, wall, _ = render(o, scene_path, o.renderers, work, "main")
+        shutil.copy(os.path.join(work, "main.png"), os.path.join(out_dir, "large-volume.png"))
         frame = stats["frames"][0]
         share = stats["cluster"]["volume_bytes"] / o.renderers
         bound = lambda s: 1.2 * s + 64 * MiB
         processes = []
-        for pid, (name, rss) in sorted(peaks.items()):
+        for pid, (name, rss, cpu) in sorted(peaks.items()):
             s = share if name == "ertvr-render" else 0
-            processes.append({"process": name, "pid": pid, "peak_rss_bytes": rss, "share_bytes": s,
+            processes.append({"process": name, "pid": pid, "peak_rss_bytes": rss, "cpu_s": cpu, "share_bytes": s,
                               "bound_bytes": bound(s), "within_bound": rss <= bound(s),
                               "baseline_bytes": baselines.get(name)})
         # What a renderer reports (getrusage in the process itself) next to the poll's VmHWM.
@@ -172,15 +183,17 @@ def main():
         seq_rc, _, seq_err, seq_peaks = run_polled(seq_cmd)
         seq = {"command": " ".join(seq_cmd), "limit_bytes": limit, "exit_code": seq_rc, "seconds": time.monotonic() - start,
                "stderr": seq_err.strip().splitlines()[-1] if seq_err.strip() else "",
-               "peak_rss_bytes": max((rss for n, rss in seq_peaks.values()), default=0),
+               "peak_rss_bytes": max((rss for n, rss, cpu in seq_peaks.values()), default=0),
                "needs_bytes": voxels * 4 + voxels * 1}  # the float Volume, then its uint8 brick
 
         setup_rows = []
         for r in [int(x) for x in o.setup_renderers.split(",") if x]:
             _, st, pk, w, _ = render(o, scene_path, r, work, f"setup-{r}")
-            rss = max(v for n, v in pk.values() if n == "ertvr-render")
+            rss = max(v for n, v, c in pk.values() if n == "ertvr-render")
+            cpus = [c for n, v, c in pk.values() if n == "ertvr-render"]
             setup_rows.append({"renderers": r, "setup_ms": st["setup_ms"], "frame_ms": st["frames"][0]["wall_ms"],
-                               "renderer_peak_rss_max_bytes": rss, "share_bytes": st["cluster"]["volume_bytes"] / r})
+                               "renderer_peak_rss_max_bytes": rss, "share_bytes": st["cluster"]["volume_bytes"] / r,
+                               "renderer_cpu_s_max": max(cpus), "renderer_cpu_s_sum": sum(cpus)})
             print(f"setup r={r}: {st['setup_ms'] / 1000:.1f} s, frame {st['frames'][0]['wall_ms'] / 1000:.1f} s,"
                   f" renderer RSS max {rss / MiB:.0f} MiB", flush=True)
 
@@ -199,9 +212,9 @@ def main():
               "renderers_reported": frame_renderers, "sequential_under_limit": seq, "setup_against_r": setup_rows}
     json.dump(result, open(os.path.join(out_dir, "large-volume.json"), "w"), indent=1)
     with open(os.path.join(out_dir, "large-volume.csv"), "w") as csv:
-        csv.write("process,pid,peak_rss_bytes,share_bytes,bound_bytes,within_bound,baseline_rss_bytes\n")
+        csv.write("process,pid,peak_rss_bytes,cpu_s,share_bytes,bound_bytes,within_bound,baseline_rss_bytes\n")
         for p in processes:
-            csv.write(f"{p['process']},{p['pid']},{p['peak_rss_bytes']},{p['share_bytes']:.0f},{p['bound_bytes']:.0f},"
+            csv.write(f"{p['process']},{p['pid']},{p['peak_rss_bytes']},{p['cpu_s']},{p['share_bytes']:.0f},{p['bound_bytes']:.0f},"
                       f"{p['within_bound']},{p['baseline_bytes']}\n")
 
     services = [p for p in processes if p["process"] != "ertvr"]
@@ -224,21 +237,31 @@ def main():
           "against its share of the volume in the file's type (volume bytes / r; 0 for the launcher and the compositor)",
           "and the bound 1.2 x share + 64 MiB; baseline: the same executable's peak RSS for `--help` (its libraries and",
           "their initialisers, before it holds any data):\n",
-          "| process | pid | peak RSS MiB | share MiB | bound MiB | peak / bound | baseline MiB |", "|---|---|---|---|---|---|---|"]
+          "| process | pid | peak RSS MiB | share MiB | bound MiB | peak / bound | baseline MiB | CPU s |",
+          "|---|---|---|---|---|---|---|---|"]
     for p in processes:
         md.append(f"| {p['process']} | {p['pid']} | {p['peak_rss_bytes'] / MiB:.1f} | {p['share_bytes'] / MiB:.1f} |"
-                  f" {p['bound_bytes'] / MiB:.1f} | {p['peak_rss_bytes'] / p['bound_bytes']:.3f} | {p['baseline_bytes'] / MiB:.1f} |")
+                  f" {p['bound_bytes'] / MiB:.1f} | {p['peak_rss_bytes'] / p['bound_bytes']:.3f} | {p['baseline_bytes'] / MiB:.1f} |"
+                  f" {p['cpu_s']:.1f} |")
     md += ["", f"The sequential renderer under the same limit (`prlimit --as={limit}`, {limit / MiB:.0f} MiB of address space):"
                f" exit code {seq['exit_code']} after {seq['seconds']:.1f} s, peak RSS {seq['peak_rss_bytes'] / MiB:.0f} MiB;"
                f" it says: `{seq['stderr']}`. It needs the volume as floats and then its brick:"
                f" {seq['needs_bytes'] / 2**30:.1f} GiB ({'more' if seq['needs_bytes'] > mem else 'less'} than this machine's"
                f" {mem / 2**30:.1f} GiB)."]
     if setup_rows:
-        md += ["", "Setup against r (same file, same scene; renderers read concurrently on the 2 cores):\n",
-               "| r | setup s | frame s | renderer peak RSS max MiB | share MiB |", "|---|---|---|---|---|"]
-        for s in setup_rows:
+        rows = setup_rows + [{"renderers": o.renderers, "setup_ms": stats["setup_ms"], "frame_ms": frame["wall_ms"],
+                              "renderer_peak_rss_max_bytes": max(p["peak_rss_bytes"] for p in services if p["process"] == "ertvr-render"),
+                              "share_bytes": share,
+                              "renderer_cpu_s_max": max(p["cpu_s"] for p in services if p["process"] == "ertvr-render"),
+                              "renderer_cpu_s_sum": sum(p["cpu_s"] for p in services if p["process"] == "ertvr-render")}]
+        md += ["", f"Setup against r (same file, same scene; the renderers read concurrently, on {os.cpu_count()} cores; CPU:"
+                   " each renderer's user + system time over the run, nearly all of it setup):\n",
+               "| r | setup s | frame s | renderer peak RSS max MiB | share MiB | renderer CPU s, max | renderers' CPU s, sum |",
+               "|---|---|---|---|---|---|---|"]
+        for s in sorted(rows, key=lambda x: x["renderers"]):
             md.append(f"| {s['renderers']} | {s['setup_ms'] / 1000:.1f} | {s['frame_ms'] / 1000:.1f} |"
-                      f" {s['renderer_peak_rss_max_bytes'] / MiB:.0f} | {s['share_bytes'] / MiB:.0f} |")
+                      f" {s['renderer_peak_rss_max_bytes'] / MiB:.0f} | {s['share_bytes'] / MiB:.0f} |"
+                      f" {s['renderer_cpu_s_max']:.1f} | {s['renderer_cpu_s_sum']:.1f} |")
     open(os.path.join(out_dir, "large-volume.md"), "w").write("\n".join(md) + "\n")
     print("\n".join(md))
 
