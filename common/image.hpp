@@ -1,8 +1,5 @@
-// A rendered frame and its files. Pixels are premultiplied linear RGBA, alpha = 1 - T, row 0 at
-// the top. PNG holds the frame composited over the background, 8-bit, sRGB-encoded by default or
-// with the colours as they are (linear, as VTK and ParaView write them); EXR holds the premultiplied
-// linear RGBA as floats. The format follows the file's extension. Files are written to a temporary
-// name and renamed, so a failed write never leaves a file that looks valid.
+// A rendered frame. Pixels are premultiplied linear RGBA, alpha = 1 - T, row 0 at the top. Its files
+// (PNG, EXR) are image_file/image_file.hpp's, kept apart so that only the launcher links OpenImageIO.
 #pragma once
 
 #include <array>
@@ -35,13 +32,5 @@ enum class PngEncoding { Srgb, Linear };
 
 // sRGB transfer curve for a linear value in [0, 1].
 float encodeSrgb(float linear);
-
-// Writes `image` to `file` (.png or .exr); `background` is straight linear RGBA.
-void writeImage(const Image& image, const std::filesystem::path& file, const std::array<float, 4>& background,
-                PngEncoding encoding = PngEncoding::Srgb);
-
-// Reads any image OpenImageIO understands as float RGBA (channels it lacks: colour 0, alpha 1);
-// values as stored in the file (8-bit PNG values are scaled to [0, 1], not decoded from sRGB).
-Image readImage(const std::filesystem::path& file);
 
 }  // namespace ertvr

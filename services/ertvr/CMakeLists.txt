@@ -18,6 +18,6 @@ add_executable(ertvr
   simulation_run.cpp
   bench_datasets.cpp
   bench_simulate.cpp)
-target_link_libraries(ertvr PRIVATE ertvr_service ertvr_simulation CLI11::CLI11)
+target_link_libraries(ertvr PRIVATE ertvr_service ertvr_simulation ertvr_image_file CLI11::CLI11)
 # A --local run starts these from the folder of ertvr.
 add_dependencies(ertvr ertvr-render ertvr-composite)

@@ -12,6 +12,7 @@
 #include "commands.hpp"
 
 #include "distributed_render.hpp"
+#include "image_file.hpp"
 #include "local_cluster.hpp"
 #include "machine_info.hpp"
 #include "process_stats.hpp"

@@ -9,6 +9,7 @@
 #include "bench_datasets.hpp"
 #include "bench_simulate.hpp"
 #include "distributed_render.hpp"
+#include "image_file.hpp"
 #include "guideline.hpp"
 #include "local_cluster.hpp"
 #include "machine_info.hpp"

@@ -7,7 +7,7 @@
 #include "distributed_render.hpp"
 #include "guideline.hpp"
 #include "tune.hpp"
-#include "image.hpp"
+#include "image_file.hpp"
 #include "local_cluster.hpp"
 #include "render_stats.hpp"
 #include "scene.hpp"

@@ -7,7 +7,7 @@
 #include "commands.hpp"
 
 #include "guideline.hpp"
-#include "image.hpp"
+#include "image_file.hpp"
 #include "machine_info.hpp"
 #include "render_stats.hpp"
 #include "sequential_renderer.hpp"

@@ -1,4 +1,4 @@
-#include "image.hpp"
+#include "image_file.hpp"
 
 #include "test_support.hpp"
 
