@@ -15,6 +15,11 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 option(ERTVR_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 if(ERTVR_NATIVE)
   add_compile_options(-march=native)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  # The kernel's fixed 4-lane Highway batches need 128-bit vectors at the static target; GCC's default
+  # x86-64 baseline leaves Highway only its scalar target (one lane: "Too many lanes"). x86-64-v2
+  # (SSE4.2, every x86-64 CPU since 2009) gives it SSSE3. ARM's baseline has NEON already.
+  add_compile_options(-march=x86-64-v2)
 endif()
 
 # Sanitizer builds (deploy/test.sh --sanitize): "address" is ASan + UBSan, plus float-to-integer
