@@ -160,6 +160,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     if (zmq_) {
         if (options.curve) zmq_->enableCurve(*options.curve);
         zmq_->watchPeers(options.peerTimeout);
+        zmq_->boundSends(options.timeout);
     }
     for (const auto& e : endpoints.compositors) compositors_.push_back({transport_.connectDealer(e), e});
     for (const auto& e : endpoints.renderers) renderers_.push_back({transport_.connectDealer(e), e});

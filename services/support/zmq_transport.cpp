@@ -101,6 +101,7 @@ int ZmqTransport::connectDealer(const std::string& endpoint) {
     zmq::socket_t socket(context_, zmq::socket_type::dealer);
     configure(socket, linger_);
     configureCurve(socket, false);
+    if (sendTimeout_) socket.set(zmq::sockopt::sndtimeo, static_cast<int>(sendTimeout_->count()));
     const int index = static_cast<int>(sockets_.size());
     if (peerTimeout_) {
         const auto ms = static_cast<int>(peerTimeout_->count());
@@ -160,7 +161,11 @@ bool ZmqTransport::trySend(int socket, const proto::Message& message) {
 }
 
 void ZmqTransport::send(int socket, const proto::Message& message) {
-    sendFrames(sockets_.at(static_cast<std::size_t>(socket)), nullptr, message);
+    const auto index = static_cast<std::size_t>(socket);
+    if (!sendFrames(sockets_.at(index), nullptr, message))  // only with boundSends(): the send timed out
+        throw std::runtime_error("no answer within " + std::to_string(sendTimeout_->count() / 1000) + " s while sending to " +
+                                 endpoints_[index] + ": it takes no messages (not running, or it refuses this " +
+                                 "client: no CURVE, or a key it does not admit)");
 }
 
 void ZmqTransport::sendTo(int socket, const std::string& peer, const proto::Message& message) {

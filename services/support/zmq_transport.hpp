@@ -53,6 +53,10 @@ public:
     // How long the sockets made after this call keep undelivered messages once closed (default
     // 500 ms: a Shutdown reaches a live peer in far less; one that is gone must not hold up the exit).
     void setLinger(std::chrono::milliseconds linger) { linger_ = linger; }
+    // The DEALER sockets made after this call give up a send() after `timeout` and throw: a peer that
+    // never completes its handshake (no CURVE, or a key it refuses) takes no messages, and once its
+    // queue is full (a volume's blocks, --ship-blocks) a send would otherwise wait forever.
+    void boundSends(std::chrono::milliseconds timeout) { sendTimeout_ = timeout; }
 
     void send(int socket, const proto::Message& message) override;                           // on a DEALER
     void sendTo(int socket, const std::string& peer, const proto::Message& message) override;  // on a ROUTER
@@ -91,6 +95,7 @@ private:
     std::vector<bool> isRouter_;
     std::vector<std::string> endpoints_;
     std::optional<std::chrono::milliseconds> peerTimeout_;
+    std::optional<std::chrono::milliseconds> sendTimeout_;
     std::chrono::milliseconds linger_{500};
     std::vector<Monitor> monitors_;
     std::chrono::steady_clock::time_point lastHeartbeat_ = std::chrono::steady_clock::now();
