@@ -1,14 +1,17 @@
-# ertvr's container image: one image for the renderer (ertvr-render), the compositor (ertvr-composite)
-# and the launcher (ertvr). Build from the repository root:
-#   docker build -f deploy/Dockerfile -t ertvr .
-# deploy/README.md is the operator's guide; deploy/docker-compose.yml runs a cluster of these.
+# ertvr's container images, from the repository root:
+#   docker build -f deploy/Dockerfile --target service -t ertvr-service .   # ertvr-render, ertvr-composite
+#   docker build -f deploy/Dockerfile --target launcher -t ertvr .          # ertvr (and the two services)
+# The service image holds only the two services and libzmq; the launcher's image adds OpenImageIO (it
+# writes the PNG/EXR frame; the services never touch an image file). deploy/README.md is the operator's
+# guide; deploy/docker-compose.yml runs a cluster of these.
 
 # --- build: the Debian 12 packages of deploy/common.sh, portable binaries ---------------------------------
 FROM debian:12 AS build
 ARG DEBIAN_FRONTEND=noninteractive
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 # The package list is deploy/common.sh's ERTVR_PACKAGES, read from there, so the image always builds with
-# what deploy/test.sh builds with (it includes a few test tools, which stay in this stage).
+# what deploy/test.sh builds with (it includes a few test tools, which stay in this stage). Only
+# common.sh is copied before this layer, so a change to the sources reuses it (no apt-get again).
 COPY deploy/common.sh /tmp/ertvr-common.sh
 RUN source /tmp/ertvr-common.sh \
  && echo "ERTVR_PACKAGES: ${ERTVR_PACKAGES[*]}" \
@@ -23,23 +26,26 @@ COPY CMakeLists.txt ./
 COPY common common
 COPY proto proto
 COPY services services
-# ERTVR_NATIVE=OFF: no -march=native, the image runs on any x86-64 (or whatever the base image's arch is).
+# ERTVR_NATIVE=OFF: no -march=native, the image runs on any x86-64-v2 CPU (SSE4.2, every x86-64 since
+# 2009; CMakeLists.txt) or, on ARM, any CPU of the base image's architecture.
+# The three executables only (ertvr depends on the other two), not the tests or benchmarks.
 RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DERTVR_NATIVE=OFF -DBUILD_TESTING=OFF \
  && cmake --build build --parallel "$(nproc)" --target ertvr ertvr-render ertvr-composite \
  && install -d /install/bin \
  && install -m 0755 -s build/bin/ertvr build/bin/ertvr-render build/bin/ertvr-composite /install/bin/
 
-# --- runtime: the shared libraries the three binaries need, nothing else --------------------------------
-# NEEDED by the binaries: libzmq.so.5 (libzmq5), libOpenImageIO(_Util).so.2.4 (libopenimageio2.4, only
-# the launcher ertvr), libz.so.1 (zlib1g), libstdc++.so.6 (libstdc++6), libgcc_s.so.1 (libgcc-s1),
-# libm/libc (libc6). zlib1g, libstdc++6, libgcc-s1 and libc6 are already in debian:12-slim; they are
-# named anyway so the list says what the binaries use. bash (in the base image) runs the health checks.
-FROM debian:12-slim
+# --- service: ertvr-render and ertvr-composite ---------------------------------------------------------
+# NEEDED by both (readelf -d): libzmq.so.5 (libzmq5), libstdc++.so.6 (libstdc++6), libgcc_s.so.1
+# (libgcc-s1), libm/libc (libc6); libz.so.1 (zlib1g, volume files). All but libzmq5 are in
+# debian:12-slim already; they are named anyway so the list says what the binaries use. bash (in the
+# base image) runs the compose file's health checks. The package lists and apt's caches (/var/cache/apt/*.bin,
+# 80 MB, which a registry's debian image is configured not to keep) are removed in the same layer.
+FROM debian:12-slim AS service
 ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
- && apt-get install -y --no-install-recommends \
-      libzmq5 libopenimageio2.4 zlib1g libstdc++6 libgcc-s1 \
- && rm -rf /var/lib/apt/lists/*
+ && apt-get install -y --no-install-recommends libzmq5 zlib1g libstdc++6 libgcc-s1 \
+ && apt-get clean \
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin
 
 # A fixed uid/gid, so bind-mounted folders (out/, keys) can be given to it on the host.
 ARG ERTVR_UID=1000
@@ -48,16 +54,27 @@ RUN groupadd --gid "$ERTVR_GID" ertvr \
  && useradd --uid "$ERTVR_UID" --gid ertvr --no-create-home --home-dir /work --shell /usr/sbin/nologin ertvr \
  && mkdir -p /work /scenes /data /out \
  && chown ertvr:ertvr /work /out
-
-# The launcher finds ertvr-render and ertvr-composite beside itself (--local), so all three sit together.
-COPY --from=build /install/bin/ /usr/local/bin/
-COPY deploy/scenes /opt/ertvr/scenes
-COPY deploy/compose-cluster.json /opt/ertvr/compose-cluster.json
-
+COPY --from=build /install/bin/ertvr-render /install/bin/ertvr-composite /usr/local/bin/
 # /scenes and /data are mount points: the scenes of deploy/scenes name their data as ../../data/...,
 # which from /scenes is /data, on the launcher and on renderers that read the data themselves.
 USER ertvr
 WORKDIR /work
 # The compositor listens on 7200 and the renderer on 7100 in deploy/docker-compose.yml (ERTVR_BIND).
 EXPOSE 7100 7200
+CMD ["ertvr-render", "--help"]
+
+# --- launcher: ertvr, on top of the service image ------------------------------------------------------
+# The launcher finds ertvr-render and ertvr-composite beside itself (--local), so it sits with them.
+# It alone NEEDS libOpenImageIO(_Util).so.2.4 (libopenimageio2.4), for the frame's PNG or EXR file.
+FROM service AS launcher
+USER root
+ARG DEBIAN_FRONTEND=noninteractive
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends libopenimageio2.4 \
+ && apt-get clean \
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin
+COPY --from=build /install/bin/ertvr /usr/local/bin/
+COPY deploy/scenes /opt/ertvr/scenes
+COPY deploy/compose-cluster.json /opt/ertvr/compose-cluster.json
+USER ertvr
 CMD ["ertvr", "--help"]

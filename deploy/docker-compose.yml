@@ -1,13 +1,13 @@
 # ertvr on one Docker host: compositor(s), renderers and a one-shot launcher. deploy/README.md is the
 # operator's guide (two hosts, CURVE keys, data, swarm and Kubernetes).
 #
-#   docker build -f deploy/Dockerfile -t ertvr .            # or let compose build it
+#   docker compose -f deploy/docker-compose.yml build       # or see deploy/Dockerfile's header
 #   mkdir -p deploy/out                                     # owned by you: the launcher writes there
 #   docker compose -f deploy/docker-compose.yml up --scale renderer=3
 #   SCENE=hydrogen-shaded.json docker compose -f deploy/docker-compose.yml up --scale renderer=3
 #
 # The launcher finds every renderer and compositor by its service name (deploy/compose-cluster.json,
-# baked into the image: dns://renderer:7100, dns://compositor:7200), ships every renderer its blocks
+# baked into the launcher image: dns://renderer:7100, dns://compositor:7200), ships every renderer its blocks
 # (--ship-blocks: renderers need no data), writes out/frame.png and out/frame.stats.json beside this
 # file, and tells the services to shut down: then every container has exited and `up` returns.
 #
@@ -18,7 +18,8 @@
 #   ERTVR_IDLE_TIMEOUT   services: exit after this many seconds without a message  300
 #   ERTVR_REPLY_TIMEOUT  services: seconds to wait for a peer's answer during a frame  60
 #   ERTVR_LAUNCHER_TIMEOUT services: once set up, exit when the launcher's heartbeat stops this long  10
-#   ERTVR_IMAGE          the image to run (build it, or a registry's)          ertvr
+#   ERTVR_IMAGE          the launcher's image (build it, or a registry's)      ertvr
+#   ERTVR_SERVICE_IMAGE  the renderers' and compositors' image                 ertvr-service
 #   ERTVR_UID, ERTVR_GID the launcher's user, who must be able to write deploy/out  1000
 #
 # CURVE (encryption and client authentication): the lines starting "#curve " below enable it. Generate
@@ -35,7 +36,8 @@ services:
     build:
       context: ..
       dockerfile: deploy/Dockerfile
-    image: ${ERTVR_IMAGE:-ertvr}
+      target: service
+    image: ${ERTVR_SERVICE_IMAGE:-ertvr-service}
     command: ["ertvr-composite"]
     init: true
     environment:
@@ -64,7 +66,8 @@ services:
     build:
       context: ..
       dockerfile: deploy/Dockerfile
-    image: ${ERTVR_IMAGE:-ertvr}
+      target: service
+    image: ${ERTVR_SERVICE_IMAGE:-ertvr-service}
     command: ["ertvr-render"]
     init: true
     environment:
@@ -92,6 +95,7 @@ services:
     build:
       context: ..
       dockerfile: deploy/Dockerfile
+      target: launcher
     image: ${ERTVR_IMAGE:-ertvr}
     command:
       - ertvr

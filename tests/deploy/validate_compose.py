@@ -10,9 +10,11 @@ Checks, printing each one and exiting 1 with a message at the first problem:
     the test never needs a package it cannot get) and, when PyYAML is importable, with PyYAML too,
     which must agree;
   - every ${VAR} has a default; the checks use the defaults (the caller's environment is ignored);
-  - every service has an image or a build whose context and Dockerfile exist; the Dockerfile installs
-    every package of deploy/common.sh (by name, or its ERTVR_PACKAGES list sourced from there) and
-    builds portable binaries without the tests, and runs as a non-root user;
+  - every service has an image or a build whose context and Dockerfile exist; the Dockerfile's build
+    stage installs every package of deploy/common.sh (by name, or its ERTVR_PACKAGES list sourced from
+    there) before it copies the sources and builds portable binaries without the tests; the image of
+    the service's build target comes from debian:12-slim, not the build stage, holds the executable
+    the service runs, and runs as a non-root user;
   - every command runs ertvr, ertvr-render or ertvr-composite, with only the options and subcommands
     that executable's --help lists (CLI11 help), values for the options that take one (checked against
     a listed set {a,b} and INT/POSITIVE/NONNEGATIVE types), no value after a flag, and the positionals
@@ -445,54 +447,102 @@ def common_packages(deploy_dir):
 
 
 class Dockerfile:
+    """A multi-stage Dockerfile: its stages, what each copies in from the build context (paths) and
+    from other stages (executables), so that an image built with --target is checked for what it holds."""
+
     def __init__(self, path, context):
         self.path, self.context = path, context
         text = open(path).read()
         self.text = re.sub(r"\\\n", " ", text)
-        self.copies = []  # (image path, source path in the context)
+        self.stages = []  # {"name", "base", "text", "copies": [(image path, context path)], "programs": set}
         for line in self.text.splitlines():
+            m = re.match(r"^\s*FROM\s+(\S+)(?:\s+AS\s+(\S+))?", line, re.I)
+            if m:
+                self.stages.append({"name": m.group(2), "base": m.group(1), "text": "", "copies": [], "programs": set()})
+                continue
+            if not self.stages:
+                continue
+            stage = self.stages[-1]
+            stage["text"] += line + "\n"
             m = re.match(r"^\s*COPY\s+(.*)$", line, re.I)
-            if not m or "--from" in m.group(1):
+            if not m:
                 continue
             parts = [p for p in m.group(1).split() if not p.startswith("--")]
+            if "--from" in m.group(1):
+                # Built files from another stage: the executables the image gets.
+                dest = parts[-1]
+                for src in parts[:-1]:
+                    stage["programs"].add(os.path.basename(dest.rstrip("/")) if not dest.endswith("/") and len(parts) == 2
+                                          else os.path.basename(src.rstrip("/")))
+                continue
             for src in parts[:-1]:
-                self.copies.append((parts[-1], os.path.join(context, src)))
+                stage["copies"].append((parts[-1], os.path.join(context, src)))
+        if not self.stages:
+            raise Problem(f"{path}: no FROM")
 
-    def check(self, deploy_dir):
-        froms = re.findall(r"^\s*FROM\s+(\S+)", self.text, re.M | re.I)
-        if not froms or froms[0] != "debian:12" or froms[-1] != "debian:12-slim":
-            raise Problem(f"{self.path}: expected a build stage FROM debian:12 and a runtime stage FROM "
-                          f"debian:12-slim, got {froms}")
+    def chain(self, target):
+        """The stages an image built with --target target is made of, target first; the last stage
+        when target is None."""
+        if target is None:
+            stage = self.stages[-1]
+        else:
+            stage = next((s for s in self.stages if s["name"] == target), None)
+            if stage is None:
+                raise Problem(f"{self.path}: no stage named '{target}' (stages: "
+                              f"{', '.join(str(s['name']) for s in self.stages)})")
+        out = [stage]
+        while True:
+            base = next((s for s in self.stages if s["name"] == out[-1]["base"]), None)
+            if base is None:
+                return out
+            out.append(base)
+
+    def check(self, deploy_dir, target):
+        build = self.stages[0]
+        if build["base"] != "debian:12":
+            raise Problem(f"{self.path}: expected the first stage (the build) FROM debian:12, got {build['base']}")
+        chain = self.chain(target)
+        if chain[-1]["base"] != "debian:12-slim" or build in chain:
+            raise Problem(f"{self.path}: the image of target '{target}' must come from debian:12-slim, not the "
+                          f"build stage (got {' <- '.join(str(s['name'] or s['base']) for s in chain)} <- {chain[-1]['base']})")
         for flag in ("-DERTVR_NATIVE=OFF", "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release", "--no-install-recommends"):
             if flag not in self.text:
                 raise Problem(f"{self.path}: '{flag}' is missing")
         packages = common_packages(deploy_dir)
         if packages is not None:
-            first_stage = re.split(r"^\s*FROM\s", self.text, flags=re.M | re.I)[1]
+            first_stage = build["text"]
             installs = " ".join(line for line in first_stage.splitlines() if "apt-get install" in line)
             if '"${ERTVR_PACKAGES[@]}"' in installs:
                 # The list read from deploy/common.sh itself, which the stage must copy in and source.
                 if not re.search(r"^\s*COPY\s+deploy/common\.sh\s+(\S+)", first_stage, re.M) or "source " not in first_stage:
                     raise Problem(f"{self.path}: installs ${{ERTVR_PACKAGES[@]}} without copying and sourcing deploy/common.sh")
+                # The package layer must come before the sources are copied, so a source change reuses it.
+                if first_stage.index("apt-get install") > first_stage.find("COPY common") >= 0:
+                    raise Problem(f"{self.path}: the build stage copies the sources before installing packages")
             else:
                 words = set(re.findall(r"[\w.+-]+", installs))
                 missing = [p for p in packages if p not in words]
                 if missing:
                     raise Problem(f"{self.path}: the build stage lacks packages of deploy/common.sh: {missing}")
-        users = re.findall(r"^\s*USER\s+(\S+)", self.text, re.M | re.I)
+        users = re.findall(r"^\s*USER\s+(\S+)", "".join(s["text"] for s in reversed(chain)), re.M | re.I)
         if not users or users[-1].split(":")[0] in ("root", "0"):
-            raise Problem(f"{self.path}: the image must run as a non-root USER")
-        ok(f"{os.path.relpath(self.path)}: debian:12 build / debian:12-slim runtime, "
-           f"{len(packages or [])} packages of deploy/common.sh, portable Release build, non-root user")
+            raise Problem(f"{self.path}: the image of target '{target}' must run as a non-root USER")
+        ok(f"{os.path.relpath(self.path)} target {target}: debian:12 build / debian:12-slim runtime "
+           f"({' <- '.join(str(s['name']) for s in chain)}), {len(packages or [])} packages of deploy/common.sh, "
+           f"portable Release build, non-root user, holds {', '.join(sorted(self.programs(target)))}")
 
-    def source_of(self, image_path):
-        """The file of the build context that the image has at image_path, or None."""
-        for dest, src in self.copies:
-            dest = dest.rstrip("/")
-            if image_path == dest:
-                return src
-            if image_path.startswith(dest + "/") and os.path.isdir(src):
-                return os.path.join(src, image_path[len(dest) + 1:])
+    def programs(self, target):
+        return set().union(*(s["programs"] for s in self.chain(target)))
+
+    def source_of(self, image_path, target):
+        """The file of the build context that the image of target has at image_path, or None."""
+        for stage in self.chain(target):
+            for dest, src in stage["copies"]:
+                dest = dest.rstrip("/")
+                if image_path == dest:
+                    return src
+                if image_path.startswith(dest + "/") and os.path.isdir(src):
+                    return os.path.join(src, image_path[len(dest) + 1:])
         return None
 
 
@@ -574,6 +624,7 @@ def validate(doc, compose_path, binaries, label):
             raise Problem(f"{label}: secret '{name}' needs a file (or environment / external)")
 
     dockerfiles = {}
+    checked_targets = set()
     info = {}  # service -> (exe, port or None, options)
     for name, svc in services.items():
         where = f"{label}: service '{name}'"
@@ -590,8 +641,11 @@ def validate(doc, compose_path, binaries, label):
                 raise Problem(f"{where}: build context {context} or Dockerfile {path} does not exist")
             if path not in dockerfiles:
                 dockerfiles[path] = Dockerfile(path, context)
-                dockerfiles[path].check(compose_dir)
-            dockerfile = dockerfiles[path]
+            target = build.get("target")
+            dockerfile = (dockerfiles[path], target)
+            if (path, target) not in checked_targets:
+                dockerfiles[path].check(compose_dir, target)
+                checked_targets.add((path, target))
 
         command = svc.get("command")
         if isinstance(command, str):
@@ -601,6 +655,8 @@ def validate(doc, compose_path, binaries, label):
         if svc.get("entrypoint"):
             raise Problem(f"{where}: an entrypoint would change how the command runs")
         exe, cli, options, positionals, paths = parse_command(binaries, [str(c) for c in command], f"{where}: command")
+        if dockerfile and exe not in dockerfile[0].programs(dockerfile[1]):
+            raise Problem(f"{where}: runs {exe}, which the image of target '{dockerfile[1]}' does not hold")
 
         env = as_mapping_env(svc.get("environment"), where)
         for key, value in env.items():
@@ -641,7 +697,7 @@ def validate(doc, compose_path, binaries, label):
                 continue
             if path in secrets:
                 continue
-            image_file = dockerfile.source_of(path) if dockerfile else None
+            image_file = dockerfile[0].source_of(path, dockerfile[1]) if dockerfile else None
             if image_file:
                 if not os.path.exists(image_file):
                     raise Problem(f"{where}: {path} ({what}) comes from {image_file}, which does not exist")
@@ -706,7 +762,7 @@ def validate(doc, compose_path, binaries, label):
 
         cluster = options.get("--cluster")
         if exe == "ertvr" and isinstance(cluster, str):
-            local = dockerfile.source_of(cluster) if dockerfile and cluster.startswith("/") else None
+            local = dockerfile[0].source_of(cluster, dockerfile[1]) if dockerfile and cluster.startswith("/") else None
             if not local:
                 ok(f"{where}: cluster file {cluster} is not in this repository; its entries are not checked")
                 continue
