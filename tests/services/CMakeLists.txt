@@ -35,6 +35,16 @@ set_tests_properties(services/multihost-netns PROPERTIES LABELS multihost RUN_SE
 # The compose deployment (deploy/docker-compose.yml) against these binaries' --help: options, ERTVR_*
 # variables, ports, health checks, mounts, dependencies; also its CURVE variant. Needs no Docker engine.
 add_test(NAME deploy/compose-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests/deploy/validate_compose.py ${CMAKE_SOURCE_DIR}/deploy/docker-compose.yml ${CMAKE_BINARY_DIR}/bin)
+# The Kubernetes manifests (deploy/k8s) the same way, with the same YAML reader. Needs no cluster.
+add_test(NAME deploy/k8s-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests/deploy/validate_k8s.py ${CMAKE_SOURCE_DIR}/deploy/k8s ${CMAKE_BINARY_DIR}/bin)
+# The service image holds libzmq and the C++ runtime only: the services must need nothing else.
+add_test(NAME deploy/service-needs COMMAND ${CMAKE_SOURCE_DIR}/tests/deploy/service_needs.sh ${CMAKE_BINARY_DIR}/bin)
+
+# The compose file for real on this host's Docker (label compose: installs and starts Docker if it can,
+# builds the images, renders, CURVE; skipped where Docker cannot run). Run once by .ci/run, on its own:
+# it compiles inside a container, so it would slow the other tests, and sanitizer runs leave it out.
+add_test(NAME deploy/compose COMMAND ${CMAKE_SOURCE_DIR}/deploy/compose-test.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(deploy/compose PROPERTIES LABELS compose RUN_SERIAL TRUE SKIP_RETURN_CODE 77 TIMEOUT 1800)
 
 # A cluster file naming a host that does not resolve.
 ertvr_bad_input(unresolvable-cluster-host "cannot resolve no-such-host.invalid"
@@ -45,7 +55,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cases.cmake)
 
 # Faults with real processes (label fault): renderer, compositor and launcher killed mid-run.
 add_executable(test_faults fault/test_faults.cpp)
-target_link_libraries(test_faults PRIVATE ertvr_common Catch2::Catch2WithMain)
+target_link_libraries(test_faults PRIVATE ertvr_common ertvr_image_file Catch2::Catch2WithMain)
 target_compile_definitions(test_faults PRIVATE ERTVR_BINARY_DIR="${CMAKE_BINARY_DIR}" ERTVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_faults ertvr)
 catch_discover_tests(test_faults TEST_PREFIX "services/" PROPERTIES LABELS fault FIXTURES_REQUIRED ertvr_services)
