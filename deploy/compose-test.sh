@@ -108,7 +108,7 @@ if ! command -v dockerd >/dev/null && ! docker info >/dev/null 2>&1; then
         skip "apt-get install docker.io failed: $(tail -n 3 "$work/apt.log")"
 fi
 if ! docker info >/dev/null 2>&1; then
-    can_root || skip "no Docker daemon reachable ($(docker info 2>&1 | grep -m1 -i error)) and not root to start one"
+    can_root || skip "no Docker daemon reachable ($(docker info 2>&1 | grep -m1 -iE "cannot|error|denied" || true)) and not root to start one"
     log "starting dockerd (stopped again at the end)"
     # Its own pid file: the pid to stop is dockerd's, whatever runs it (sudo, a subshell).
     if [ "$(id -u)" = 0 ]; then
