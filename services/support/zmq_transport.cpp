@@ -204,10 +204,11 @@ bool ZmqTransport::trySend(int socket, const proto::Message& message) {
 
 void ZmqTransport::send(int socket, const proto::Message& message) {
     if (!sendFrames(socket, nullptr, message))
-        throw std::runtime_error("cannot queue a " + std::string(proto::typeName(proto::typeOf(message))) + " to " +
-                                 endpoints_[static_cast<std::size_t>(socket)] + " within " +
-                                 std::to_string(sendTimeout_.count() / 1000) +
-                                 " s: its queue stays full, the peer is not reading");
+        throw std::runtime_error("no answer within " + std::to_string(sendTimeout_.count() / 1000) + " s while sending a " +
+                                 std::string(proto::typeName(proto::typeOf(message))) + " to " +
+                                 endpoints_[static_cast<std::size_t>(socket)] +
+                                 ": its queue stays full (the peer is not running, reads too slowly, or refuses this "
+                                 "client: no CURVE, or a key it does not admit)");
 }
 
 bool ZmqTransport::sendTo(int socket, const std::string& peer, const proto::Message& message) {

@@ -54,8 +54,9 @@ public:
     // How long the sockets made after this call keep undelivered messages once closed (default
     // 500 ms: a Shutdown reaches a live peer in far less; one that is gone must not hold up the exit).
     void setLinger(std::chrono::milliseconds linger) { linger_ = linger; }
-    // How long a send on a DEALER made after this call may wait for room in its queue (its peer
-    // reading too slowly) before it throws (default 60 s, a service's default reply timeout).
+    // How long a send on a DEALER made after this call may wait for room in its queue before it
+    // throws (default 60 s, a service's default reply timeout): a peer reading too slowly, or one
+    // that never completes its handshake (no CURVE, or a key it refuses) and so takes no messages.
     void setSendTimeout(std::chrono::milliseconds timeout) { sendTimeout_ = timeout; }
 
     void send(int socket, const proto::Message& message) override;                           // on a DEALER
