@@ -553,12 +553,14 @@ void write(Writer& w, const Ready& m) {
     w.u8(static_cast<std::uint8_t>(m.role));
     w.u32(m.rank);
     w.u64(m.peakRssBytes);
+    w.u32(m.blocksLoaded);
 }
 
 void read(Reader& r, Ready& m) {
     m.role = static_cast<Role>(r.u8("role"));
     m.rank = r.u32("rank");
     m.peakRssBytes = r.u64("peakRssBytes");
+    m.blocksLoaded = r.u32("blocksLoaded");
 }
 
 void write(Writer& w, const FrameStart& m) {

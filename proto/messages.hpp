@@ -99,6 +99,9 @@ struct Ready {
     Role role = Role::Renderer;
     std::uint32_t rank = 0;
     std::uint64_t peakRssBytes = 0;
+    // Renderer: the blocks it read (or was shipped) for this setup; a new setup of the same session
+    // (a recovery, a rejoin) keeps the bricks it still owns.
+    std::uint32_t blocksLoaded = 0;
 };
 
 // Launcher -> all.

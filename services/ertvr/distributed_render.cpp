@@ -279,7 +279,8 @@ bool DistributedRenderer::trySetup(std::string& busy) {
         answered.insert(in.socket);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
-                         {"peak_rss_bytes", m->peakRssBytes}});
+                         {"peak_rss_bytes", m->peakRssBytes},
+                         {"blocks_loaded", m->blocksLoaded}});
     }
     if (!refused.empty()) {
         for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
@@ -367,7 +368,11 @@ nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
     } catch (const service::PeerLost& again) {  // another one lost while setting up: it goes too (recursively)
         lostMeanwhile.push_back(recover(again));
     }
+    std::uint64_t loaded = 0;  // by the renderers of the new setup: what they did not hold before
+    for (const auto& r : setupStats_["ready"])
+        if (r["role"] == "renderer") loaded += r["blocks_loaded"].get<std::uint64_t>();
     return {{"lost", role}, {"rank", rank}, {"endpoint", endpoint}, {"moved", moved}, {"survivors", survivors}, {"also_lost", lostMeanwhile},
+            {"blocks_loaded", loaded},
             {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - detected).count()}};
 }
 
@@ -387,12 +392,16 @@ nlohmann::json DistributedRenderer::rejoin() {
         back.push_back({{"role", it->renderer ? "renderer" : "compositor"}, {"rank", firstRank}, {"endpoint", it->peer.endpoint}});
         it = lost_.erase(it);
     }
-    if (back.empty()) return back;
+    if (back.empty()) return nullptr;
     const auto begin = transport_.now();
     assignShares();
     configure();  // a PeerLost here is the caller's to recover from, as in a frame
-    back.push_back({{"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - begin).count()}});
-    return back;
+    nlohmann::json loaded = nlohmann::json::object();  // by renderer rank: blocks read for this setup
+    for (const auto& r : setupStats_["ready"])
+        if (r["role"] == "renderer") loaded[std::to_string(r["rank"].get<int>())] = r["blocks_loaded"];
+    return {{"services", back},
+            {"blocks_loaded", loaded},
+            {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - begin).count()}};
 }
 
 void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
@@ -448,14 +457,14 @@ service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waiting
 DistributedFrame DistributedRenderer::render(int viewIndex) {
     using Ms = std::chrono::duration<double, std::milli>;
     const auto begin = transport_.now();
-    nlohmann::json recoveries = nlohmann::json::array(), rejoined = nlohmann::json::array();
+    nlohmann::json recoveries = nlohmann::json::array(), rejoined;
     for (bool first = true;; first = false) {
         const auto attempt = transport_.now();
         try {
             // At the frame boundary: a lost service that is back (restarted on its endpoint) rejoins.
             if (first && !lost_.empty()) rejoined = rejoin();
             DistributedFrame frame = renderOnce(viewIndex);
-            if (!rejoined.empty()) frame.stats["rejoined"] = rejoined;
+            if (!rejoined.is_null()) frame.stats["rejoined"] = rejoined;
             if (!recoveries.empty()) {
                 frame.stats["recoveries"] = recoveries;
                 frame.stats["wall_ms_including_recoveries"] = Ms(transport_.now() - begin).count();

@@ -108,7 +108,8 @@ private:
     // service's share dealt to the others (recover() says how).
     void assignShares();
     // At a frame boundary: every lost service whose connection is up again (restarted on its
-    // endpoint) gets its first share back, and everyone a new setup; returns who came back.
+    // endpoint) gets its first share back, and everyone a new setup; returns who came back, the
+    // blocks each renderer read for it and the setup time (null when none came back).
     nlohmann::json rejoin();
     // Sends every live service its setup for the current assignment and waits until all are ready.
     void configure();

@@ -41,7 +41,14 @@ void RendererService::onSetup(const proto::Setup& setup) {
     fault_.onSetup(setup.rank);
     delay_.onSetup(setup.rank);
     log_.setName("ertvr-render " + std::to_string(setup.rank));
-    // A new setup replaces whatever an earlier one (complete or failed) left.
+    // A new setup replaces whatever an earlier one (complete or failed) left, but keeps the bricks of
+    // a setup of the same session over the same data (a recovery or a rejoin moves only some blocks):
+    // a survivor then reads only the blocks it newly owns. Shipped blocks come whole from the launcher.
+    std::vector<OwnedBlock> kept;
+    if (session_ && setup.session == session_->setup.session && setup.sceneJson == session_->setup.sceneJson &&
+        setup.blockCounts == session_->setup.blockCounts && setup.cellSize == session_->setup.cellSize &&
+        setup.method == proto::Method::Cyclic && session_->setup.method == proto::Method::Cyclic && !setup.shipBlocks)
+        kept = std::move(owned_);
     onSessionEnd();
     session_ = std::make_unique<Session>(setup);
     RenderSpec render = session_->scene.render;
@@ -49,7 +56,7 @@ void RendererService::onSetup(const proto::Setup& setup) {
     function_ = std::make_unique<TransferFunction>(session_->scene.transfer);
     table_ = std::make_unique<TransferTable>(*function_, render.step);
     grid_ = std::make_unique<MacrocellGrid>(setup.volumeDims, setup.cellSize);
-    loadHoldings();
+    const std::uint32_t loaded = loadHoldings(std::move(kept));
     if (setup.method == proto::Method::Cyclic) {
         for (const std::string& endpoint : setup.compositorEndpoints)
             compositorSockets_.push_back(dealerTo(endpoint));
@@ -62,8 +69,9 @@ void RendererService::onSetup(const proto::Setup& setup) {
     caster_ = std::make_unique<RayCaster>(*grid_, *table_, render, setup.spacing);
     std::size_t bytes = 0;
     for (const auto& b : owned_) bytes += b.brick.bytes();
-    log_.info("setup: %zu blocks, %.1f MiB of voxels (ghost included)", owned_.size(), bytes / 1048576.0);
-    sendToLauncher(proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes()});
+    log_.info("setup: %zu blocks (%u read, the rest kept), %.1f MiB of voxels (ghost included)", owned_.size(), loaded,
+              bytes / 1048576.0);
+    sendToLauncher(proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes(), loaded});
 }
 
 void RendererService::onSessionEnd() {
@@ -80,23 +88,36 @@ void RendererService::onSessionEnd() {
     session_.reset();
 }
 
-void RendererService::loadHoldings() {
+std::uint32_t RendererService::loadHoldings(std::vector<OwnedBlock> kept) {
     // Only what this renderer holds is read from the source (or shipped by the launcher), each box
     // with the ghost layer its samples and gradients need; the whole volume is never in its memory.
     const std::vector<Session::Holding> holdings = session_->holdings(static_cast<int>(session_->setup.rank));
+    std::vector<std::size_t> toRead;  // into holdings
     std::vector<VoxelBox> boxes;
-    for (const auto& h : holdings) boxes.push_back(h.source);
+    for (std::size_t i = 0; i < holdings.size(); ++i) {
+        const auto same = std::find_if(kept.begin(), kept.end(), [&](const OwnedBlock& b) { return b.id == holdings[i].id; });
+        if (same != kept.end()) {
+            owned_.push_back(std::move(*same));
+            grid_->computeRanges(owned_.back().brick, holdings[i].cells);
+            continue;
+        }
+        toRead.push_back(i);
+        boxes.push_back(holdings[i].source);
+    }
+    kept.clear();  // the blocks it no longer owns go before the new ones are read
     // In the file's type (uint8: a quarter of floats), so the peak is about the share itself.
     std::vector<VoxelRegion> regions =
         session_->setup.shipBlocks ? receiveShippedRegions(boxes) : loadVoxelRegions(session_->scene.volume, boxes);
-    for (std::size_t i = 0; i < holdings.size(); ++i) {
-        const VoxelBox voxels = session_->geometry.voxels(holdings[i].cells);
-        owned_.push_back({holdings[i].id, Brick::fromRegion(regions[i], boxes[i].lo, session_->setup.volumeDims, voxels.lo,
-                                                            voxels.hi, session_->ghost())});
-        regions[i] = VoxelRegion();  // freed as soon as its brick exists: the peak stays near one copy
-        grid_->computeRanges(owned_.back().brick, holdings[i].cells);
+    for (std::size_t k = 0; k < toRead.size(); ++k) {
+        const Session::Holding& h = holdings[toRead[k]];
+        const VoxelBox voxels = session_->geometry.voxels(h.cells);
+        owned_.push_back({h.id, Brick::fromRegion(regions[k], boxes[k].lo, session_->setup.volumeDims, voxels.lo, voxels.hi,
+                                                  session_->ghost())});
+        regions[k] = VoxelRegion();  // freed as soon as its brick exists: the peak stays near one copy
+        grid_->computeRanges(owned_.back().brick, h.cells);
     }
     if (session_->setup.method != proto::Method::Cyclic) holdings_ = holdings.front().cells;
+    return static_cast<std::uint32_t>(toRead.size());
 }
 
 std::vector<VoxelRegion> RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes) {

@@ -71,8 +71,9 @@ private:
 
     void onSetup(const proto::Setup& setup);
     void onSessionEnd() override;
-    // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges.
-    void loadHoldings();
+    // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges;
+    // the bricks of `kept` it still holds are used as they are. Returns how many blocks it read.
+    std::uint32_t loadHoldings(std::vector<OwnedBlock> kept);
     // The launcher's BlockData pieces of `boxes` (setup with shipBlocks).
     std::vector<VoxelRegion> receiveShippedRegions(const std::vector<VoxelBox>& boxes);
     void renderFrame(const proto::FrameStart& start);

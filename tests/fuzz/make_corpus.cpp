@@ -90,7 +90,7 @@ std::vector<Message> samples() {
     out.push_back(cyclicSetup(Role::Renderer));
     out.push_back(cyclicSetup(Role::Compositor));
     out.push_back(srclbSetup());
-    out.push_back(Ready{Role::Compositor, 1, 123456789});
+    out.push_back(Ready{Role::Compositor, 1, 123456789, 0});
     out.push_back(FrameStart{7, orbit, {}});
     out.push_back(FrameStart{8, lookAt, {10, 20, 16}});
     out.push_back(TransparencyRequest{7, 3, 1, rect});

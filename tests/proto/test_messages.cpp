@@ -54,7 +54,7 @@ bool same(const Setup& a, const Setup& b) {
     return fields(a) == fields(b);
 }
 bool same(const Ready& a, const Ready& b) {
-    return std::tie(a.role, a.rank, a.peakRssBytes) == std::tie(b.role, b.rank, b.peakRssBytes);
+    return std::tie(a.role, a.rank, a.peakRssBytes, a.blocksLoaded) == std::tie(b.role, b.rank, b.peakRssBytes, b.blocksLoaded);
 }
 bool same(const FrameStart& a, const FrameStart& b) {
     return a.frameId == b.frameId && same(a.view, b.view) && a.splits == b.splits;
@@ -247,7 +247,7 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK(same(f, roundTrip(f)));
     }
     SECTION("ready") {
-        const Ready r{Role::Compositor, 3, 0x0123456789abcdefULL};
+        const Ready r{Role::Renderer, 3, 0x0123456789abcdefULL, 17};
         CHECK(same(r, roundTrip(r)));
     }
     SECTION("frame_start, look-at") {

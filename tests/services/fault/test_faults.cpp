@@ -59,6 +59,8 @@ TEST_CASE("fault: a renderer killed mid-frame: its blocks go to the others and t
     CHECK(recovery["rank"] == 1);
     CHECK(recovery["survivors"] == 2);
     CHECK(recovery["moved"].get<int>() == 9);  // renderer 1's share of the 27 blocks
+    // The survivors read those 9 and keep the 18 they had.
+    CHECK(recovery["blocks_loaded"].get<int>() == 9);
     CHECK(frame["renderers"].size() == 2);     // the frame that counts was rendered by the survivors
     const Run seq = runSequential(dir / "scene.json");
     CHECK(maxDifference(readImage(dir / "f.exr"), seq.image) <= 0.01 + 1e-5);
@@ -194,13 +196,17 @@ TEST_CASE("fault: a renderer killed and restarted on its endpoint takes its bloc
     REQUIRE(backAt > lostAt);
     WARN("renderer 1 lost in frame " << lostAt << ", back in frame " << backAt);
     CHECK(backAt - lostAt <= 2);  // restarted at once: found again within ~10 ms, taken in at the next boundary
-    CHECK(frames[backAt]["rejoined"][0]["rank"] == 1);
-    // From the rejoin on, both renderers render, renderer 1 its first share again.
     const auto share = [](const nlohmann::json& frame, int rank) {
         for (const auto& r : frame.at("renderers"))
             if (r.at("rank") == rank) return r.at("blocks_rendered").get<int>() + r.at("blocks_culled").get<int>();
         return -1;
     };
+    const nlohmann::json& rejoined = frames[backAt]["rejoined"];
+    CHECK(rejoined["services"][0]["rank"] == 1);
+    // The one that came back reads its first share; the survivor keeps its own and reads nothing.
+    CHECK(rejoined["blocks_loaded"]["0"] == 0);
+    CHECK(rejoined["blocks_loaded"]["1"].get<int>() == share(frames[0], 1));
+    // From the rejoin on, both renderers render, renderer 1 its first share again.
     for (int i = backAt; i < 40; ++i) {
         CHECK(frames[i].at("renderers").size() == 2);
         CHECK(share(frames[i], 1) == share(frames[0], 1));
