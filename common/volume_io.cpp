@@ -172,10 +172,35 @@ void decodeSamples(const unsigned char* in, std::size_t count, VoxelType type, c
     for (std::size_t i = 0; i < count; ++i) out[i] = out[i] * slope + intercept;
 }
 
-// Decodes into a region's voxels from `at` on: as floats (decodeSamples) when the region stores
-// floats, else in the file's own type, which is then the region's (regionType() chose it so).
+// Decodes into a region's voxels from `at` on. A region starts in the file's type. Without a rescale
+// the samples are copied in that type; with one (NIfTI's scl_slope, scl_inter: a CT's -1024 intercept)
+// the values are computed as floats and kept in the file's type while every one is exactly a value of
+// it, so the region turns to floats only when a value is not (then it is converted once). That is the
+// test Brick::fromRegion makes of float voxels, so the bricks are the same either way.
 void decodeInto(const unsigned char* in, std::size_t count, VoxelType type, const SampleCoding& coding,
                 VoxelRegion& region, std::size_t at) {
+    thread_local std::vector<float> decoded;
+    if (coding.rescale && region.storedType() != VoxelType::Float32) {
+        decoded.resize(count);
+        decodeSamples(in, count, type, coding, decoded.data());
+        const bool exact = std::visit(
+            [&](auto& values) {
+                using T = typename std::decay_t<decltype(values)>::value_type;
+                for (const float v : decoded) {
+                    // Written so that NaN fails too.
+                    if (!(v >= static_cast<float>(std::numeric_limits<T>::lowest()) &&
+                          v <= static_cast<float>(std::numeric_limits<T>::max())) ||
+                        static_cast<float>(static_cast<T>(v)) != v)
+                        return false;
+                }
+                std::transform(decoded.begin(), decoded.end(), values.begin() + static_cast<std::ptrdiff_t>(at),
+                               [](float v) { return static_cast<T>(v); });
+                return true;
+            },
+            region.values);
+        if (exact) return;
+        region = VoxelRegion(toVolume(std::move(region)));
+    }
     std::visit(
         [&](auto& values) {
             using T = typename std::decay_t<decltype(values)>::value_type;
@@ -960,8 +985,8 @@ void readSlices(StreamedSamples& samples, const OpenVolume& volume, const std::v
 }
 
 std::vector<VoxelRegion> readRegions(OpenVolume& volume, const fs::path& file, const std::vector<VoxelBox>& boxes) {
-    // The file's type unless a rescale makes other values of the stored ones.
-    const VoxelType stored = volume.coding.rescale ? VoxelType::Float32 : volume.header.type;
+    // The file's type, while the values (after a rescale) are values of it: see decodeInto.
+    const VoxelType stored = volume.header.type;
     std::vector<VoxelRegion> regions;
     regions.reserve(boxes.size());
     for (const VoxelBox& box : boxes) {

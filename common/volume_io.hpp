@@ -66,8 +66,9 @@ VolumeHeader readVolumeHeader(const std::filesystem::path& file, VolumeFormat fo
 std::vector<Volume> readVolumeRegions(const std::filesystem::path& file, VolumeFormat format,
                                       const std::optional<RawLayout>& raw, const std::vector<VoxelBox>& boxes,
                                       const std::string& dataset = {});
-// The same voxels in the file's type (float when the file asks for a rescale): what the renderers
-// read, a quarter of the memory for uint8 data. readVolumeRegions converts these to floats.
+// The same voxels in the file's type (float when a rescale the file asks for makes a value that is
+// not one of that type): what the renderers read, a quarter of the memory of floats for uint8 data.
+// readVolumeRegions converts these to floats.
 std::vector<VoxelRegion> readVoxelRegions(const std::filesystem::path& file, VolumeFormat format,
                                           const std::optional<RawLayout>& raw, const std::vector<VoxelBox>& boxes,
                                           const std::string& dataset = {});

@@ -448,13 +448,13 @@ TEST_CASE("voxel regions: kept in the file's type, the same voxels and bricks as
         const Volume volume = sampleVolume(type);
         for (const StoredVolume& stored : writeEveryFormat(dir, volume)) {
             INFO(stored.name);
-            const bool rescaled = stored.name.find("scaled") != std::string::npos;
             const std::vector<Volume> floats = readVolumeRegions(stored.file, stored.format, stored.raw, kBoxes);
             std::vector<VoxelRegion> regions = readVoxelRegions(stored.file, stored.format, stored.raw, kBoxes);
             REQUIRE(regions.size() == kBoxes.size());
             for (std::size_t b = 0; b < kBoxes.size(); ++b) {
                 INFO("box " << toString(kBoxes[b]));
-                CHECK(regions[b].storedType() == (rescaled ? VoxelType::Float32 : type));
+                // The rescale (x 2 - 1024) keeps these int16 values integers inside int16's range.
+                CHECK(regions[b].storedType() == type);
                 const Brick typed = Brick::fromRegion(regions[b], kBoxes[b].lo, volume.dims, kBoxes[b].lo, kBoxes[b].hi, 0);
                 const Brick fromFloats = Brick::fromRegion(floats[b], kBoxes[b].lo, volume.dims, kBoxes[b].lo, kBoxes[b].hi, 0);
                 REQUIRE(typed.type() == fromFloats.type());
@@ -464,6 +464,23 @@ TEST_CASE("voxel regions: kept in the file's type, the same voxels and bricks as
                 requireIdentical(floats[b], toVolume(std::move(regions[b])));
             }
         }
+    }
+    // A rescale that makes fractions (slope 0.5 on odd values) or leaves int16's range turns a region to floats.
+    std::string halves = readFile(dir / "int16.nii");
+    patch(halves, 112, 0.5f);
+    patch(halves, 116, 0.0f);
+    writeFile(dir / "halves.nii", halves);
+    std::string wide = readFile(dir / "int16.nii");
+    patch(wide, 112, 1.0f);
+    patch(wide, 116, 30000.0f);
+    writeFile(dir / "wide.nii", wide);
+    for (const char* name : {"halves.nii", "wide.nii"}) {
+        INFO(name);
+        const VoxelBox whole{{0, 0, 0}, {13, 7, 9}};
+        std::vector<VoxelRegion> region = readVoxelRegions(dir / name, VolumeFormat::Auto, std::nullopt, {whole});
+        CHECK(region.front().storedType() == VoxelType::Float32);
+        CHECK(region.front().sourceType == VoxelType::Int16);
+        requireIdentical(readVolume(dir / name), toVolume(std::move(region.front())));
     }
     // The scene's range mapping makes fractions: floats.
     writeNifti(sampleVolume(VoxelType::Int16), dir / "v.nii", VoxelType::Int16);
