@@ -1161,31 +1161,88 @@ void writeNifti(const Volume& volume, const fs::path& file, VoxelType type) {
     out.publish();
 }
 
-VolumeSummary summarizeVolume(const Volume& volume) {
+namespace {
+
+// The summary of the values forEach(fn) gives as fn(value, how many voxels hold it), in two passes.
+template <class ForEach>
+VolumeSummary summarize(const ForEach& forEach) {
     VolumeSummary summary;
     // Non-finite values (possible in float files) would poison the range; they are left out.
     float lo = std::numeric_limits<float>::infinity(), hi = -lo;
     double sum = 0;
     std::uint64_t count = 0;
-    for (const float v : volume.values) {
-        if (!std::isfinite(v)) continue;
+    forEach([&](float v, std::uint64_t n) {
+        if (!std::isfinite(v)) return;
         lo = std::min(lo, v);
         hi = std::max(hi, v);
-        sum += v;
-        ++count;
-    }
+        sum += static_cast<double>(v) * static_cast<double>(n);
+        count += n;
+    });
     if (count == 0) return summary;
     summary.min = lo;
     summary.max = hi;
     summary.mean = sum / static_cast<double>(count);
     const std::size_t bins = summary.histogram.size();
     const double scale = hi > lo ? static_cast<double>(bins) / (static_cast<double>(hi) - lo) : 0.0;
-    for (const float v : volume.values) {
-        if (!std::isfinite(v)) continue;
+    forEach([&](float v, std::uint64_t n) {
+        if (!std::isfinite(v)) return;
         const auto bin = hi > lo ? std::min(static_cast<std::size_t>((v - static_cast<double>(lo)) * scale), bins - 1) : bins - 1;
-        ++summary.histogram[bin];
-    }
+        summary.histogram[bin] += n;
+    });
     return summary;
+}
+
+}  // namespace
+
+VolumeSummary summarizeVolume(const Volume& volume) {
+    return summarize([&](const auto& fn) {
+        for (const float v : volume.values) fn(v, 1);
+    });
+}
+
+VolumeSummary summarizeVolumeFile(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                                  const std::string& dataset) {
+    OpenVolume volume = openVolume(file, format, raw, dataset);
+    const VolumeHeader header = volume.header;
+    if (header.type == VoxelType::Float32) return summarizeVolume(readVolume(file, format, raw, dataset));
+    // Integer voxels: how many hold each stored value, slab by slab; the rescale (if any) is applied to
+    // each stored value as decodeSamples applies it to a voxel, so the values are readVolume's.
+    const std::optional<std::array<float, 2>> rescale = volume.coding.rescale;
+    volume.coding.rescale.reset();
+    std::vector<std::uint64_t> counts(std::size_t{1} << (8 * voxelSize(header.type)));
+    const std::uint64_t sliceBytes =
+        static_cast<std::uint64_t>(header.dims[0]) * static_cast<std::uint64_t>(header.dims[1]) * voxelSize(header.type);
+    const int depth = static_cast<int>(std::clamp<std::uint64_t>((std::uint64_t{64} << 20) / sliceBytes, 1, header.dims[2]));
+    std::vector<VoxelBox> slabs;
+    for (int z = 0; z < header.dims[2]; z += depth)
+        slabs.push_back({{0, 0, z}, {header.dims[0], header.dims[1], std::min(z + depth, header.dims[2])}});
+    const auto count = [&](const VoxelRegion& region) {
+        std::visit(
+            [&](const auto& values) {
+                using T = typename std::decay_t<decltype(values)>::value_type;
+                if constexpr (!std::is_same_v<T, float>)
+                    for (const T v : values) ++counts[static_cast<std::size_t>(v - std::numeric_limits<T>::lowest())];
+            },
+            region.values);
+    };
+    // A stream (gzip NRRD, NIfTI) can be read only once: all slabs in one pass, which holds the volume in
+    // its own type; seekable files and HDF5 datasets one slab at a time.
+    if (std::holds_alternative<StreamedSamples>(volume.samples)) {
+        for (const VoxelRegion& region : readRegions(volume, file, slabs)) count(region);
+    } else {
+        for (const VoxelBox& slab : slabs) count(readRegions(volume, file, {slab}).front());
+    }
+    return withVoxelType(header.type, [&](auto tag) {
+        using T = typename decltype(tag)::type;
+        return summarize([&](const auto& fn) {
+            for (std::size_t i = 0; i < counts.size(); ++i) {
+                if (counts[i] == 0) continue;
+                float v = static_cast<float>(static_cast<long long>(i) + std::numeric_limits<T>::lowest());
+                if (rescale) v = v * (*rescale)[0] + (*rescale)[1];
+                fn(v, counts[i]);
+            }
+        });
+    });
 }
 
 }  // namespace ertvr

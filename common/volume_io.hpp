@@ -91,5 +91,9 @@ struct VolumeSummary {
     std::array<std::uint64_t, 16> histogram{};  // 16 equal bins over [min, max]
 };
 VolumeSummary summarizeVolume(const Volume& volume);
+// The same summary of a file's volume without holding it as floats: integer voxels are counted value
+// by value, z slab by z slab (64 MiB at most, gzip streams in one pass); float files are read whole.
+VolumeSummary summarizeVolumeFile(const std::filesystem::path& file, VolumeFormat format = VolumeFormat::Auto,
+                                  const std::optional<RawLayout>& raw = std::nullopt, const std::string& dataset = {});
 
 }  // namespace ertvr

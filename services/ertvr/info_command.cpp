@@ -30,12 +30,15 @@ void run(const InfoOptions& o) {
         raw = layout;
         format = VolumeFormat::Raw;
     }
-    const Volume v = readVolume(o.file, format, raw, o.dataset);
-    const VolumeSummary s = summarizeVolume(v);
+    // The summary without the volume as floats in memory, so info works on volumes larger than it.
+    const VolumeHeader v = readVolumeHeader(o.file, format, raw, o.dataset);
+    const VolumeSummary s = summarizeVolumeFile(o.file, format, raw, o.dataset);
+    const std::uint64_t voxels = static_cast<std::uint64_t>(v.dims[0]) * static_cast<std::uint64_t>(v.dims[1]) *
+                                 static_cast<std::uint64_t>(v.dims[2]);
     std::printf("file:    %s\n", o.file.c_str());
     if (!o.dataset.empty()) std::printf("dataset: %s\n", o.dataset.c_str());
-    std::printf("dims:    %d x %d x %d (%zu voxels)\n", v.dims[0], v.dims[1], v.dims[2], v.voxelCount());
-    std::printf("type:    %s\n", std::string(toString(v.sourceType)).c_str());
+    std::printf("dims:    %d x %d x %d (%llu voxels)\n", v.dims[0], v.dims[1], v.dims[2], static_cast<unsigned long long>(voxels));
+    std::printf("type:    %s\n", std::string(toString(v.type)).c_str());
     std::printf("spacing: %g x %g x %g\n", v.spacing[0], v.spacing[1], v.spacing[2]);
     std::printf("range:   [%g, %g], mean %g\n", s.min, s.max, s.mean);
     std::printf("histogram (16 bins over the range):\n");

@@ -98,6 +98,13 @@ TEST_CASE("an HDF5 dataset reads as the voxels written: every type, chunked with
                 CHECK(regions[b].dims == boxes[b].dims());
                 CHECK(regions[b].values == cut(volume, boxes[b]));
             }
+            // ertvr info's summary, counted slab by slab, is the one of the whole volume.
+            const VolumeSummary counted = summarizeVolumeFile(file, VolumeFormat::Auto, std::nullopt, "/scans/ct");
+            const VolumeSummary whole = summarizeVolume(read);
+            CHECK(counted.min == whole.min);
+            CHECK(counted.max == whole.max);
+            CHECK(counted.mean == whole.mean);
+            CHECK(counted.histogram == whole.histogram);
         }
 }
 

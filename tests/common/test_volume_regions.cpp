@@ -23,6 +23,7 @@
 #include <fstream>
 #include <functional>
 #include <iterator>
+#include <numeric>
 #include <string>
 #include <vector>
 
@@ -465,6 +466,17 @@ TEST_CASE("voxel regions: kept in the file's type, the same voxels and bricks as
             }
         }
     }
+    // ertvr info's summary without the floats: the same as from the floats, for every file.
+    for (const VoxelType type : kTypes)
+        for (const StoredVolume& stored : writeEveryFormat(dir, sampleVolume(type))) {
+            INFO(stored.name);
+            const VolumeSummary counted = summarizeVolumeFile(stored.file, stored.format, stored.raw);
+            const VolumeSummary whole = summarizeVolume(readVolume(stored.file, stored.format, stored.raw));
+            CHECK(counted.min == whole.min);
+            CHECK(counted.max == whole.max);
+            CHECK(counted.mean == whole.mean);
+            CHECK(counted.histogram == whole.histogram);
+        }
     // A rescale that makes fractions (slope 0.5 on odd values) or leaves int16's range turns a region to floats.
     std::string halves = readFile(dir / "int16.nii");
     patch(halves, 112, 0.5f);
@@ -511,4 +523,22 @@ TEST_CASE("voxel regions: a uint8 box takes its own size in memory, floats four 
     INFO("peak RSS growth for 8 MiB of uint8: as uint8 " << typedKiB << " KiB, as floats " << floatKiB << " KiB");
     CHECK(floatKiB >= 4 * kBytesKiB);
     CHECK(typedKiB < kBytesKiB * 5 / 4);
+}
+
+TEST_CASE("ertvr info's summary of a volume over several slabs is the one of the whole volume", "[volume_regions]") {
+    // 70 MiB of uint8: two z slabs of at most 64 MiB, the second a partial one.
+    TempDir dir;
+    const std::array<int, 3> dims{1024, 1024, 70};
+    std::string bytes(static_cast<std::size_t>(dims[0]) * dims[1] * dims[2], '\0');
+    for (std::size_t n = 0; n < bytes.size(); ++n) bytes[n] = static_cast<char>((n / 4099 + n % 13) % 256);
+    writeFile(dir / "v.raw", bytes);
+    bytes = {};
+    const RawLayout layout{dims, VoxelType::UInt8, false, 0, {1, 1, 1}};
+    const VolumeSummary counted = summarizeVolumeFile(dir / "v.raw", VolumeFormat::Raw, layout);
+    const VolumeSummary whole = summarizeVolume(readVolume(dir / "v.raw", VolumeFormat::Raw, layout));
+    CHECK(counted.min == whole.min);
+    CHECK(counted.max == whole.max);
+    CHECK(counted.mean == whole.mean);
+    CHECK(counted.histogram == whole.histogram);
+    CHECK(std::accumulate(counted.histogram.begin(), counted.histogram.end(), std::uint64_t{0}) == 1024ull * 1024 * 70);
 }
