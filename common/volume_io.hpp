@@ -66,8 +66,9 @@ VolumeHeader readVolumeHeader(const std::filesystem::path& file, VolumeFormat fo
 std::vector<Volume> readVolumeRegions(const std::filesystem::path& file, VolumeFormat format,
                                       const std::optional<RawLayout>& raw, const std::vector<VoxelBox>& boxes,
                                       const std::string& dataset = {});
-// The same voxels in the file's type (float when the file asks for a rescale): what the renderers
-// read, a quarter of the memory for uint8 data. readVolumeRegions converts these to floats.
+// The same voxels in the file's type (float when a rescale the file asks for makes a value that is
+// not one of that type): what the renderers read, a quarter of the memory of floats for uint8 data.
+// readVolumeRegions converts these to floats.
 std::vector<VoxelRegion> readVoxelRegions(const std::filesystem::path& file, VolumeFormat format,
                                           const std::optional<RawLayout>& raw, const std::vector<VoxelBox>& boxes,
                                           const std::string& dataset = {});
@@ -90,5 +91,9 @@ struct VolumeSummary {
     std::array<std::uint64_t, 16> histogram{};  // 16 equal bins over [min, max]
 };
 VolumeSummary summarizeVolume(const Volume& volume);
+// The same summary of a file's volume without holding it as floats: integer voxels are counted value
+// by value, z slab by z slab (64 MiB at most, gzip streams in one pass); float files are read whole.
+VolumeSummary summarizeVolumeFile(const std::filesystem::path& file, VolumeFormat format = VolumeFormat::Auto,
+                                  const std::optional<RawLayout>& raw = std::nullopt, const std::string& dataset = {});
 
 }  // namespace ertvr
