@@ -42,12 +42,12 @@ export ASAN_OPTIONS="$common:detect_leaks=1"
 export UBSAN_OPTIONS="$common"
 export TSAN_OPTIONS="$common:second_deadlock_stack=1:suppressions=$ERTVR_ROOT/deploy/tsan-suppressions.txt"
 
-# The one test that measures peak RSS is left out: a sanitizer's allocator (redzones, quarantine)
-# changes what it measures (under ASan the 8^3 box read grew RSS by 4152 KiB against its 4096 KiB
-# bound). A -E given on the command line replaces this one.
+# The tests that measure memory (their Catch tag [memory]) are left out: a sanitizer's allocator
+# (redzones, quarantine) changes what they measure (under ASan the 8^3 box read grew RSS by 4152 KiB
+# against its 4096 KiB bound). A -E given on the command line replaces this one.
 status=0
 ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" \
-  -E "does not hold the volume" "$@" || status=$?
+  -E "does not hold the volume|takes its own size in memory|peak RSS stays within" "$@" || status=$?
 # LeakSanitizer's exit-time tracer writes "Unable to get registers from thread N." when ptrace cannot
 # read a thread (seen on CI's VM for every thread of a process that had exited cleanly); it then
 # scans that thread's whole stack instead, so the line reports nothing wrong. A file holding only such
