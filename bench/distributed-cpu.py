@@ -15,6 +15,7 @@ CPU(all processes) / CPU(sequential), and of wall(distributed) / wall(sequential
                            [--views 4] [--rounds 2] [--out-dir DIR]
 """
 import argparse, datetime, json, os, platform, statistics, subprocess, sys, tempfile
+from report_common import write_markdown
 
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -93,8 +94,7 @@ def main():
                       f" **{ratio:.2f}x** | {med('wall_ms'):.0f} | {wall:.2f}x | {nn:.4f} |"
                       f" {max(x['renderer_peak_rss_max_bytes'] for x in sel) / 2**20:.1f} | {sel[0]['renderer_share_bytes'] / 2**20:.1f} |"
                       f" {(1.1 * sel[0]['renderer_share_bytes'] + 32 * 2**20) / 2**20:.1f} |")
-    open(os.path.join(out, "distributed-cpu.md"), "w").write("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_markdown(os.path.join(out, "distributed-cpu.md"), md)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ renderer, 0 for the launcher and the compositor) + 64 MiB.
                         [--out-dir DIR]
 """
 import argparse, datetime, json, os, platform, shutil, subprocess, sys, tempfile, threading, time
+from report_common import write_markdown
 
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MiB = 2 ** 20
@@ -262,8 +263,7 @@ def main():
             md.append(f"| {s['renderers']} | {s['setup_ms'] / 1000:.1f} | {s['frame_ms'] / 1000:.1f} |"
                       f" {s['renderer_peak_rss_max_bytes'] / MiB:.0f} | {s['share_bytes'] / MiB:.0f} |"
                       f" {s['renderer_cpu_s_max']:.1f} | {s['renderer_cpu_s_sum']:.1f} |")
-    open(os.path.join(out_dir, "large-volume.md"), "w").write("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_markdown(os.path.join(out_dir, "large-volume.md"), md)
 
 
 if __name__ == "__main__":

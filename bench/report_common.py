@@ -158,3 +158,11 @@ def machine_meta(repo):
         commit = "unknown"
     return {"machine": {"cpu": cpu, "cores": os.cpu_count(), "host": platform.node()},
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"), "commit": commit}
+
+
+def write_markdown(path, lines):
+    """Writes a benchmark's readable table (lines of markdown) to `path` and prints it."""
+    text_ = "\n".join(lines) + "\n"
+    with open(path, "w") as f:
+        f.write(text_)
+    print(text_, end="")

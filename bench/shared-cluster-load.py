@@ -14,7 +14,7 @@ bench/results/<UTC date>/shared-cluster-load) with the machine, date and commit.
 """
 import argparse, datetime, json, os, subprocess, sys, tempfile, threading, time
 
-from report_common import machine_meta
+from report_common import machine_meta, write_markdown
 
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -137,8 +137,7 @@ def main():
     md += ["", "RSS of each service from the moment the first launcher rendered frame 20 to the end of the last client:", "",
            "| service | RSS at frame 20 (KiB) | max after (KiB) | min after (KiB) | max / at frame 20 |", "|---|---|---|---|---|"]
     md += [f"| {r['service']} | {r['rss_at_frame20_kib']} | {r['rss_max_after_kib']} | {r['rss_min_after_kib']} | {r['max_over_frame20']} |" for r in rss]
-    open(os.path.join(out, "shared-cluster-load.md"), "w").write("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_markdown(os.path.join(out, "shared-cluster-load.md"), md)
     return 0 if ok else 1
 
 
