@@ -37,8 +37,11 @@ set_tests_properties(services/multihost-netns PROPERTIES LABELS multihost RUN_SE
 add_test(NAME deploy/compose-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests/deploy/validate_compose.py ${CMAKE_SOURCE_DIR}/deploy/docker-compose.yml ${CMAKE_BINARY_DIR}/bin)
 # The Kubernetes manifests (deploy/k8s) the same way, with the same YAML reader. Needs no cluster.
 add_test(NAME deploy/k8s-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests/deploy/validate_k8s.py ${CMAKE_SOURCE_DIR}/deploy/k8s ${CMAKE_BINARY_DIR}/bin)
-# The service image holds libzmq and the C++ runtime only: the services must need nothing else.
-add_test(NAME deploy/service-needs COMMAND ${CMAKE_SOURCE_DIR}/tests/deploy/service_needs.sh ${CMAKE_BINARY_DIR}/bin)
+# The service image holds libzmq, HDF5 and the C++ runtime only: the services must need nothing else.
+# Release builds only, as in the image: a sanitizer build links its runtime and NEEDS more (libhwy).
+if(NOT ERTVR_SANITIZE)
+  add_test(NAME deploy/service-needs COMMAND ${CMAKE_SOURCE_DIR}/tests/deploy/service_needs.sh ${CMAKE_BINARY_DIR}/bin)
+endif()
 
 # The compose file for real on this host's Docker (label compose: installs and starts Docker if it can,
 # builds the images, renders, CURVE; skipped where Docker cannot run). Run once by .ci/run, on its own:

@@ -47,8 +47,10 @@ TEST_CASE("an HDF5 volume renders as the same voxels in raw, sequential and dist
     options.spacing = std::array<double, 3>{1.0, 1.2, 1.5};
     writeHdf5(dir / "v.h5", "/simulation/density", volume, options);
     {
-        std::vector<char> bytes(volume.values.begin(), volume.values.end());
-        std::ofstream(dir / "v.raw", std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+        // uint8 on disk: values 0..255, which a (signed) char cannot hold.
+        std::vector<unsigned char> bytes(volume.values.begin(), volume.values.end());
+        std::ofstream(dir / "v.raw", std::ios::binary)
+            .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
     }
     const nlohmann::json raw = {{"file", "v.raw"},
                                 {"raw", {{"dims", {30, 26, 22}}, {"type", "uint8"}}},
