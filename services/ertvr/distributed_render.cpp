@@ -369,11 +369,17 @@ nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
         lostMeanwhile.push_back(recover(again));
     }
     std::uint64_t loaded = 0;  // by the renderers of the new setup: what they did not hold before
-    for (const auto& r : setupStats_["ready"])
-        if (r["role"] == "renderer") loaded += r["blocks_loaded"].get<std::uint64_t>();
+    for (const auto& blocks : blocksLoadedByRenderer()) loaded += blocks.get<std::uint64_t>();
     return {{"lost", role}, {"rank", rank}, {"endpoint", endpoint}, {"moved", moved}, {"survivors", survivors}, {"also_lost", lostMeanwhile},
             {"blocks_loaded", loaded},
             {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - detected).count()}};
+}
+
+nlohmann::json DistributedRenderer::blocksLoadedByRenderer() const {
+    nlohmann::json loaded = nlohmann::json::object();
+    for (const auto& r : setupStats_.at("ready"))
+        if (r["role"] == "renderer") loaded[std::to_string(r["rank"].get<int>())] = r["blocks_loaded"];
+    return loaded;
 }
 
 nlohmann::json DistributedRenderer::rejoin() {
@@ -396,11 +402,8 @@ nlohmann::json DistributedRenderer::rejoin() {
     const auto begin = transport_.now();
     assignShares();
     configure();  // a PeerLost here is the caller's to recover from, as in a frame
-    nlohmann::json loaded = nlohmann::json::object();  // by renderer rank: blocks read for this setup
-    for (const auto& r : setupStats_["ready"])
-        if (r["role"] == "renderer") loaded[std::to_string(r["rank"].get<int>())] = r["blocks_loaded"];
     return {{"services", back},
-            {"blocks_loaded", loaded},
+            {"blocks_loaded", blocksLoadedByRenderer()},
             {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - begin).count()}};
 }
 

@@ -111,6 +111,8 @@ private:
     // endpoint) gets its first share back, and everyone a new setup; returns who came back, the
     // blocks each renderer read for it and the setup time (null when none came back).
     nlohmann::json rejoin();
+    // From the last setup's readies, by renderer rank: the blocks each read for it.
+    nlohmann::json blocksLoadedByRenderer() const;
     // Sends every live service its setup for the current assignment and waits until all are ready.
     void configure();
     // Shutdown (or Release, as options.shutdownServices says) to every live service, without
