@@ -27,7 +27,7 @@ void checkCount(const CellGeometry& geometry, int axis, int count) {
 }  // namespace
 
 BlockGrid::BlockGrid(const CellGeometry& geometry, std::array<double, 3> spacing, std::array<int, 3> counts)
-    : counts_(counts), spacing_(spacing) {
+    : geometry_(geometry), counts_(counts), spacing_(spacing) {
     for (int a = 0; a < 3; ++a) checkCount(geometry, a, counts[a]);
 
     // Slab boundaries per axis, in cells and in voxel coordinates; every block takes its faces

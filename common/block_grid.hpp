@@ -46,8 +46,14 @@ public:
     // the block: the projected corners' bounds with one pixel of margin; the whole image when the
     // block reaches the eye plane under perspective; empty when no such pixel can exist.
     PixelRect footprint(int blockId, const Camera& camera) const;
+    // The same for a box of cells inside a block (its occupied cells, MacrocellGrid::occupiedBox):
+    // its world box is made of the very planes the ray caster clips against.
+    PixelRect footprint(const CellBox& cells, const Camera& camera) const {
+        return camera.footprint(geometry_.worldBox(cells, spacing_));
+    }
 
 private:
+    CellGeometry geometry_;
     std::array<int, 3> counts_;
     std::array<double, 3> spacing_;
     std::vector<Block> blocks_;

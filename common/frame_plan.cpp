@@ -3,11 +3,14 @@
 namespace ertvr {
 
 FramePlan FramePlan::make(const CameraSpec& cameraSpec, const ViewSpec& view, const ImageSpec& image,
-                          const BlockGrid& blocks, const Box& volume) {
+                          const BlockGrid& blocks, const Box& volume, const std::vector<CellBox>& occupied) {
     FramePlan plan{Camera::fromView(cameraSpec, view, volume, image.width, image.height), {}, {}};
     plan.order = blocks.frontToBack(plan.camera);
     plan.footprints.reserve(static_cast<std::size_t>(blocks.count()));
-    for (int b = 0; b < blocks.count(); ++b) plan.footprints.push_back(blocks.footprint(b, plan.camera));
+    for (int b = 0; b < blocks.count(); ++b) {
+        const CellBox& cells = occupied.at(static_cast<std::size_t>(b));
+        plan.footprints.push_back(cells.cellCount() > 0 ? blocks.footprint(cells, plan.camera) : PixelRect{});
+    }
     return plan;
 }
 

@@ -17,10 +17,13 @@ namespace ertvr {
 struct FramePlan {
     Camera camera;
     std::vector<int> order;             // every block id, front to back
-    std::vector<PixelRect> footprints;  // by block id
+    std::vector<PixelRect> footprints;  // by block id: of its occupied cells
 
+    // `occupied`, by block id: the cells of each block that are not empty space
+    // (MacrocellGrid::occupiedBox). A block's footprint is theirs, so the pixels, pieces and lists M
+    // of a frame leave out what only crosses empty space; a block that is all empty space has none.
     static FramePlan make(const CameraSpec& cameraSpec, const ViewSpec& view, const ImageSpec& image,
-                          const BlockGrid& blocks, const Box& volume);
+                          const BlockGrid& blocks, const Box& volume, const std::vector<CellBox>& occupied);
 
     // List M of a tile: the blocks whose footprint intersects the tile, front to back.
     std::vector<int> blocksOverlapping(const TileGrid& tiles, int tileId) const;

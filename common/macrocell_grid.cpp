@@ -95,4 +95,20 @@ long long MacrocellGrid::emptyCellCount() const {
     return n;
 }
 
+CellBox MacrocellGrid::occupiedBox(const CellBox& region) const {
+    CellBox box{region.hi, region.lo};  // grows from inside out; stays inverted while nothing is found
+    for (int z = region.lo[2]; z < region.hi[2]; ++z)
+        for (int y = region.lo[1]; y < region.hi[1]; ++y)
+            for (int x = region.lo[0]; x < region.hi[0]; ++x) {
+                if (empty(cellIndex(x, y, z))) continue;
+                const int cell[3] = {x, y, z};
+                for (int a = 0; a < 3; ++a) {
+                    box.lo[a] = std::min(box.lo[a], cell[a]);
+                    box.hi[a] = std::max(box.hi[a], cell[a] + 1);
+                }
+            }
+    if (box.hi[0] <= box.lo[0]) return {region.lo, region.lo};
+    return box;
+}
+
 }  // namespace ertvr

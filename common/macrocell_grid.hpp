@@ -95,6 +95,9 @@ public:
     const std::uint8_t* emptyReach() const { return reach_.data(); }
     bool empty(std::size_t cell) const { return reach_[cell] != 0; }
     long long emptyCellCount() const;
+    // The smallest box of cells that holds every non-empty cell of `region`: a ray takes samples in
+    // the region only inside it. An empty box (lo = hi = region.lo) when the region is all empty.
+    CellBox occupiedBox(const CellBox& region) const;
 
 private:
     std::vector<float> min_, max_;

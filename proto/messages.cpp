@@ -22,6 +22,8 @@ constexpr std::size_t kHeaderBytes = 8;
 // Scene JSON and paths are tiny; the limit keeps a forged length from reserving a large buffer.
 constexpr std::size_t kMaxStringBytes = std::size_t(16) << 20;
 constexpr std::size_t kTrafficEntryBytes = sizeof(std::uint16_t) + 2 * sizeof(std::uint64_t);
+constexpr std::size_t kCellBoxBytes = 6 * sizeof(std::int32_t);
+constexpr std::size_t kOccupiedBlockBytes = sizeof(std::uint32_t) + kCellBoxBytes;
 // Images never come close; bounding coordinates keeps rect areas and pixel counts far from overflow.
 constexpr int kMaxCoordinate = 65536;
 constexpr int kRgbaChannels = 4;
@@ -86,6 +88,24 @@ public:
     void i32s(std::string_view field, const std::vector<std::int32_t>& values) {
         count(field, values.size(), sizeof(std::int32_t));
         for (std::int32_t value : values) i32(value);
+    }
+
+    void cellBox(const CellBox& box) {
+        for (int v : box.lo) i32(v);
+        for (int v : box.hi) i32(v);
+    }
+
+    void cellBoxes(std::string_view field, const std::vector<CellBox>& boxes) {
+        count(field, boxes.size(), kCellBoxBytes);
+        for (const CellBox& box : boxes) cellBox(box);
+    }
+
+    void occupiedBlocks(std::string_view field, const std::vector<OccupiedBlock>& blocks) {
+        count(field, blocks.size(), kOccupiedBlockBytes);
+        for (const OccupiedBlock& o : blocks) {
+            u32(o.block);
+            cellBox(o.cells);
+        }
     }
 
     void traffic(std::string_view field, const std::vector<TrafficEntry>& entries) {
@@ -195,6 +215,28 @@ public:
         std::vector<std::int32_t> values(count(field, sizeof(std::int32_t)));
         for (std::int32_t& value : values) value = i32(field);
         return values;
+    }
+
+    CellBox cellBox(std::string_view field) {
+        CellBox box;
+        for (int& v : box.lo) v = i32(field);
+        for (int& v : box.hi) v = i32(field);
+        return box;
+    }
+
+    std::vector<CellBox> cellBoxes(std::string_view field) {
+        std::vector<CellBox> boxes(count(field, kCellBoxBytes));
+        for (CellBox& box : boxes) box = cellBox(field);
+        return boxes;
+    }
+
+    std::vector<OccupiedBlock> occupiedBlocks(std::string_view field) {
+        std::vector<OccupiedBlock> blocks(count(field, kOccupiedBlockBytes));
+        for (OccupiedBlock& o : blocks) {
+            o.block = u32(field);
+            o.cells = cellBox(field);
+        }
+        return blocks;
     }
 
     std::vector<TrafficEntry> traffic(std::string_view field) {
@@ -388,7 +430,18 @@ void check(const Setup& s) {
     checkAtLeastOne(type, "threads", s.threads);
 }
 
-void check(const Ready& m) { checkEnum("ready", "role", m.role, Role::Compositor); }
+// A box of cells: 0 <= lo <= hi on every axis (lo = hi: empty).
+void checkCellBox(std::string_view type, std::string_view field, const CellBox& box) {
+    for (int a = 0; a < 3; ++a)
+        if (box.lo[a] < 0 || box.hi[a] < box.lo[a])
+            fail(type, field, "expected 0 <= lo <= hi on every axis, got [" + std::to_string(box.lo[a]) + ", " +
+                                  std::to_string(box.hi[a]) + ")");
+}
+
+void check(const Ready& m) {
+    checkEnum("ready", "role", m.role, Role::Compositor);
+    for (const OccupiedBlock& o : m.occupied) checkCellBox("ready", "occupied", o.cells);
+}
 
 void check(const FrameStart& m) { checkView("frame_start", m.view); }
 
@@ -414,7 +467,7 @@ void check(const TileResult& m) {
 void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffic) {
     for (const TrafficEntry& e : traffic)
         if (static_cast<std::uint16_t>(e.type) < static_cast<std::uint16_t>(MessageType::Setup) ||
-            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Release))
+            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Occupancy))
             fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
 }
 void check(const RendererFinish& m) {
@@ -432,6 +485,9 @@ void check(const Error&) {}
 void check(const Shutdown&) {}
 void check(const Heartbeat&) {}
 void check(const Release&) {}
+void check(const Occupancy& m) {
+    for (const CellBox& box : m.cells) checkCellBox("occupancy", "cells", box);
+}
 void check(const BlockData& m) {
     std::uint64_t voxels = 1;
     for (int a = 0; a < 3; ++a) {
@@ -554,6 +610,7 @@ void write(Writer& w, const Ready& m) {
     w.u32(m.rank);
     w.u64(m.peakRssBytes);
     w.u32(m.blocksLoaded);
+    w.occupiedBlocks("occupied", m.occupied);
 }
 
 void read(Reader& r, Ready& m) {
@@ -561,6 +618,7 @@ void read(Reader& r, Ready& m) {
     m.rank = r.u32("rank");
     m.peakRssBytes = r.u64("peakRssBytes");
     m.blocksLoaded = r.u32("blocksLoaded");
+    m.occupied = r.occupiedBlocks("occupied");
 }
 
 void write(Writer& w, const FrameStart& m) {
@@ -758,6 +816,8 @@ void write(Writer& w, const Heartbeat& m) { w.str("session", m.session); }
 void read(Reader& r, Heartbeat& m) { m.session = r.str("session"); }
 void write(Writer& w, const Release& m) { w.str("session", m.session); }
 void read(Reader& r, Release& m) { m.session = r.str("session"); }
+void write(Writer& w, const Occupancy& m) { w.cellBoxes("cells", m.cells); }
+void read(Reader& r, Occupancy& m) { m.cells = r.cellBoxes("cells"); }
 
 template <typename T>
 Message readAs(Reader& r) {
@@ -783,6 +843,7 @@ Message readBody(MessageType type, Reader& r) {
         case MessageType::BlockData: return readAs<BlockData>(r);
         case MessageType::Heartbeat: return readAs<Heartbeat>(r);
         case MessageType::Release: return readAs<Release>(r);
+        case MessageType::Occupancy: return readAs<Occupancy>(r);
     }
     throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
 }
@@ -790,7 +851,7 @@ Message readBody(MessageType type, Reader& r) {
 // typeOf maps the variant index to the enum; these keep the two lists in the same order.
 template <MessageType type, typename T>
 constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Release));
+static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Occupancy));
 static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
               kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
               kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
@@ -798,7 +859,7 @@ static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &
               kAt<MessageType::CompositorFinish, CompositorFinish> && kAt<MessageType::Error, Error> &&
               kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece> &&
               kAt<MessageType::BlockData, BlockData> && kAt<MessageType::Heartbeat, Heartbeat> &&
-              kAt<MessageType::Release, Release>);
+              kAt<MessageType::Release, Release> && kAt<MessageType::Occupancy, Occupancy>);
 
 }  // namespace
 
@@ -853,6 +914,7 @@ std::string_view typeName(MessageType type) {
         case MessageType::BlockData: return "block_data";
         case MessageType::Heartbeat: return "heartbeat";
         case MessageType::Release: return "release";
+        case MessageType::Occupancy: return "occupancy";
     }
     return "unknown";
 }

@@ -23,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 4;
+inline constexpr std::uint16_t kVersion = 5;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -42,7 +42,8 @@ enum class MessageType : std::uint16_t {
     SwapPiece,
     BlockData,
     Heartbeat,
-    Release
+    Release,
+    Occupancy
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
 // Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
@@ -94,6 +95,12 @@ struct Setup {
     std::string session;
 };
 
+// A block's cells that are not empty space (MacrocellGrid::occupiedBox): empty when it has none.
+struct OccupiedBlock {
+    std::uint32_t block = 0;
+    CellBox cells;
+};
+
 // Service -> launcher, after Setup.
 struct Ready {
     Role role = Role::Renderer;
@@ -102,6 +109,9 @@ struct Ready {
     // Renderer: the blocks it read (or was shipped) for this setup; a new setup of the same session
     // (a recovery, a rejoin) keeps the bricks it still owns.
     std::uint32_t blocksLoaded = 0;
+    // Renderer, paper's method: each of its blocks' occupied cells, from its voxels and the transfer
+    // function (only a holder of the voxels can tell); the launcher passes them on in Occupancy.
+    std::vector<OccupiedBlock> occupied;
 };
 
 // Launcher -> all.
@@ -226,9 +236,16 @@ struct Release {
     std::string session;
 };
 
+// Launcher -> every RP and CP after each setup's readies (paper's method), before its first frame:
+// every block's occupied cells, by block id. Every process cuts its frame plans' footprints to them
+// (FramePlan::make), so they all agree on which pieces a frame has.
+struct Occupancy {
+    std::vector<CellBox> cells;
+};
+
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
                              RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData,
-                             Heartbeat, Release>;
+                             Heartbeat, Release, Occupancy>;
 
 class ProtocolError : public std::runtime_error {
 public:

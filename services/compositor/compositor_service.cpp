@@ -7,6 +7,7 @@ namespace ertvr::service {
 bool CompositorService::handle(Incoming& in) {
     if (auto* m = std::get_if<proto::Setup>(&in.message)) onSetup(*m);
     else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) onFrameStart(*f);
+    else if (auto* o = std::get_if<proto::Occupancy>(&in.message)) onOccupancy(*o);
     else if (auto* r = std::get_if<proto::TransparencyRequest>(&in.message)) onTransparencyRequest(in.peer, *r);
     else if (auto* sub = std::get_if<proto::Subimage>(&in.message)) onSubimage(*sub);
     else if (auto* d = std::get_if<proto::RendererFinish>(&in.message)) onRendererFinish(*d);
@@ -40,7 +41,12 @@ void CompositorService::onSetup(const proto::Setup& setup) {
     answeredHeld_.clear();
     session_ = std::make_unique<Session>(setup);
     log_.info("setup: %d tiles, %d blocks, %u renderers", session_->tiles.count(), session_->blocks.count(), setup.renderers);
-    sendToLauncher(proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes()});
+    sendToLauncher(proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes(), 0, {}});
+}
+
+void CompositorService::onOccupancy(const proto::Occupancy& o) {
+    if (!session_) throw std::runtime_error("occupancy before setup");
+    session_->setOccupancy(o);
 }
 
 void CompositorService::onFrameStart(const proto::FrameStart& start) {
@@ -68,7 +74,7 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
     log_.debug("frame %u: %zu tiles", start.frameId, tiles_.size());
     // The launcher starts the renderers only after every compositor has acknowledged the frame, so
     // no request or subimage of this frame can arrive before the frame's lists exist.
-    sendToLauncher(proto::Ready{proto::Role::Compositor, session_->setup.rank, peakRssBytes()});
+    sendToLauncher(proto::Ready{proto::Role::Compositor, session_->setup.rank, peakRssBytes(), 0, {}});
     if (session_->setup.renderers == 0) finishFrame();
 }
 

@@ -32,6 +32,8 @@ private:
     bool handle(Incoming& in) override;
     void onSetup(const proto::Setup& setup);
     void onSessionEnd() override;
+    // The blocks' occupied cells, which cut the footprints of every later frame's lists M.
+    void onOccupancy(const proto::Occupancy& o);
     void onFrameStart(const proto::FrameStart& start);
     void onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request);
     void onSubimage(const proto::Subimage& sub);

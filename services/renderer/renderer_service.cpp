@@ -19,6 +19,9 @@ bool RendererService::handle(Incoming& in) {
             log_.warn("frame %u abandoned: a new setup arrived (the launcher lost a service)", f->frameId);
             onSetup(interrupted.setup);
         }
+    } else if (auto* o = std::get_if<proto::Occupancy>(&in.message)) {
+        if (!session_) throw std::runtime_error("occupancy before setup");
+        session_->setOccupancy(*o);
     } else if (auto* piece = std::get_if<proto::SwapPiece>(&in.message)) {
         swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);  // a partner ahead of us
     } else if (std::holds_alternative<proto::Shutdown>(in.message)) {
@@ -71,7 +74,11 @@ void RendererService::onSetup(const proto::Setup& setup) {
     for (const auto& b : owned_) bytes += b.brick.bytes();
     log_.info("setup: %zu blocks (%u read, the rest kept), %.1f MiB of voxels (ghost included)", owned_.size(), loaded,
               bytes / 1048576.0);
-    sendToLauncher(proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes(), loaded});
+    proto::Ready ready{proto::Role::Renderer, setup.rank, peakRssBytes(), loaded, {}};
+    if (setup.method == proto::Method::Cyclic)
+        for (const OwnedBlock& b : owned_)
+            ready.occupied.push_back({static_cast<std::uint32_t>(b.id), grid_->occupiedBox(session_->blocks.block(b.id).cells)});
+    sendToLauncher(ready);
 }
 
 void RendererService::onSessionEnd() {
@@ -346,8 +353,9 @@ void RendererService::renderBlock(std::uint32_t frameId, const Work& w, const st
     }
     delay_.beforeBlock();
     SubImage sub;
-    totals.counters += castRays(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera, w.footprint,
-                                tIn.empty() ? nullptr : tIn.data(), sub);
+    // Only the block's occupied cells: the rest is empty space, where the walk would find nothing.
+    totals.counters += castRays(w.block->brick, session_->occupied[static_cast<std::size_t>(w.block->id)], plan.camera,
+                                w.footprint, tIn.empty() ? nullptr : tIn.data(), sub);
     ++totals.blocksRendered;
     fault_.countWork();
     sendPieces(frameId, w.block->id, w.footprint, w.tiles, &sub);

@@ -64,6 +64,7 @@ bool Service::admit(const Incoming& in) {
     const auto* setup = std::get_if<proto::Setup>(&in.message);
     const bool launcherOnly = setup || std::holds_alternative<proto::FrameStart>(in.message) ||
                               std::holds_alternative<proto::BlockData>(in.message) ||
+                              std::holds_alternative<proto::Occupancy>(in.message) ||
                               std::holds_alternative<proto::Shutdown>(in.message) ||
                               std::holds_alternative<proto::Release>(in.message);
     // The session's launcher also when it reconnects (a new routing id, the same session).

@@ -22,7 +22,24 @@ Session::Session(const proto::Setup& s)
       geometry(s.volumeDims, s.cellSize),
       blocks(geometry, s.spacing, s.blockCounts),
       tiles(s.imageWidth, s.imageHeight, s.tileCounts),
-      volume(volumeBox(s.volumeDims, s.spacing)) {}
+      volume(volumeBox(s.volumeDims, s.spacing)) {
+    for (const Block& b : blocks.blocks()) occupied.push_back(b.cells);
+}
+
+void Session::setOccupancy(const proto::Occupancy& o) {
+    if (o.cells.size() != occupied.size())
+        throw std::invalid_argument("occupancy: " + std::to_string(o.cells.size()) + " boxes for " +
+                                    std::to_string(occupied.size()) + " blocks");
+    for (std::size_t b = 0; b < o.cells.size(); ++b) {
+        const CellBox& box = o.cells[b];
+        const CellBox& cells = blocks.blocks()[b].cells;
+        if (box.cellCount() == 0) continue;
+        for (int a = 0; a < 3; ++a)
+            if (box.lo[a] < cells.lo[a] || box.hi[a] > cells.hi[a])
+                throw std::invalid_argument("occupancy: block " + std::to_string(b) + "'s box leaves the block");
+    }
+    occupied = o.cells;
+}
 
 std::vector<Session::Holding> Session::holdings(int rank) const {
     std::vector<Holding> out;

@@ -21,12 +21,19 @@ struct Session {
     BlockGrid blocks;
     TileGrid tiles;
     Box volume;
+    // By block id: the cells that are not empty space, from the launcher's Occupancy (each block's
+    // whole cells until then).
+    std::vector<CellBox> occupied;
 
     // Throws std::invalid_argument (or SceneError) when the setup is inconsistent.
     explicit Session(const proto::Setup& s);
 
+    // Takes the launcher's Occupancy; throws std::invalid_argument unless it has one box per block,
+    // each inside its block.
+    void setOccupancy(const proto::Occupancy& o);
+
     FramePlan plan(const ViewSpec& view) const {
-        return FramePlan::make(scene.camera, view, scene.image, blocks, volume);
+        return FramePlan::make(scene.camera, view, scene.image, blocks, volume, occupied);
     }
     int blockOwner(int block) const { return setup.blockOwner[static_cast<std::size_t>(block)]; }
 

@@ -90,7 +90,8 @@ std::vector<Message> samples() {
     out.push_back(cyclicSetup(Role::Renderer));
     out.push_back(cyclicSetup(Role::Compositor));
     out.push_back(srclbSetup());
-    out.push_back(Ready{Role::Compositor, 1, 123456789, 0});
+    out.push_back(Ready{Role::Compositor, 1, 123456789, 0, {}});
+    out.push_back(Ready{Role::Renderer, 0, 987654321, 2, {{0, {{0, 0, 0}, {4, 4, 2}}}, {6, {{8, 8, 8}, {8, 8, 8}}}}});
     out.push_back(FrameStart{7, orbit, {}});
     out.push_back(FrameStart{8, lookAt, {10, 20, 16}});
     out.push_back(TransparencyRequest{7, 3, 1, rect});
@@ -125,6 +126,7 @@ std::vector<Message> samples() {
     out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, ramp(12)});
     out.push_back(Heartbeat{"5e1f0a2c@render-host"});
     out.push_back(Release{"5e1f0a2c@render-host"});
+    out.push_back(Occupancy{{{{0, 0, 0}, {4, 4, 2}}, {{4, 0, 0}, {4, 0, 0}}, {{0, 4, 2}, {3, 8, 4}}}});
     return out;
 }
 

@@ -53,8 +53,17 @@ bool same(const Setup& a, const Setup& b) {
     };
     return fields(a) == fields(b);
 }
+bool same(const ertvr::CellBox& a, const ertvr::CellBox& b) { return a.lo == b.lo && a.hi == b.hi; }
 bool same(const Ready& a, const Ready& b) {
-    return std::tie(a.role, a.rank, a.peakRssBytes, a.blocksLoaded) == std::tie(b.role, b.rank, b.peakRssBytes, b.blocksLoaded);
+    bool occupied = a.occupied.size() == b.occupied.size();
+    for (std::size_t i = 0; occupied && i < a.occupied.size(); ++i)
+        occupied = a.occupied[i].block == b.occupied[i].block && same(a.occupied[i].cells, b.occupied[i].cells);
+    return occupied && std::tie(a.role, a.rank, a.peakRssBytes, a.blocksLoaded) == std::tie(b.role, b.rank, b.peakRssBytes, b.blocksLoaded);
+}
+bool same(const Occupancy& a, const Occupancy& b) {
+    bool equal = a.cells.size() == b.cells.size();
+    for (std::size_t i = 0; equal && i < a.cells.size(); ++i) equal = same(a.cells[i], b.cells[i]);
+    return equal;
 }
 bool same(const FrameStart& a, const FrameStart& b) {
     return a.frameId == b.frameId && same(a.view, b.view) && a.splits == b.splits;
@@ -247,8 +256,18 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK(same(f, roundTrip(f)));
     }
     SECTION("ready") {
-        const Ready r{Role::Renderer, 3, 0x0123456789abcdefULL, 17};
+        const Ready r{Role::Renderer, 3, 0x0123456789abcdefULL, 17, {{4, {{0, 8, 2}, {3, 9, 5}}}, {7, {{1, 1, 1}, {1, 1, 1}}}}};
         CHECK(same(r, roundTrip(r)));
+        CHECK(same(Ready{}, roundTrip(Ready{})));
+    }
+    SECTION("occupancy") {
+        const Occupancy o{{{{0, 0, 0}, {2, 3, 4}}, {{5, 5, 5}, {5, 5, 5}}, {{8, 0, 1}, {16, 1, 2}}}};
+        CHECK(same(o, roundTrip(o)));
+    }
+    SECTION("occupancy and ready: a box must have 0 <= lo <= hi") {
+        CHECK_THROWS_WITH(encode(Occupancy{{{{0, 3, 0}, {1, 2, 1}}}}), Contains("occupancy: cells"));
+        CHECK_THROWS_WITH(encode(Occupancy{{{{-1, 0, 0}, {1, 2, 1}}}}), Contains("occupancy: cells"));
+        CHECK_THROWS_WITH(encode(Ready{Role::Renderer, 0, 0, 0, {{0, {{2, 0, 0}, {1, 1, 1}}}}}), Contains("ready: occupied"));
     }
     SECTION("frame_start, look-at") {
         const FrameStart f = sampleFrameStart();
@@ -404,9 +423,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x04, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x05, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x04, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x05, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});

@@ -77,7 +77,8 @@ TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as
     // Paper schedule: one request and one subimage per (block, tile) piece, fixed by the geometry,
     // so the real and the simulated run must send the same messages, not just about as many (their
     // samples may differ: each reply is the transparency as it stands when asked).
-    const Config k{2, 1, "8x8x8", "128x128", 30, 20, false, false, R"({"generator": "hydrogen", "size": 48, "extent": 20})"};
+    // Noise leaves next to no empty space, so nearly every block projects over its whole footprint.
+    const Config k{2, 1, "8x8x8", "128x128", 30, 20, false, false, R"({"generator": "noise", "size": 48, "feature": 6})"};
     const fs::path dir = distTempDir();
     const fs::path on = writeScene(dir, k, 512, 512, 0.99);
     const Run seqOn = runSequential(on);
