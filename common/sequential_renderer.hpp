@@ -36,6 +36,7 @@ public:
 
     const MacrocellGrid& grid() const { return grid_; }
     const Brick& brick() const { return brick_; }
+    const RayCaster& caster() const { return *caster_; }
     const std::array<int, 3>& volumeDims() const { return dims_; }
     const std::array<double, 3>& spacing() const { return spacing_; }
     int threads() const { return threads_; }

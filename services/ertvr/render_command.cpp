@@ -9,6 +9,7 @@
 #include "tune.hpp"
 #include "image_file.hpp"
 #include "local_cluster.hpp"
+#include "process_stats.hpp"
 #include "render_stats.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
@@ -221,10 +222,13 @@ void run(const RenderOptions& o) {
         stats["threads"] = threads;
         stats["volume"]["brick_bytes"] = sequential->brick().bytes();
         renderView = [&](int view) {
+            const double cpuBefore = service::cpuMilliseconds();
             FrameResult f = sequential->render(view);
             nlohmann::json entry = countersJson(f.counters);
             entry["view"] = view;
             entry["wall_ms"] = f.wallMs;
+            // All rendering threads' CPU: unlike the wall time, not inflated by other programs.
+            entry["cpu_ms"] = service::cpuMilliseconds() - cpuBefore;
             return RenderedView{std::move(f.image), f.wallMs, f.counters.samples, std::move(entry)};
         };
     }
