@@ -254,9 +254,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     }
     nlohmann::json ready = nlohmann::json::array();
     std::set<int> answered, refused;
-    const std::size_t blockCount = setup.blockOwner.size();
-    std::vector<CellBox> occupied(blockCount);
-    std::vector<bool> reported(blockCount, false);
+    occupied_.assign(setup.blockOwner.size(), std::nullopt);
     while (static_cast<int>(answered.size()) < r + c) {
         service::Incoming in;
         try {
@@ -280,14 +278,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
         const auto* m = std::get_if<proto::Ready>(&in.message);
         if (!m) continue;
         answered.insert(in.socket);
-        for (const proto::OccupiedBlock& o : m->occupied) {
-            if (m->role != proto::Role::Renderer || o.block >= blockCount ||
-                setup.blockOwner[o.block] != static_cast<std::int32_t>(m->rank))
-                throw std::runtime_error("renderer at " + transport_.endpointOf(in.socket) + " reported block " +
-                                         std::to_string(o.block) + ", which it does not hold");
-            occupied[o.block] = o.cells;
-            reported[o.block] = true;
-        }
+        takeOccupied(*m, in.socket, setup.blockOwner);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes},
@@ -300,21 +291,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
         return false;
     }
     const bool cyclic = !tree_;
-    if (cyclic) {
-        // Every process cuts its footprints to the occupied cells; all must have the same boxes
-        // before the first frame (the same connection delivers them before any frame start).
-        long long occupiedCells = 0, blocksOccupied = 0;
-        for (std::size_t b = 0; b < blockCount; ++b) {
-            if (!reported[b]) throw std::runtime_error("no renderer reported the occupied cells of block " + std::to_string(b));
-            occupiedCells += occupied[b].cellCount();
-            blocksOccupied += occupied[b].cellCount() > 0;
-        }
-        const proto::Occupancy occupancy{occupied};
-        for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
-            for (const Peer& p : *peers) transport_.send(p.socket, occupancy);
-        setupStats_["blocks_occupied"] = blocksOccupied;
-        setupStats_["occupied_cells"] = occupiedCells;
-    }
+    if (cyclic) sendOccupancy();
     setupStats_["method"] = cyclic ? "cyclic" : (options_.method == proto::Method::Src ? "src" : "srclb");
     setupStats_["renderers"] = r;
     setupStats_["compositors"] = c;
@@ -330,6 +307,33 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     setupStats_["ready"] = ready;
     setupStats_["session"] = session_;
     return true;
+}
+
+void DistributedRenderer::takeOccupied(const proto::Ready& ready, int socket, const std::vector<std::int32_t>& blockOwner) {
+    for (const proto::OccupiedBlock& o : ready.occupied) {
+        if (ready.role != proto::Role::Renderer || o.block >= occupied_.size() ||
+            blockOwner[o.block] != static_cast<std::int32_t>(ready.rank))
+            throw std::runtime_error("renderer at " + transport_.endpointOf(socket) + " reported block " +
+                                     std::to_string(o.block) + ", which it does not hold");
+        occupied_[o.block] = o.cells;
+    }
+}
+
+void DistributedRenderer::sendOccupancy() {
+    // Every process cuts its footprints to the occupied cells, so all must have the same boxes before
+    // the next frame; the connection that carries this carries the frame start after it.
+    proto::Occupancy occupancy;
+    long long cells = 0, blocks = 0;
+    for (std::size_t b = 0; b < occupied_.size(); ++b) {
+        if (!occupied_[b]) throw std::runtime_error("no renderer reported the occupied cells of block " + std::to_string(b));
+        occupancy.cells.push_back(*occupied_[b]);
+        cells += occupied_[b]->cellCount();
+        blocks += occupied_[b]->cellCount() > 0;
+    }
+    for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
+        for (const Peer& p : *peers) transport_.send(p.socket, occupancy);
+    setupStats_["blocks_occupied"] = blocks;
+    setupStats_["occupied_cells"] = cells;
 }
 
 void DistributedRenderer::assignShares() {

@@ -121,6 +121,10 @@ private:
     // One round of setups: true when every service is ready; false when some refused as busy (those
     // that accepted are released again). `busy` receives a refusal's text.
     bool trySetup(std::string& busy);
+    // Notes the occupied cells a renderer's Ready reports (of blocks `blockOwner` gives it; throws
+    // for any other), and sends every live service all blocks' (throws if one was not reported).
+    void takeOccupied(const proto::Ready& ready, int socket, const std::vector<std::int32_t>& blockOwner);
+    void sendOccupancy();
     // One attempt at a frame; throws service::PeerLost when a live service is lost meanwhile.
     DistributedFrame renderOnce(int viewIndex);
     // Removes the lost service, deals its blocks or tiles to the survivors and sets everyone up again;
@@ -145,6 +149,7 @@ private:
     proto::Setup setup_;                         // what every setup shares; owners and ranks per service
     std::array<int, 3> volumeDims_{};
     std::size_t expectedTiles_ = 0;              // tile results per frame
+    std::vector<std::optional<CellBox>> occupied_;  // by block id, as the renderers last reported
     std::unique_ptr<KdDecomposition> tree_;      // SRC and SRCLB
     std::vector<int> splits_;                    // SRCLB: the planes of the next frame
     int marginCells_ = 0;

@@ -74,11 +74,15 @@ void RendererService::onSetup(const proto::Setup& setup) {
     for (const auto& b : owned_) bytes += b.brick.bytes();
     log_.info("setup: %zu blocks (%u read, the rest kept), %.1f MiB of voxels (ghost included)", owned_.size(), loaded,
               bytes / 1048576.0);
-    proto::Ready ready{proto::Role::Renderer, setup.rank, peakRssBytes(), loaded, {}};
-    if (setup.method == proto::Method::Cyclic)
+    sendToLauncher(readyMessage(loaded));
+}
+
+proto::Ready RendererService::readyMessage(std::uint32_t blocksLoaded) const {
+    proto::Ready ready{proto::Role::Renderer, session_->setup.rank, peakRssBytes(), blocksLoaded, {}};
+    if (session_->setup.method == proto::Method::Cyclic)
         for (const OwnedBlock& b : owned_)
             ready.occupied.push_back({static_cast<std::uint32_t>(b.id), grid_->occupiedBox(session_->blocks.block(b.id).cells)});
-    sendToLauncher(ready);
+    return ready;
 }
 
 void RendererService::onSessionEnd() {

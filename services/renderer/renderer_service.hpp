@@ -71,6 +71,8 @@ private:
 
     void onSetup(const proto::Setup& setup);
     void onSessionEnd() override;
+    // The Ready of a setup: its blocks' occupied cells (paper's method), from the classification.
+    proto::Ready readyMessage(std::uint32_t blocksLoaded) const;
     // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges;
     // the bricks of `kept` it still holds are used as they are. Returns how many blocks it read.
     std::uint32_t loadHoldings(std::vector<OwnedBlock> kept);
