@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The kernel now beside the kernel of an earlier commit, in one run, interleaved: builds that
 # commit's `ertvr` once into build-base/<commit>/ (sources from git archive, nothing checked out),
-# with today's bench-kernel harness (services/ertvr/bench_kernel_command.cpp) in place of its own,
+# with today's bench-kernel harness (services/ertvr/bench_kernel_command.cpp and the
+# bench_statistics.hpp it includes) in place of its own,
 # so that both sides measure the same way (CPU time per frame) and only the kernel differs; then runs `ertvr bench-kernel` of the earlier and of the current build alternately, ROUNDS times,
 # and writes bench/results/<date>/kernel-vs-base/ (each run's kernel.{json,csv,md}, and
 # kernel-vs-base.{csv,md}: per scene and shading the median over rounds of each build's median
@@ -41,7 +42,9 @@ if [ ! -f "$src/CMakeLists.txt" ]; then
   rm -rf "$src" && mkdir -p "$src"
   git -C "$root" archive "$commit" | tar -x -C "$src"
 fi
-cmp -s "$root/$harness" "$src/$harness" || cp "$root/$harness" "$src/$harness"
+for file in "$harness" services/ertvr/bench_statistics.hpp; do
+  cmp -s "$root/$file" "$src/$file" || cp "$root/$file" "$src/$file"
+done
 cmake -S "$src" -B "$root/build-base/$commit/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF >/dev/null
 cmake --build "$root/build-base/$commit/build" --parallel "$(nproc)" --target ertvr
 old=$root/build-base/$commit/build/bin/ertvr new=$ERTVR_BUILD/bin/ertvr

@@ -6,6 +6,7 @@ add_executable(ertvr
   local_cluster.cpp
   info_command.cpp
   resample_command.cpp
+  bench_blocks_command.cpp
   bench_kernel_command.cpp
   bench_command.cpp
   machine_info.cpp

@@ -9,6 +9,7 @@
 // false-colour diff-<knob>.png for the worst setting of each knob; bench/accuracy_report.py then
 // writes accuracy.md and pareto.png.
 #include "cli_checks.hpp"
+#include "bench_statistics.hpp"
 #include "commands.hpp"
 
 #include "distributed_render.hpp"
@@ -108,12 +109,6 @@ Image differenceImage(const Image& image, const Image& reference, double scale) 
             p[3] = 1.0f;
         }
     return out;
-}
-
-double median(std::vector<double> values) {
-    std::sort(values.begin(), values.end());
-    const std::size_t n = values.size();
-    return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
 // ------------------------------------------------------------------------------------ the settings

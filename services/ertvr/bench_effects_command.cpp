@@ -10,6 +10,7 @@
 // measured round-robin, one frame of each combination per round, so that a change in the machine's
 // load falls on all of them alike.
 #include "cli_checks.hpp"
+#include "bench_statistics.hpp"
 #include "commands.hpp"
 
 #include "block_assignment.hpp"
@@ -70,11 +71,6 @@ struct Case {
     RenderCounters counters;
     double medianMs = 0, minMs = 0, medianCpuMs = 0;
 };
-
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-}
 
 const char* onOff(bool on) { return on ? "on" : "off"; }
 

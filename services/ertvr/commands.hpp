@@ -13,6 +13,7 @@ void addRenderCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 void addResampleCommand(CLI::App& app);
 void addBenchKernelCommand(CLI::App& app);
+void addBenchBlocksCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
 void addKeygenCommand(CLI::App& app);
 void addTuneCommand(CLI::App& app);

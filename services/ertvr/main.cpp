@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
     ertvr::cli::addInfoCommand(app);
     ertvr::cli::addResampleCommand(app);
     ertvr::cli::addBenchKernelCommand(app);
+    ertvr::cli::addBenchBlocksCommand(app);
     ertvr::cli::addBenchCommand(app);
     ertvr::cli::addKeygenCommand(app);
     ertvr::cli::addTuneCommand(app);
