@@ -56,10 +56,9 @@ struct KernelContext {
     const Camera* camera;
     const void* voxels;  // the brick's voxels, of the type the kernel is instantiated for
     // Sample positions are global voxel coordinates plus kPositionOffset (so that every read, the
-    // gradient's neighbours included, has a positive coordinate and int() is floor()); a position's
-    // brick-local voxel is its integer part minus `shift` (the brick's origin plus the offset).
-    std::array<int, 3> shift;
-    std::size_t strideY, strideZ;
+    // gradient's neighbours included, has a positive coordinate and int() is floor()); VoxelAccess
+    // finds a position's voxel in the brick.
+    std::ptrdiff_t strideY, strideZ, originIndex;
     CellBox region;
     PixelRect rect;
     const float* transparencyIn;
@@ -81,33 +80,17 @@ struct KernelContext {
 
 constexpr double kPositionOffset = 8;
 
-// Sampling at offset global voxel coordinates (KernelContext::shift); the ghost layer keeps every
-// read in bounds. Voxels of type V are converted to float exactly, so the sample does not depend on
-// the type a brick stores.
-template <class V, Interpolation kInterp>
-inline float sampleAt(const KernelContext& c, float x, float y, float z) {
-    const V* data = static_cast<const V*>(c.voxels);
-    if constexpr (kInterp == Interpolation::Nearest) {
-        const std::size_t i = static_cast<std::size_t>(static_cast<int>(x + 0.5f) - c.shift[0]),
-                          j = static_cast<std::size_t>(static_cast<int>(y + 0.5f) - c.shift[1]),
-                          k = static_cast<std::size_t>(static_cast<int>(z + 0.5f) - c.shift[2]);
-        return static_cast<float>(data[i + c.strideY * j + c.strideZ * k]);
-    } else {
-        const int ix = static_cast<int>(x), iy = static_cast<int>(y), iz = static_cast<int>(z);
-        const float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy), fz = z - static_cast<float>(iz);
-        const V* p = data + static_cast<std::size_t>(ix - c.shift[0]) + c.strideY * static_cast<std::size_t>(iy - c.shift[1]) +
-                     c.strideZ * static_cast<std::size_t>(iz - c.shift[2]);
-        const std::size_t sy = c.strideY, sz = c.strideZ;
-        const auto v = [p](std::size_t i) { return static_cast<float>(p[i]); };
-        const float c00 = v(0) + fx * (v(1) - v(0));
-        const float c10 = v(sy) + fx * (v(sy + 1) - v(sy));
-        const float c01 = v(sz) + fx * (v(sz + 1) - v(sz));
-        const float c11 = v(sz + sy) + fx * (v(sz + sy + 1) - v(sz + sy));
-        const float c0 = c00 + fy * (c10 - c00);
-        const float c1 = c01 + fy * (c11 - c01);
-        return c0 + fz * (c1 - c0);
-    }
-}
+// A brick's voxels as the kernel reads them: sample positions are global voxel coordinates plus
+// kPositionOffset, and the voxel at integer position (i, j, k) is at i + strideY j + strideZ k minus
+// `origin` (the brick's origin and the offset folded into one index), so a read takes one
+// subtraction. The ghost layer keeps every read in bounds. Copied into the per-sample loop, so that
+// its four values stay in registers.
+template <class V>
+struct VoxelAccess {
+    const V* data;
+    std::ptrdiff_t strideY, strideZ, origin;
+    const V* at(int i, int j, int k) const { return data + (i + strideY * j + strideZ * k - origin); }
+};
 
 // SIMD inside one sample (Google Highway, 4-lane vectors): the 8 voxels of a trilinear sample as
 // two vectors of 4, interpolated along z, y and x in turn; a transfer-table node as one RGBA vector;
@@ -142,18 +125,19 @@ HWY_INLINE V4 twoPairs(const V* p, std::size_t row) {
     }
 }
 
-// The value at (x, y, z), offset global voxel coordinates, as the scalar sampleAt() reads it (the
-// same voxels, interpolated in another order).
+// The value at (x, y, z), offset global voxel coordinates: the nearest voxel, or trilinear
+// interpolation of the eight around it along z, y and x in turn. Voxels of type V convert to float
+// exactly, so the sample does not depend on the type a brick stores.
 template <class V, Interpolation kInterp>
-HWY_INLINE float sample(const KernelContext& c, float x, float y, float z) {
+HWY_INLINE float sample(const VoxelAccess<V>& voxels, float x, float y, float z) {
     if constexpr (kInterp == Interpolation::Nearest) {
-        return sampleAt<V, kInterp>(c, x, y, z);
+        return static_cast<float>(*voxels.at(static_cast<int>(x + 0.5f), static_cast<int>(y + 0.5f), static_cast<int>(z + 0.5f)));
     } else {
         const int ix = static_cast<int>(x), iy = static_cast<int>(y), iz = static_cast<int>(z);
         const float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy), fz = z - static_cast<float>(iz);
-        const V* p = static_cast<const V*>(c.voxels) + static_cast<std::size_t>(ix - c.shift[0]) +
-                     c.strideY * static_cast<std::size_t>(iy - c.shift[1]) + c.strideZ * static_cast<std::size_t>(iz - c.shift[2]);
-        const V4 front = twoPairs(p, c.strideY), back = twoPairs(p + c.strideZ, c.strideY);
+        const V* p = voxels.at(ix, iy, iz);
+        const std::size_t row = static_cast<std::size_t>(voxels.strideY);
+        const V4 front = twoPairs(p, row), back = twoPairs(p + voxels.strideZ, row);
         const V4 alongZ = hn::MulAdd(hn::Set(D4(), fz), back - front, front);  // [x0y0, x1y0, x0y1, x1y1]
         const V2 low = hn::LowerHalf(alongZ), high = hn::UpperHalf(D2(), alongZ);
         const V2 alongY = hn::MulAdd(hn::Set(D2(), fy), high - low, low);  // [x0, x1]
@@ -162,12 +146,13 @@ HWY_INLINE float sample(const KernelContext& c, float x, float y, float z) {
     }
 }
 
-// The transfer table's premultiplied RGBA at `value`, as TransferTable::lookup() computes it.
-HWY_INLINE V4 lookup(const TransferTable& table, float value) {
-    const float x = table.nodePosition(value);
+// The transfer table's premultiplied RGBA at `value`, as TransferTable::lookup() computes it
+// (`rgba` and `mapping` are the table's).
+HWY_INLINE V4 lookup(const float* rgba, const TransferTable::NodeMapping& mapping, float value) {
+    const float x = mapping.position(value);
     const int i = static_cast<int>(x);
     const float f = x - static_cast<float>(i);
-    const float* node = table.rgba() + 4 * i;
+    const float* node = rgba + 4 * i;
     const V4 p = hn::LoadU(D4(), node), q = hn::LoadU(D4(), node + 4);
     return hn::MulAdd(hn::Set(D4(), f), q - p, p);
 }
@@ -378,18 +363,26 @@ private:
     void march(const KernelContext& c, long long kBegin, long long kEnd) {
         simd::V4 colour = colour_;
         Accum T = T_;
+        // Everything the loop reads but never changes, in locals the compiler can keep in registers
+        // (reached through `c`, it reloaded them from memory every sample).
+        const VoxelAccess<V> voxels{static_cast<const V*>(c.voxels), c.strideY, c.strideZ, c.originIndex};
+        const TransferTable::NodeMapping mapping = c.table->mapping();
+        const float* nodes = c.table->rgba();
+        const float firstX = first_[0], firstY = first_[1], firstZ = first_[2];
+        const float stepX = step_[0], stepY = step_[1], stepZ = step_[2];
+        const Accum stopBelow = stopBelow_;
         const long long count = kEnd - kBegin;
         long long k = 0;
         for (; k < count; ++k) {
             const float fk = static_cast<float>(kBegin + k);
-            const float x = first_[0] + fk * step_[0], y = first_[1] + fk * step_[1], z = first_[2] + fk * step_[2];
-            simd::V4 s = simd::lookup(*c.table, simd::sample<V, kInterp>(c, x, y, z));
+            const float x = firstX + fk * stepX, y = firstY + fk * stepY, z = firstZ + fk * stepZ;
+            simd::V4 s = simd::lookup(nodes, mapping, simd::sample<V, kInterp>(voxels, x, y, z));
             const float alpha = hn::ExtractLane(s, 3);
             if constexpr (kShaded) {
                 if (alpha > 0.0f) {
-                    const float gx = (simd::sample<V, kInterp>(c, x + 1, y, z) - simd::sample<V, kInterp>(c, x - 1, y, z)) * c.gradientScale[0];
-                    const float gy = (simd::sample<V, kInterp>(c, x, y + 1, z) - simd::sample<V, kInterp>(c, x, y - 1, z)) * c.gradientScale[1];
-                    const float gz = (simd::sample<V, kInterp>(c, x, y, z + 1) - simd::sample<V, kInterp>(c, x, y, z - 1)) * c.gradientScale[2];
+                    const float gx = (simd::sample<V, kInterp>(voxels, x + 1, y, z) - simd::sample<V, kInterp>(voxels, x - 1, y, z)) * c.gradientScale[0];
+                    const float gy = (simd::sample<V, kInterp>(voxels, x, y + 1, z) - simd::sample<V, kInterp>(voxels, x, y - 1, z)) * c.gradientScale[1];
+                    const float gz = (simd::sample<V, kInterp>(voxels, x, y, z + 1) - simd::sample<V, kInterp>(voxels, x, y, z - 1)) * c.gradientScale[2];
                     ++gradients_;
                     const float g2 = gx * gx + gy * gy + gz * gz;
                     // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
@@ -415,7 +408,7 @@ private:
                 cb_ += T * static_cast<Accum>(rgba[2]);
             }
             T *= Accum(1) - static_cast<Accum>(alpha);
-            if (T < stopBelow_) {
+            if (T < stopBelow) {
                 terminated_ = true;
                 ++k;
                 break;
@@ -517,9 +510,10 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     c.voxels = withVoxelType(brick.type(), [&](auto tag) -> const void* {
         return brick.values<typename decltype(tag)::type>();
     });
-    for (int a = 0; a < 3; ++a) c.shift[a] = brick.origin()[a] + static_cast<int>(kPositionOffset);
-    c.strideY = static_cast<std::size_t>(brick.dims()[0]);
-    c.strideZ = static_cast<std::size_t>(brick.dims()[0]) * brick.dims()[1];
+    c.strideY = brick.dims()[0];
+    c.strideZ = static_cast<std::ptrdiff_t>(brick.dims()[0]) * brick.dims()[1];
+    const auto shift = [&](int a) { return static_cast<std::ptrdiff_t>(brick.origin()[a]) + static_cast<std::ptrdiff_t>(kPositionOffset); };
+    c.originIndex = shift(0) + c.strideY * shift(1) + c.strideZ * shift(2);
     c.region = region;
     c.rect = rect;
     c.transparencyIn = transparencyIn;

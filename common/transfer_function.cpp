@@ -38,10 +38,10 @@ TransferTable::TransferTable(const TransferFunction& function, double step, int 
         entries_[i] = {rgba[0] * a, rgba[1] * a, rgba[2] * a, a};
     }
     entries_[nodes] = entries_[nodes - 1];
-    offset_ = static_cast<float>(lo);
+    mapping_.offset = static_cast<float>(lo);
     // A single control point (or a zero-width domain) is a constant function: every value maps to node 0.
-    scale_ = width > 0 ? static_cast<float>((nodes - 1) / width) : 0.0f;
-    maxIndex_ = static_cast<float>(nodes - 1);
+    mapping_.scale = width > 0 ? static_cast<float>((nodes - 1) / width) : 0.0f;
+    mapping_.maxIndex = static_cast<float>(nodes - 1);
 
     opaqueBefore_.assign(entries_.size() + 1, 0);
     for (std::size_t i = 0; i < entries_.size(); ++i)

@@ -42,15 +42,21 @@ public:
 
     TransferTable(const TransferFunction& function, double step, int nodes = kDefaultNodes);
 
-    // Where `value` falls among the nodes, continuous: node i at i, clamped to [0, last node]. Written
+    // Where a value falls among the nodes, continuous: node i at i, clamped to [0, last node]. Written
     // so that a NaN lands on node 0 (both comparisons are false for NaN): no index can leave the
     // table, whatever the value. lookup(), the kernel's vectorised lookup and transparentOver() all
-    // use it, so classification and sampling agree to the last bit.
-    float nodePosition(float value) const {
-        const float x = (value - offset_) * scale_;
-        const float low = x > 0.0f ? x : 0.0f;
-        return low < maxIndex_ ? low : maxIndex_;
-    }
+    // use it, so classification and sampling agree to the last bit. (A value type the kernel copies
+    // into its loop, so that its three constants stay in registers.)
+    struct NodeMapping {
+        float offset = 0, scale = 0, maxIndex = 0;
+        float position(float value) const {
+            const float x = (value - offset) * scale;
+            const float low = x > 0.0f ? x : 0.0f;
+            return low < maxIndex ? low : maxIndex;
+        }
+    };
+    const NodeMapping& mapping() const { return mapping_; }
+    float nodePosition(float value) const { return mapping_.position(value); }
 
     // Premultiplied, opacity-corrected RGBA of one sample: the scalar form of the kernel's lookup.
     Rgba lookup(float value) const {
@@ -75,7 +81,7 @@ public:
 private:
     std::vector<Rgba> entries_;
     std::vector<std::uint32_t> opaqueBefore_;  // opaqueBefore_[i] = nodes with opacity > 0 among [0, i)
-    float offset_ = 0, scale_ = 0, maxIndex_ = 0;
+    NodeMapping mapping_;
     double step_ = 1;
 };
 
