@@ -1,4 +1,4 @@
-// Which renderer holds which block (paper 3.1, NOTES.md 5): the blocks dealt cyclically so that
+// Which renderer holds which block (paper 3.1, docs/design-notes.md §5): the blocks dealt cyclically so that
 // every cross-section of the block grid, whatever the view direction, holds blocks of as many
 // renderers as it can. Global ERT serialises work along a ray, so the parallelism left is the one
 // across each plane perpendicular to the view.

@@ -1,4 +1,4 @@
-// The volume cut into v = vx x vy x vz blocks on macrocell planes (paper 3.1, NOTES.md 5): the unit
+// The volume cut into v = vx x vy x vz blocks on macrocell planes (paper 3.1, docs/design-notes.md §5): the unit
 // of work a renderer takes, of data it holds and of subimages it sends.
 //
 // Blocks are cut on the global macrocell grid's planes so that empty-space skipping, and with it the
@@ -35,7 +35,7 @@ public:
     const Block& block(int id) const { return blocks_.at(static_cast<std::size_t>(id)); }
     const std::array<int, 3>& counts() const { return counts_; }
 
-    // All block ids in a visibility order, front to back (NOTES.md 2): along every ray, the blocks
+    // All block ids in a visibility order, front to back (docs/design-notes.md §2): along every ray, the blocks
     // it crosses come in the order it enters them. Orthographic: by (centre . forward), rounding
     // ties by the index steps along the view, then by id. Perspective: by the Manhattan distance in
     // block indices from the block holding the eye (clamped into the grid), ties by the distance

@@ -1,6 +1,6 @@
 // The front-to-back "over" operator on (r, g, b, T) pixels with premultiplied colour:
 // C = C_front + T_front C_back, T = T_front T_back. Associative, so pieces can be composited in any
-// grouping that keeps their order (NOTES.md 1). Every compositing strategy uses this one definition.
+// grouping that keeps their order (docs/design-notes.md §1). Every compositing strategy uses this one definition.
 #pragma once
 
 #include <cstddef>

@@ -3,7 +3,7 @@
 // table (a cell is empty when every sample in it gets opacity 0).
 //
 // There is one global grid, and blocks of the distributed renderers are cut on its planes, so that
-// skipping is identical in every decomposition and sample counts compare exactly (NOTES.md 5).
+// skipping is identical in every decomposition and sample counts compare exactly (docs/design-notes.md §5).
 // Cell c along an axis spans voxel coordinates [plane(c), plane(c+1)); the planes sit half a voxel
 // before voxel centres, the first at -0.5 and the last at dims - 0.5 (the volume's box).
 #pragma once

@@ -4,7 +4,7 @@
 //
 // Samples sit at t_k = t0 + k*dt along each ray, t0 being the ray's entry into the whole volume's
 // box (never restarted per region), and a region takes exactly the samples with t in [t_enter,
-// t_exit), so every sample belongs to exactly one region (NOTES.md 1). Rays walk the macrocell grid
+// t_exit), so every sample belongs to exactly one region (docs/design-notes.md §1). Rays walk the macrocell grid
 // and skip empty cells. Within a region a ray starts with the transparency T_in it is given and
 // stops when T_in * T_local drops below the ERT epsilon, which makes termination global.
 //
@@ -40,7 +40,7 @@ struct SubImage {
     }
 };
 
-// Work counted while rendering (NOTES.md 4).
+// Work counted while rendering (docs/design-notes.md §4).
 struct RenderCounters {
     std::uint64_t samples = 0;               // N: samples interpolated and accumulated
     std::uint64_t samplesSkippedEmpty = 0;   // samples that fell in empty macrocells

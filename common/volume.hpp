@@ -1,6 +1,6 @@
 // A scalar volume held in memory, and a box of it in the type the file stores (VoxelRegion).
 //
-// Conventions (NOTES.md section 8, the same as VTK): voxel (i, j, k) has its centre at
+// Conventions (docs/design-notes.md §8, the same as VTK): voxel (i, j, k) has its centre at
 // (i*sx, j*sy, k*sz); x varies fastest in memory. A Volume's values are stored as float after any
 // rescale that the file asks for (NIfTI scl_slope/scl_inter), whatever type the file held.
 #pragma once
