@@ -343,6 +343,15 @@ void checkOwners(std::string_view field, const std::vector<std::int32_t>& owners
                  "owner " + std::to_string(owner) + " out of range [0, " + std::to_string(processes) + ")");
 }
 
+// Setup and restyle: 1 to kMaxCoordinate pixels per side.
+void checkImageSize(std::string_view type, std::int32_t width, std::int32_t height) {
+    checkAtLeastOne(type, "imageWidth", width);
+    checkAtLeastOne(type, "imageHeight", height);
+    if (width > kMaxCoordinate || height > kMaxCoordinate)
+        fail(type, "imageWidth", "image " + std::to_string(width) + "x" + std::to_string(height) + " exceeds " +
+                                     std::to_string(kMaxCoordinate) + " pixels per side");
+}
+
 void check(const Setup& s) {
     constexpr std::string_view type = "setup";
     checkEnum(type, "role", s.role, Role::Compositor);
@@ -355,11 +364,7 @@ void check(const Setup& s) {
     checkAtLeastOne(type, "cellSize", s.cellSize);
     for (std::int32_t c : s.blockCounts) checkAtLeastOne(type, "blockCounts", c);
     for (std::int32_t c : s.tileCounts) checkAtLeastOne(type, "tileCounts", c);
-    checkAtLeastOne(type, "imageWidth", s.imageWidth);
-    checkAtLeastOne(type, "imageHeight", s.imageHeight);
-    if (s.imageWidth > kMaxCoordinate || s.imageHeight > kMaxCoordinate)
-        fail(type, "imageWidth", "image " + std::to_string(s.imageWidth) + "x" + std::to_string(s.imageHeight) +
-                                     " exceeds " + std::to_string(kMaxCoordinate) + " pixels per side");
+    checkImageSize(type, s.imageWidth, s.imageHeight);
     const std::uint32_t peers = s.role == Role::Renderer ? s.renderers : s.compositors;
     if (s.rank >= peers)
         fail(type, "rank", std::to_string(s.rank) + " out of range [0, " + std::to_string(peers) + ")");
@@ -414,7 +419,7 @@ void check(const TileResult& m) {
 void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffic) {
     for (const TrafficEntry& e : traffic)
         if (static_cast<std::uint16_t>(e.type) < static_cast<std::uint16_t>(MessageType::Setup) ||
-            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Release))
+            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Restyle))
             fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
 }
 void check(const RendererFinish& m) {
@@ -432,6 +437,9 @@ void check(const Error&) {}
 void check(const Shutdown&) {}
 void check(const Heartbeat&) {}
 void check(const Release&) {}
+void check(const Restyle& m) {
+    checkImageSize("restyle", m.imageWidth, m.imageHeight);
+}
 void check(const BlockData& m) {
     std::uint64_t voxels = 1;
     for (int a = 0; a < 3; ++a) {
@@ -758,6 +766,16 @@ void write(Writer& w, const Heartbeat& m) { w.str("session", m.session); }
 void read(Reader& r, Heartbeat& m) { m.session = r.str("session"); }
 void write(Writer& w, const Release& m) { w.str("session", m.session); }
 void read(Reader& r, Release& m) { m.session = r.str("session"); }
+void write(Writer& w, const Restyle& m) {
+    w.str("sceneJson", m.sceneJson);
+    w.i32(m.imageWidth);
+    w.i32(m.imageHeight);
+}
+void read(Reader& r, Restyle& m) {
+    m.sceneJson = r.str("sceneJson");
+    m.imageWidth = r.i32("imageWidth");
+    m.imageHeight = r.i32("imageHeight");
+}
 
 template <typename T>
 Message readAs(Reader& r) {
@@ -783,6 +801,7 @@ Message readBody(MessageType type, Reader& r) {
         case MessageType::BlockData: return readAs<BlockData>(r);
         case MessageType::Heartbeat: return readAs<Heartbeat>(r);
         case MessageType::Release: return readAs<Release>(r);
+        case MessageType::Restyle: return readAs<Restyle>(r);
     }
     throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
 }
@@ -790,7 +809,7 @@ Message readBody(MessageType type, Reader& r) {
 // typeOf maps the variant index to the enum; these keep the two lists in the same order.
 template <MessageType type, typename T>
 constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Release));
+static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Restyle));
 static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
               kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
               kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
@@ -798,7 +817,7 @@ static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &
               kAt<MessageType::CompositorFinish, CompositorFinish> && kAt<MessageType::Error, Error> &&
               kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece> &&
               kAt<MessageType::BlockData, BlockData> && kAt<MessageType::Heartbeat, Heartbeat> &&
-              kAt<MessageType::Release, Release>);
+              kAt<MessageType::Release, Release> && kAt<MessageType::Restyle, Restyle>);
 
 }  // namespace
 
@@ -853,6 +872,7 @@ std::string_view typeName(MessageType type) {
         case MessageType::BlockData: return "block_data";
         case MessageType::Heartbeat: return "heartbeat";
         case MessageType::Release: return "release";
+        case MessageType::Restyle: return "restyle";
     }
     return "unknown";
 }

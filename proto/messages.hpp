@@ -23,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 4;
+inline constexpr std::uint16_t kVersion = 5;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -42,7 +42,8 @@ enum class MessageType : std::uint16_t {
     SwapPiece,
     BlockData,
     Heartbeat,
-    Release
+    Release,
+    Restyle
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
 // Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
@@ -226,9 +227,19 @@ struct Release {
     std::string session;
 };
 
+// Launcher -> every renderer and compositor between frames of a live session (`ertvr serve`): the scene again with
+// another transfer function, render settings, projection or image size, over the same volume and
+// macrocells. The renderer rebuilds its transfer table, macrocell classification and ray caster from
+// the bricks it holds (no voxel is read again) and answers Ready with blocksLoaded 0; a compositor
+// takes the new tile grid and camera and answers Ready.
+struct Restyle {
+    std::string sceneJson;
+    std::int32_t imageWidth = 0, imageHeight = 0;
+};
+
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
                              RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData,
-                             Heartbeat, Release>;
+                             Heartbeat, Release, Restyle>;
 
 class ProtocolError : public std::runtime_error {
 public:

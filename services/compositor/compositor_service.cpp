@@ -7,6 +7,7 @@ namespace ertvr::service {
 bool CompositorService::handle(Incoming& in) {
     if (auto* m = std::get_if<proto::Setup>(&in.message)) onSetup(*m);
     else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) onFrameStart(*f);
+    else if (auto* restyle = std::get_if<proto::Restyle>(&in.message)) onRestyle(*restyle);
     else if (auto* r = std::get_if<proto::TransparencyRequest>(&in.message)) onTransparencyRequest(in.peer, *r);
     else if (auto* sub = std::get_if<proto::Subimage>(&in.message)) onSubimage(*sub);
     else if (auto* d = std::get_if<proto::RendererFinish>(&in.message)) onRendererFinish(*d);
@@ -40,6 +41,18 @@ void CompositorService::onSetup(const proto::Setup& setup) {
     answeredHeld_.clear();
     session_ = std::make_unique<Session>(setup);
     log_.info("setup: %d tiles, %d blocks, %u renderers", session_->tiles.count(), session_->blocks.count(), setup.renderers);
+    sendToLauncher(proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes()});
+}
+
+void CompositorService::onRestyle(const proto::Restyle& restyle) {
+    if (!session_) throw std::runtime_error("restyle before setup");
+    proto::Setup setup = session_->setup;
+    setup.sceneJson = restyle.sceneJson;
+    setup.imageWidth = restyle.imageWidth;
+    setup.imageHeight = restyle.imageHeight;
+    session_ = std::make_unique<Session>(setup);
+    frame_.reset();
+    tiles_.clear();
     sendToLauncher(proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes()});
 }
 

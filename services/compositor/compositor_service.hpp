@@ -31,6 +31,9 @@ public:
 private:
     bool handle(Incoming& in) override;
     void onSetup(const proto::Setup& setup);
+    // A live session's new scene between frames: only the image size (the tile grid) and the frame
+    // plans' camera matter here, both in the session.
+    void onRestyle(const proto::Restyle& restyle);
     void onSessionEnd() override;
     void onFrameStart(const proto::FrameStart& start);
     void onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request);

@@ -19,6 +19,8 @@ bool RendererService::handle(Incoming& in) {
             log_.warn("frame %u abandoned: a new setup arrived (the launcher lost a service)", f->frameId);
             onSetup(interrupted.setup);
         }
+    } else if (auto* restyle = std::get_if<proto::Restyle>(&in.message)) {
+        onRestyle(*restyle);
     } else if (auto* piece = std::get_if<proto::SwapPiece>(&in.message)) {
         swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);  // a partner ahead of us
     } else if (std::holds_alternative<proto::Shutdown>(in.message)) {

@@ -70,6 +70,9 @@ private:
     };
 
     void onSetup(const proto::Setup& setup);
+    // A live session's new transfer function, render settings or image size, over the bricks held
+    // (renderer_restyle.cpp); answers Ready with no block loaded.
+    void onRestyle(const proto::Restyle& restyle);
     void onSessionEnd() override;
     // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges;
     // the bricks of `kept` it still holds are used as they are. Returns how many blocks it read.

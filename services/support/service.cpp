@@ -65,7 +65,8 @@ bool Service::admit(const Incoming& in) {
     const bool launcherOnly = setup || std::holds_alternative<proto::FrameStart>(in.message) ||
                               std::holds_alternative<proto::BlockData>(in.message) ||
                               std::holds_alternative<proto::Shutdown>(in.message) ||
-                              std::holds_alternative<proto::Release>(in.message);
+                              std::holds_alternative<proto::Release>(in.message) ||
+                              std::holds_alternative<proto::Restyle>(in.message);
     // The session's launcher also when it reconnects (a new routing id, the same session).
     const bool ours = launcher_.empty() || in.peer == launcher_ || (setup && setup->session == sessionId_);
     if (!launcherOnly || ours) {

@@ -125,6 +125,7 @@ std::vector<Message> samples() {
     out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, ramp(12)});
     out.push_back(Heartbeat{"5e1f0a2c@render-host"});
     out.push_back(Release{"5e1f0a2c@render-host"});
+    out.push_back(Restyle{R"({"transfer_function": {"points": [{"value": 1, "color": [1, 0, 0], "opacity": 0.1}]}})", 32, 16});
     return out;
 }
 

@@ -338,6 +338,18 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         REQUIRE(std::holds_alternative<Release>(m));
         CHECK(std::get<Release>(m).session == "9c0d@host-a");
     }
+    SECTION("restyle") {
+        const Restyle sent{R"({"render": {"step": 0.5}})", 320, 200};
+        const Bytes bytes = encode(sent);
+        const Message m = decode(bytes.data(), bytes.size());
+        REQUIRE(std::holds_alternative<Restyle>(m));
+        const auto& got = std::get<Restyle>(m);
+        CHECK(got.sceneJson == sent.sceneJson);
+        CHECK(got.imageWidth == 320);
+        CHECK(got.imageHeight == 200);
+        CHECK_THROWS_WITH(encode(Restyle{"{}", 0, 200}), Contains("restyle: imageWidth"));
+        CHECK_THROWS_WITH(encode(Restyle{"{}", 70000, 200}), Contains("restyle: imageWidth") && Contains("exceeds"));
+    }
 }
 
 TEST_CASE("subimage pixels in half and 8-bit precision", "[proto]") {
