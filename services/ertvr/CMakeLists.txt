@@ -17,7 +17,8 @@ add_executable(ertvr
   simulate_command.cpp
   simulation_run.cpp
   bench_datasets.cpp
-  bench_simulate.cpp)
+  bench_simulate.cpp
+  cluster_options.cpp)
 target_link_libraries(ertvr PRIVATE ertvr_service ertvr_simulation ertvr_image_file CLI11::CLI11)
 # A --local run starts these from the folder of ertvr.
 add_dependencies(ertvr ertvr-render ertvr-composite)
