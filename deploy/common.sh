@@ -6,12 +6,13 @@ ERTVR_BUILD=${ERTVR_BUILD:-$ERTVR_ROOT/build}
 
 # Debian 12 package names. libopencv-core-dev: OpenImageIO's CMake config names OpenCV's include folder.
 # libhdf5-dev: the HDF5 C library (serial), which reads volumes kept as HDF5 datasets.
+# libcivetweb-dev: HTTP and WebSocket for `ertvr serve` (README "Looking at the data" says why).
 ERTVR_PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libzmq3-dev cppzmq-dev
   libopenimageio-dev libopencv-core-dev openimageio-tools
   nlohmann-json3-dev catch2 libcli11-dev zlib1g-dev libhwy-dev
-  libhdf5-dev
+  libhdf5-dev libcivetweb-dev
   python3 iproute2
 )
 

@@ -1,5 +1,6 @@
 #include "image_file.hpp"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
@@ -41,22 +42,11 @@ void writeWithOiio(const std::filesystem::path& file, const OIIO::ImageSpec& spe
     }
 }
 
-}  // namespace
-
-void writeImage(const Image& image, const std::filesystem::path& file, const std::array<float, 4>& background,
-                PngEncoding encoding) {
-    if (image.width <= 0 || image.height <= 0) throw ImageError(file.string() + ": image has no pixels");
-    const std::string ext = lowerExtension(file);
+// The frame composited over the background (straight alpha), straight colour in 8 bits, and the
+// spec PNG stores it with.
+std::vector<std::uint8_t> pngPixels(const Image& image, const std::array<float, 4>& background, PngEncoding encoding,
+                                    OIIO::ImageSpec& spec) {
     const std::size_t pixels = static_cast<std::size_t>(image.width) * image.height;
-    if (ext == ".exr") {
-        OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::FLOAT);
-        spec.alpha_channel = 3;
-        writeWithOiio(file, spec, OIIO::TypeDesc::FLOAT, image.rgba.data());
-        return;
-    }
-    if (ext != ".png") throw ImageError(file.string() + ": unsupported image extension '" + ext + "' (use .png or .exr)");
-
-    // Composite over the background (straight alpha), then store straight colour in 8 bits.
     const bool opaque = background[3] >= 1.0f;
     const int channels = opaque ? 3 : 4;
     std::vector<std::uint8_t> bytes(pixels * channels);
@@ -75,13 +65,46 @@ void writeImage(const Image& image, const std::filesystem::path& file, const std
         }
         if (!opaque) bytes[i * channels + 3] = static_cast<std::uint8_t>(std::lround(std::clamp(alpha, 0.0f, 1.0f) * 255.0f));
     }
-    OIIO::ImageSpec spec(image.width, image.height, channels, OIIO::TypeDesc::UINT8);
+    spec = OIIO::ImageSpec(image.width, image.height, channels, OIIO::TypeDesc::UINT8);
     if (!opaque) {
         spec.alpha_channel = 3;
         spec.attribute("oiio:UnassociatedAlpha", 1);
     }
     if (encoding == PngEncoding::Srgb) spec.attribute("oiio:ColorSpace", "sRGB");
+    return bytes;
+}
+
+}  // namespace
+
+void writeImage(const Image& image, const std::filesystem::path& file, const std::array<float, 4>& background,
+                PngEncoding encoding) {
+    if (image.width <= 0 || image.height <= 0) throw ImageError(file.string() + ": image has no pixels");
+    const std::string ext = lowerExtension(file);
+    if (ext == ".exr") {
+        OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::FLOAT);
+        spec.alpha_channel = 3;
+        writeWithOiio(file, spec, OIIO::TypeDesc::FLOAT, image.rgba.data());
+        return;
+    }
+    if (ext != ".png") throw ImageError(file.string() + ": unsupported image extension '" + ext + "' (use .png or .exr)");
+
+    OIIO::ImageSpec spec;
+    const std::vector<std::uint8_t> bytes = pngPixels(image, background, encoding, spec);
     writeWithOiio(file, spec, OIIO::TypeDesc::UINT8, bytes.data());
+}
+
+std::vector<unsigned char> encodePng(const Image& image, const std::array<float, 4>& background, PngEncoding encoding) {
+    if (image.width <= 0 || image.height <= 0) throw ImageError("PNG in memory: image has no pixels");
+    OIIO::ImageSpec spec;
+    const std::vector<std::uint8_t> bytes = pngPixels(image, background, encoding, spec);
+    std::vector<unsigned char> png;
+    OIIO::Filesystem::IOVecOutput proxy(png);
+    auto out = OIIO::ImageOutput::create("frame.png");
+    if (!out || !out->supports("ioproxy") || !out->set_ioproxy(&proxy))
+        throw ImageError("PNG in memory: OpenImageIO cannot write PNG to memory");
+    if (!out->open("frame.png", spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) || !out->close())
+        throw ImageError("PNG in memory: " + out->geterror());
+    return png;
 }
 
 Image readImage(const std::filesystem::path& file) {

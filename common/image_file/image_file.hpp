@@ -10,12 +10,17 @@
 
 #include <array>
 #include <filesystem>
+#include <vector>
 
 namespace ertvr {
 
 // Writes `image` to `file` (.png or .exr); `background` is straight linear RGBA.
 void writeImage(const Image& image, const std::filesystem::path& file, const std::array<float, 4>& background,
                 PngEncoding encoding = PngEncoding::Srgb);
+
+// The PNG file writeImage would write, in memory (a frame served over HTTP).
+std::vector<unsigned char> encodePng(const Image& image, const std::array<float, 4>& background,
+                                     PngEncoding encoding = PngEncoding::Srgb);
 
 // Reads any image OpenImageIO understands as float RGBA (channels it lacks: colour 0, alpha 1);
 // values as stored in the file (8-bit PNG values are scaled to [0, 1], not decoded from sRGB).

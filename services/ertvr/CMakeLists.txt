@@ -18,7 +18,28 @@ add_executable(ertvr
   simulation_run.cpp
   bench_datasets.cpp
   bench_simulate.cpp
-  cluster_options.cpp)
-target_link_libraries(ertvr PRIVATE ertvr_service ertvr_simulation ertvr_image_file CLI11::CLI11)
+  cluster_options.cpp
+  serve_command.cpp
+  live_request.cpp
+  live_session.cpp
+  volume_overview.cpp
+  viewer_server.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cpp)
+target_include_directories(ertvr PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The viewer page's files, embedded as bytes at build time (no install folder, no page build step).
+file(GLOB viewer_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/*)
+string(REPLACE ";" "|" viewer_file_list "${viewer_files}")  # one argument through the shell
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cpp
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cpp -DFILES=${viewer_file_list}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_viewer.cmake
+  DEPENDS ${viewer_files} ${CMAKE_CURRENT_SOURCE_DIR}/embed_viewer.cmake
+  COMMENT "Embedding the viewer page"
+  VERBATIM)
+# civetweb (Debian's libcivetweb-dev) for HTTP and WebSocket; its CMake package names a server
+# executable Debian ships apart, so the library is found directly.
+find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)
+find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
+target_include_directories(ertvr PRIVATE ${CIVETWEB_INCLUDE_DIR})
+target_link_libraries(ertvr PRIVATE ertvr_service ertvr_simulation ertvr_image_file CLI11::CLI11 ${CIVETWEB_LIBRARY})
 # A --local run starts these from the folder of ertvr.
 add_dependencies(ertvr ertvr-render ertvr-composite)

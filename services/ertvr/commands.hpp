@@ -20,6 +20,7 @@ void addAccuracyCommand(CLI::App& app);
 void addBenchEffectsCommand(CLI::App& app);
 void addSoakCommand(CLI::App& app);
 void addSimulateCommand(CLI::App& app);
+void addServeCommand(CLI::App& app);
 
 // Parses "AxBxC" (each a positive integer) or throws std::invalid_argument naming `option`.
 std::array<int, 3> parseDims(const std::string& text, const std::string& option);

@@ -129,6 +129,7 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
       zmq_(external ? nullptr : std::make_unique<service::ZmqTransport>(log)),
       transport_(external ? *external : *zmq_),
       session_(newSessionId()) {
+    ghostHeld_ = scene.render.shading.enabled ? 2 : 1;
     const int r = static_cast<int>(endpoints.renderers.size()), c = static_cast<int>(endpoints.compositors.size());
     const VolumeHeader header = describeVolume(scene.volume);
     volumeDims_ = header.dims;
@@ -368,8 +369,7 @@ nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
     } catch (const service::PeerLost& again) {  // another one lost while setting up: it goes too (recursively)
         lostMeanwhile.push_back(recover(again));
     }
-    std::uint64_t loaded = 0;  // by the renderers of the new setup: what they did not hold before
-    for (const auto& blocks : blocksLoadedByRenderer()) loaded += blocks.get<std::uint64_t>();
+    const std::uint64_t loaded = blocksLoaded();  // by the renderers of the new setup: what they did not hold before
     return {{"lost", role}, {"rank", rank}, {"endpoint", endpoint}, {"moved", moved}, {"survivors", survivors}, {"also_lost", lostMeanwhile},
             {"blocks_loaded", loaded},
             {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - detected).count()}};
@@ -458,6 +458,56 @@ service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waiting
 }
 
 DistributedFrame DistributedRenderer::render(int viewIndex) {
+    DistributedFrame frame = render(scene_.camera.views.at(static_cast<std::size_t>(viewIndex)));
+    frame.stats["view"] = viewIndex;
+    return frame;
+}
+
+std::uint64_t DistributedRenderer::restyle(const Scene& next) {
+    if (tree_) throw std::invalid_argument("--method: a live session restyles the block-cyclic method only");
+    if (next.echo.at("volume") != scene_.echo.at("volume"))
+        throw std::invalid_argument("volume: cannot change in a live session (its blocks are loaded); start a new one");
+    if (next.render.macrocellSize != scene_.render.macrocellSize)
+        throw std::invalid_argument("render.macrocell: cannot change in a live session (the blocks are cut on its "
+                                    "planes); start a new one");
+    (void)TileGrid(next.image.width, next.image.height, options_.tiles);  // throws: more tiles than pixels
+    const int ghost = next.render.shading.enabled ? 2 : 1;
+    scene_ = next;
+    setup_.sceneJson = next.echo.dump();
+    setup_.imageWidth = next.image.width;
+    setup_.imageHeight = next.image.height;
+    if (ghost > ghostHeld_) {
+        configure();
+        ghostHeld_ = ghost;
+        return blocksLoaded();
+    }
+    sendRestyle({setup_.sceneJson, next.image.width, next.image.height});
+    return 0;
+}
+
+std::uint64_t DistributedRenderer::changeModes(proto::ErtMode ert, proto::Schedule schedule) {
+    options_.ert = setup_.ert = ert;
+    options_.schedule = setup_.schedule = schedule;
+    configure();
+    return blocksLoaded();
+}
+
+std::uint64_t DistributedRenderer::blocksLoaded() const {
+    std::uint64_t loaded = 0;
+    for (const auto& blocks : blocksLoadedByRenderer()) loaded += blocks.get<std::uint64_t>();
+    return loaded;
+}
+
+void DistributedRenderer::sendRestyle(const proto::Restyle& restyle) {
+    for (const Peer& p : compositors_) transport_.send(p.socket, restyle);
+    for (const Peer& p : renderers_) transport_.send(p.socket, restyle);
+    for (std::size_t ready = 0; ready < compositors_.size() + renderers_.size();) {
+        const service::Incoming in = receiveOrThrow("every service to rebuild its tables for the new scene");
+        if (std::holds_alternative<proto::Ready>(in.message)) ++ready;
+    }
+}
+
+DistributedFrame DistributedRenderer::render(const ViewSpec& view) {
     using Ms = std::chrono::duration<double, std::milli>;
     const auto begin = transport_.now();
     nlohmann::json recoveries = nlohmann::json::array(), rejoined;
@@ -466,7 +516,7 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
         try {
             // At the frame boundary: a lost service that is back (restarted on its endpoint) rejoins.
             if (first && !lost_.empty()) rejoined = rejoin();
-            DistributedFrame frame = renderOnce(viewIndex);
+            DistributedFrame frame = renderOnce(view);
             if (!rejoined.is_null()) frame.stats["rejoined"] = rejoined;
             if (!recoveries.empty()) {
                 frame.stats["recoveries"] = recoveries;
@@ -481,9 +531,9 @@ DistributedFrame DistributedRenderer::render(int viewIndex) {
     }
 }
 
-DistributedFrame DistributedRenderer::renderOnce(int viewIndex) {
+DistributedFrame DistributedRenderer::renderOnce(const ViewSpec& view) {
     const std::uint32_t frameId = nextFrame_++;
-    const proto::FrameStart start{frameId, scene_.camera.views.at(static_cast<std::size_t>(viewIndex)),
+    const proto::FrameStart start{frameId, view,
                                   std::vector<std::int32_t>(splits_.begin(), splits_.end())};
     const auto begin = transport_.now();
 
@@ -557,7 +607,6 @@ DistributedFrame DistributedRenderer::renderOnce(int viewIndex) {
     frame.wallMs = std::chrono::duration<double, std::milli>(transport_.now() - begin).count();
     frame.samples = total.samples;
     frame.stats = countersJson(total);
-    frame.stats["view"] = viewIndex;
     frame.stats["wall_ms"] = frame.wallMs;
     std::uint64_t culled = 0;
     for (const auto& e : perRenderer) culled += e["blocks_culled"].get<std::uint64_t>();

@@ -89,6 +89,23 @@ public:
     ~DistributedRenderer();
 
     DistributedFrame render(int viewIndex);
+    // A view that need not be one of the scene's (a live session's camera).
+    DistributedFrame render(const ViewSpec& view);
+    // Between frames, the block-cyclic method only: `next` is the scene with another transfer
+    // function, render settings, projection or image size over the same volume and macrocells
+    // (std::invalid_argument naming the field otherwise). Every service gets a Restyle and rebuilds
+    // its tables from what it holds; only when `next` needs a wider ghost layer than the bricks have
+    // (shading turned on) is it a new setup, and the renderers read their blocks again. Returns the
+    // blocks the renderers read for it (0 for a restyle).
+    std::uint64_t restyle(const Scene& next);
+    // Between frames: another ERT mode or schedule, a new setup of the same blocks (the renderers keep
+    // their bricks unless blocks are shipped). Returns the blocks the renderers read for it.
+    std::uint64_t changeModes(proto::ErtMode ert, proto::Schedule schedule);
+    proto::ErtMode ert() const { return options_.ert; }
+    proto::Schedule schedule() const { return options_.schedule; }
+    // The blocks the renderers read (or were shipped) for the last setup.
+    std::uint64_t blocksLoaded() const;
+    const Scene& scene() const { return scene_; }
     const nlohmann::json& setupStats() const { return setupStats_; }
     const std::string& assignmentText() const { return assignmentText_; }
 
@@ -122,7 +139,9 @@ private:
     // that accepted are released again). `busy` receives a refusal's text.
     bool trySetup(std::string& busy);
     // One attempt at a frame; throws service::PeerLost when a live service is lost meanwhile.
-    DistributedFrame renderOnce(int viewIndex);
+    DistributedFrame renderOnce(const ViewSpec& view);
+    // Sends every live service `restyle` and waits until all are ready.
+    void sendRestyle(const proto::Restyle& restyle);
     // Removes the lost service, deals its blocks or tiles to the survivors and sets everyone up again;
     // returns what happened, for the frame's stats.
     nlohmann::json recover(const service::PeerLost& lost);
@@ -132,7 +151,10 @@ private:
     // Error, and PeerLost when a live service is lost (a service lost before is no news).
     service::Incoming receiveOrThrow(const std::string& waitingFor);
 
-    const Scene& scene_;
+    Scene scene_;  // as set up, or as the last restyle left it
+    // The ghost layer of the renderers' bricks (1, or 2 with shading: Session::ghost), as the last
+    // setup read them; a restyle keeps them.
+    int ghostHeld_ = 1;
     DistributedOptions options_;
     service::Logger& log_;
     std::unique_ptr<service::ZmqTransport> zmq_;  // unless another transport was given

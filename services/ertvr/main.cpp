@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
     ertvr::cli::addBenchEffectsCommand(app);
     ertvr::cli::addSoakCommand(app);
     ertvr::cli::addSimulateCommand(app);
+    ertvr::cli::addServeCommand(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
