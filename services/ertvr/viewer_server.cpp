@@ -67,7 +67,9 @@ ViewerServer::ViewerServer(LiveSession& session, nlohmann::json volume, nlohmann
     }
     mg_server_port ports[4] = {};
     if (mg_get_server_ports(context_, 4, ports) > 0) port_ = ports[0].port;
-    mg_set_websocket_handler(context_, "/api/stream", onStreamConnect, onStreamReady, onStreamData, onStreamClose, this);
+    // Checked before any handler, a WebSocket upgrade's included.
+    mg_set_auth_handler(context_, "/", onAuthorize, this);
+    mg_set_websocket_handler(context_, "/api/stream", nullptr, onStreamReady, onStreamData, onStreamClose, this);
     mg_set_request_handler(context_, "/", onRequest, this);
 }
 
@@ -91,16 +93,18 @@ bool ViewerServer::authorized(const mg_connection* conn) const {
     return false;
 }
 
+int ViewerServer::onAuthorize(mg_connection* conn, void* self) {
+    if (static_cast<ViewerServer*>(self)->authorized(conn)) return 1;
+    sendError(conn, 401, "Unauthorized",
+              "this session needs its token: Authorization: Bearer TOKEN, or ?token=TOKEN in the page's address");
+    return 0;
+}
+
 int ViewerServer::onRequest(mg_connection* conn, void* self) { return static_cast<ViewerServer*>(self)->handle(conn); }
 
 int ViewerServer::handle(mg_connection* conn) {
     const mg_request_info* info = mg_get_request_info(conn);
     const std::string_view method(info->request_method), uri(info->local_uri);
-    if (!authorized(conn)) {
-        sendError(conn, 401, "Unauthorized",
-                  "this session needs its token: Authorization: Bearer TOKEN, or ?token=TOKEN in the page's address");
-        return 1;
-    }
     const bool get = method == "GET" || method == "HEAD";
     if (uri == "/api/render") {
         if (method != "POST") sendError(conn, 405, "Method Not Allowed", "/api/render: POST a JSON object of overrides");
@@ -158,10 +162,6 @@ void ViewerServer::handleRender(mg_connection* conn) {
     } catch (const std::exception& e) {
         sendError(conn, 503, "Service Unavailable", std::string("render failed: ") + e.what());
     }
-}
-
-int ViewerServer::onStreamConnect(const mg_connection* conn, void* self) {
-    return static_cast<ViewerServer*>(self)->authorized(conn) ? 0 : 1;  // non-zero refuses the upgrade
 }
 
 void ViewerServer::onStreamReady(mg_connection* conn, void* self) {

@@ -35,8 +35,9 @@ public:
     int port() const { return port_; }
 
 private:
+    // 401 (and 0: handled) unless the request carries the token.
+    static int onAuthorize(mg_connection* conn, void* self);
     static int onRequest(mg_connection* conn, void* self);
-    static int onStreamConnect(const mg_connection* conn, void* self);
     static void onStreamReady(mg_connection* conn, void* self);
     static int onStreamData(mg_connection* conn, int flags, char* data, std::size_t size, void* self);
     static void onStreamClose(const mg_connection* conn, void* self);

@@ -108,8 +108,11 @@ std::uint32_t RendererService::loadHoldings(std::vector<OwnedBlock> kept) {
     }
     kept.clear();  // the blocks it no longer owns go before the new ones are read
     // In the file's type (uint8: a quarter of floats), so the peak is about the share itself.
-    std::vector<VoxelRegion> regions =
-        session_->setup.shipBlocks ? receiveShippedRegions(boxes) : loadVoxelRegions(session_->scene.volume, boxes);
+    // Nothing to read when every block is kept: the source is not even opened (a live session's new
+    // setup, say for another ERT mode, must not depend on the file still being there).
+    std::vector<VoxelRegion> regions;
+    if (!boxes.empty())
+        regions = session_->setup.shipBlocks ? receiveShippedRegions(boxes) : loadVoxelRegions(session_->scene.volume, boxes);
     for (std::size_t k = 0; k < toRead.size(); ++k) {
         const Session::Holding& h = holdings[toRead[k]];
         const VoxelBox voxels = session_->geometry.voxels(h.cells);

@@ -59,6 +59,12 @@ target_link_libraries(make_hdf5_inputs PRIVATE ertvr_common PkgConfig::HDF5)
 add_test(NAME cli/hdf5-inputs COMMAND make_hdf5_inputs ${CMAKE_CURRENT_BINARY_DIR}/hdf5-inputs)
 set_tests_properties(cli/hdf5-inputs PROPERTIES FIXTURES_SETUP hdf5_inputs)
 
+# ertvr serve over real HTTP with real local services: overrides against ertvr render of the same
+# scene, a restyle with the volume file deleted, 400s, concurrent clients, the WebSocket's coalescing,
+# 401 without the token.
+add_test(NAME services/serve-http COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_serve_http.py ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(services/serve-http PROPERTIES TIMEOUT 120 FIXTURES_REQUIRED ertvr_services)
+
 # Bad input end to end (the README's "Bad input" table): one test per case.
 include(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cases.cmake)
 

@@ -157,6 +157,13 @@ bad_input(wait-without-cluster "--wait without --cluster" "--wait: only with --c
   ${ertvr} render ${slab} --wait 5 --out @OUT@/a.png)
 bad_input(local-and-cluster "--local with --cluster" "--local and --cluster exclude each other"
   ${ertvr} render ${slab} --local --cluster ${bad}/cluster-unreachable.json --out @OUT@/a.png)
+# ertvr serve refuses a reachable address without a token before it starts any service.
+bad_input(serve-public-without-token "ertvr serve on a non-loopback address without --token" "--http 0.0.0.0:8080: an address other than loopback needs --token TOKEN"
+  ${ertvr} serve ${slab} --http 0.0.0.0:8080)
+bad_input(serve-bad-http "ertvr serve --http without a port" "--http: expected ADDR:PORT"
+  ${ertvr} serve ${slab} --http 127.0.0.1)
+bad_input(serve-port-taken "ertvr serve --http on a port already bound" "--http: cannot listen on 127.0.0.1:[0-9]+"
+  python3 ${CMAKE_CURRENT_SOURCE_DIR}/hold_port.py ${ertvr} serve ${slab} --renderers 1 --blocks 1x1x1 --http 127.0.0.1:@PORT@)
 bad_input(curve-key-alone "--curve-key without --curve-server" "--curve-key and --curve-server go together"
   ${ertvr} render ${slab} --curve-key ${bad}/no-such.key --out @OUT@/a.png)
 bad_input(curve-key-missing "CURVE key file does not exist" "no-such.key: cannot open key file"
