@@ -66,12 +66,13 @@ CMD ["ertvr-render", "--help"]
 
 # --- launcher: ertvr, on top of the service image ------------------------------------------------------
 # The launcher finds ertvr-render and ertvr-composite beside itself (--local), so it sits with them.
-# It alone NEEDS libOpenImageIO(_Util).so.2.4 (libopenimageio2.4), for the frame's PNG or EXR file.
+# It alone NEEDS libOpenImageIO(_Util).so.2.4 (libopenimageio2.4), for the frame's PNG or EXR file,
+# and libcivetweb.so.1 (libcivetweb1), for `ertvr serve`'s HTTP.
 FROM service AS launcher
 USER root
 ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libopenimageio2.4 \
+ && apt-get install -y --no-install-recommends libopenimageio2.4 libcivetweb1 \
  && apt-get clean \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin
 COPY --from=build /install/bin/ertvr /usr/local/bin/

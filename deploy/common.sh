@@ -16,6 +16,10 @@ ERTVR_PACKAGES=(
   python3 iproute2
 )
 
+# What deploy/test.sh installs besides, for tests alone (kept out of the images): Chromium, the real
+# browser of the viewer's test (services/viewer-browser, skipped where it cannot be installed).
+ERTVR_TEST_PACKAGES=(chromium)
+
 # What tests/fuzz/run.sh needs besides: clang and its libFuzzer runtime (kept out of ERTVR_PACKAGES,
 # which the Docker image installs too).
 ERTVR_FUZZ_PACKAGES=(clang libclang-rt-14-dev)

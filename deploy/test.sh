@@ -19,6 +19,8 @@ if [ "${1:-}" = "--sanitize" ]; then
 fi
 
 ertvr_install_packages
+# The browser test skips itself (exit 77) where Chromium cannot be had, so its install may fail.
+ertvr_install_packages "${ERTVR_TEST_PACKAGES[@]}" || echo "deploy/test.sh: could not install ${ERTVR_TEST_PACKAGES[*]}; the browser test will be skipped"
 if [ -z "$sanitize" ]; then
   ertvr_build
   exec ctest --test-dir "$ERTVR_BUILD" --output-on-failure --parallel "$(nproc)" "$@"

@@ -12,7 +12,9 @@
 
 #include <arpa/inet.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -60,7 +62,12 @@ void requestStop(int signal) { gStopSignal.store(signal); }
 
 void run(const ServeOptions& o) {
     const HttpAddress http = parseHttpAddress(o.http);
-    if (!o.token.empty() && o.token.size() > 256) throw std::invalid_argument("--token: at most 256 characters");
+    // It travels in a URL and a cookie: no character there needs escaping.
+    const bool plain = std::all_of(o.token.begin(), o.token.end(), [](unsigned char ch) {
+        return std::isalnum(ch) || ch == '.' || ch == '_' || ch == '~' || ch == '-';
+    });
+    if (!plain || o.token.size() > 256)
+        throw std::invalid_argument("--token: expected at most 256 letters, digits, '.', '_', '~' or '-'");
     if (!http.loopback && o.token.empty())
         throw std::invalid_argument("--http " + o.http +
                                     ": an address other than loopback needs --token TOKEN (then checked on every request)");

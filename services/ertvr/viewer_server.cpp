@@ -14,6 +14,7 @@ namespace ertvr::cli {
 
 namespace {
 
+constexpr const char* kTokenCookie = "ertvr_token";
 constexpr long long kMaxBodyBytes = 1 << 20;  // overrides are a few KiB; more is a mistake
 // A program's request may wait for the frames queued before it.
 constexpr std::chrono::seconds kRenderTimeout{120};
@@ -84,10 +85,15 @@ bool ViewerServer::authorized(const mg_connection* conn) const {
         const std::string_view value(header);
         if (value.rfind("Bearer ", 0) == 0 && sameSecret(value.substr(7), token_)) return true;
     }
+    char given[512];
     const mg_request_info* info = mg_get_request_info(conn);
     if (info->query_string) {
-        char given[512];
         const int n = mg_get_var(info->query_string, std::strlen(info->query_string), "token", given, sizeof given);
+        if (n >= 0 && sameSecret(std::string_view(given, static_cast<std::size_t>(n)), token_)) return true;
+    }
+    // The page's own requests (its script, style, WebSocket) carry the cookie set with the page.
+    if (const char* cookies = mg_get_header(conn, "Cookie")) {
+        const int n = mg_get_cookie(cookies, kTokenCookie, given, sizeof given);
         if (n >= 0 && sameSecret(std::string_view(given, static_cast<std::size_t>(n)), token_)) return true;
     }
     return false;
@@ -116,8 +122,13 @@ int ViewerServer::handle(mg_connection* conn) {
         if (!get) {
             sendError(conn, 405, "Method Not Allowed", std::string(uri) + ": GET only");
         } else {
+            // A browser cannot put the token on the page's script and WebSocket requests: a cookie
+            // does, for this server only (SameSite=Strict, not readable by scripts).
+            const std::string cookie = token_.empty() ? ""
+                                       : "Set-Cookie: " + std::string(kTokenCookie) + "=" + token_ +
+                                             "; Path=/; HttpOnly; SameSite=Strict\r\n";
             sendText(conn, 200, "OK", asset->contentType,
-                     std::string(reinterpret_cast<const char*>(asset->data), asset->size));
+                     std::string(reinterpret_cast<const char*>(asset->data), asset->size), cookie);
         }
     } else {
         sendError(conn, 404, "Not Found", std::string(uri) + ": no such page (try /, /api/render, /api/volume, /api/session)");

@@ -5,8 +5,9 @@
 //   GET  /api/session    the scene the session started with, r, c, v, s, ERT mode and schedule
 //   POST /api/render     a JSON body of overrides -> image/png, stats in the X-Ertvr-Stats header
 //   GET  /api/stream     WebSocket: the viewer's requests in, its frames out
-// With a token every request must carry it (Authorization: Bearer TOKEN, or ?token=TOKEN where a
-// browser cannot set headers: the page and its WebSocket); otherwise 401 and no pixel.
+// With a token every request must carry it (Authorization: Bearer TOKEN; ?token=TOKEN in the page's
+// address; or the cookie the page is served with, which its script, style and WebSocket requests
+// carry); otherwise 401 and no pixel.
 #pragma once
 
 #include "live_session.hpp"

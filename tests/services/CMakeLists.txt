@@ -64,6 +64,11 @@ set_tests_properties(cli/hdf5-inputs PROPERTIES FIXTURES_SETUP hdf5_inputs)
 # 401 without the token.
 add_test(NAME services/serve-http COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_serve_http.py ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(services/serve-http PROPERTIES TIMEOUT 120 FIXTURES_REQUIRED ertvr_services)
+# The viewer page in Debian's headless Chromium over the DevTools protocol: a frame, a drag (reduced
+# frames, then full size), a transfer-function edit, the shading toggle, the server gone and back.
+# Skipped (77) where Chromium is not installed or cannot start.
+add_test(NAME services/viewer-browser COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_viewer_browser.py ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(services/viewer-browser PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 FIXTURES_REQUIRED ertvr_services)
 
 # Bad input end to end (the README's "Bad input" table): one test per case.
 include(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cases.cmake)

@@ -18,7 +18,7 @@ const state = {
   shading: false, ert: "global", schedule: "ready",
   interacting: false,
 };
-window.ertvr = { frames: 0, lastStats: null, lastError: null, connected: false };
+window.ertvr = { frames: 0, sizes: [], lastStats: null, lastError: null, connected: false };
 
 let socket = null, nextId = 1, lastSentId = 0, lastShownId = 0, sentAt = 0;
 let reconnectDelay = 500, restTimer = null;
@@ -108,6 +108,7 @@ async function onFrame(buffer) {
   frameTimes.push(now);
   while (frameTimes.length && frameTimes[0] < now - 1000) frameTimes.shift();
   window.ertvr.frames += 1;
+  window.ertvr.sizes.push(stats.width + "x" + stats.height);
   window.ertvr.lastStats = stats;
   window.ertvr.lastError = null;
   showNotice("");

@@ -60,10 +60,10 @@ def write_json(path, value):
 
 
 class Serve:
-    """`ertvr serve SCENE ARGS... --http 127.0.0.1:0`, up until its "serving" line (at most 30 s)."""
+    """`ertvr serve SCENE ARGS... --http HTTP` (default any free port), up until its "serving" line (at most 30 s)."""
 
-    def __init__(self, bin_dir, scene_file, *args):
-        self.proc = subprocess.Popen([os.path.join(bin_dir, "ertvr"), "serve", scene_file, "--http", "127.0.0.1:0", *args],
+    def __init__(self, bin_dir, scene_file, *args, http="127.0.0.1:0"):
+        self.proc = subprocess.Popen([os.path.join(bin_dir, "ertvr"), "serve", scene_file, "--http", http, *args],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         self.output = b""
         deadline = time.monotonic() + 30
