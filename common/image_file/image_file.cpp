@@ -102,6 +102,9 @@ std::vector<unsigned char> encodePng(const Image& image, const std::array<float,
     auto out = OIIO::ImageOutput::create("frame.png");
     if (!out || !out->supports("ioproxy") || !out->set_ioproxy(&proxy))
         throw ImageError("PNG in memory: OpenImageIO cannot write PNG to memory");
+    // A frame sent once is not worth zlib's default effort: level 1 encodes a 512x512 frame in a
+    // fraction of the time for a somewhat larger file (lossless either way).
+    spec.attribute("png:compressionLevel", 1);
     if (!out->open("frame.png", spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) || !out->close())
         throw ImageError("PNG in memory: " + out->geterror());
     return png;

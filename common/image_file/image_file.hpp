@@ -18,7 +18,8 @@ namespace ertvr {
 void writeImage(const Image& image, const std::filesystem::path& file, const std::array<float, 4>& background,
                 PngEncoding encoding = PngEncoding::Srgb);
 
-// The PNG file writeImage would write, in memory (a frame served over HTTP).
+// The pixels of the PNG file writeImage would write, in memory and compressed faster (a frame
+// served over HTTP).
 std::vector<unsigned char> encodePng(const Image& image, const std::array<float, 4>& background,
                                      PngEncoding encoding = PngEncoding::Srgb);
 

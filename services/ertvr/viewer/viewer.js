@@ -160,7 +160,8 @@ frameCanvas.addEventListener("pointermove", e => {
   drag = { x: e.clientX, y: e.clientY };
   interact();
 });
-frameCanvas.addEventListener("pointerup", () => { drag = null; });
+// Released: the full-size frame at once, not after the rest delay.
+frameCanvas.addEventListener("pointerup", () => { drag = null; state.interacting = false; requestFrame(); });
 frameCanvas.addEventListener("wheel", e => {
   e.preventDefault();
   state.zoom = Math.max(0.1, Math.min(50, state.zoom * Math.exp(-e.deltaY * 0.001)));
@@ -233,7 +234,10 @@ tfCanvas.addEventListener("pointermove", e => {
   drawTf();
   interact();
 });
-tfCanvas.addEventListener("pointerup", () => { tfDrag = -1; });
+tfCanvas.addEventListener("pointerup", () => {
+  if (tfDrag >= 0 && state.interacting) { state.interacting = false; requestFrame(); }
+  tfDrag = -1;
+});
 tfCanvas.addEventListener("dblclick", e => {
   const [x, y] = canvasXY(e);
   const value = tfValue(x), pts = state.points;
