@@ -477,7 +477,11 @@ std::uint64_t DistributedRenderer::restyle(const Scene& next) {
     setup_.imageWidth = next.image.width;
     setup_.imageHeight = next.image.height;
     if (ghost > ghostHeld_) {
-        configure();
+        try {
+            configure();
+        } catch (const service::PeerLost& lost) {
+            (void)recover(lost);
+        }
         ghostHeld_ = ghost;
         return blocksLoaded();
     }
@@ -488,7 +492,11 @@ std::uint64_t DistributedRenderer::restyle(const Scene& next) {
 std::uint64_t DistributedRenderer::changeModes(proto::ErtMode ert, proto::Schedule schedule) {
     options_.ert = setup_.ert = ert;
     options_.schedule = setup_.schedule = schedule;
-    configure();
+    try {
+        configure();
+    } catch (const service::PeerLost& lost) {
+        (void)recover(lost);  // the survivors set up with the new modes
+    }
     return blocksLoaded();
 }
 
@@ -499,11 +507,17 @@ std::uint64_t DistributedRenderer::blocksLoaded() const {
 }
 
 void DistributedRenderer::sendRestyle(const proto::Restyle& restyle) {
-    for (const Peer& p : compositors_) transport_.send(p.socket, restyle);
-    for (const Peer& p : renderers_) transport_.send(p.socket, restyle);
-    for (std::size_t ready = 0; ready < compositors_.size() + renderers_.size();) {
-        const service::Incoming in = receiveOrThrow("every service to rebuild its tables for the new scene");
-        if (std::holds_alternative<proto::Ready>(in.message)) ++ready;
+    try {
+        for (const Peer& p : compositors_) transport_.send(p.socket, restyle);
+        for (const Peer& p : renderers_) transport_.send(p.socket, restyle);
+        for (std::size_t ready = 0; ready < compositors_.size() + renderers_.size();) {
+            const service::Incoming in = receiveOrThrow("every service to rebuild its tables for the new scene");
+            if (std::holds_alternative<proto::Ready>(in.message)) ++ready;
+        }
+    } catch (const service::PeerLost& lost) {
+        // The survivors get a setup of the new scene (setup_ has it): those that restyled keep their
+        // bricks, the others read theirs again.
+        (void)recover(lost);
     }
 }
 

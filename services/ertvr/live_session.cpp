@@ -89,16 +89,24 @@ void LiveSession::loop() {
 }
 
 LiveFrame LiveSession::renderJob(const LiveRequest& request) {
+    if (!failed_.empty()) throw std::runtime_error("the session cannot go on after " + failed_ + "; start a new one");
     const auto begin = std::chrono::steady_clock::now();
     std::uint64_t blocksLoaded = 0;
     bool restyled = false, newSetup = false;
-    if (request.ert != renderer_.ert() || request.schedule != renderer_.schedule()) {
-        blocksLoaded += renderer_.changeModes(request.ert, request.schedule);
-        newSetup = true;
-    }
-    if (styleOf(request.scene) != styleOf(renderer_.scene())) {
-        blocksLoaded += renderer_.restyle(request.scene);
-        restyled = true;
+    try {
+        if (request.ert != renderer_.ert() || request.schedule != renderer_.schedule()) {
+            blocksLoaded += renderer_.changeModes(request.ert, request.schedule);
+            newSetup = true;
+        }
+        if (styleOf(request.scene) != styleOf(renderer_.scene())) {
+            blocksLoaded += renderer_.restyle(request.scene);
+            restyled = true;
+        }
+    } catch (const std::invalid_argument&) {
+        throw;  // refused before anything was sent: the services are as they were
+    } catch (const std::exception& e) {
+        failed_ = std::string("a failed change of the services' scene (") + e.what() + ")";
+        throw;
     }
     const auto rendered = std::chrono::steady_clock::now();
     DistributedFrame frame = renderer_.render(request.view);

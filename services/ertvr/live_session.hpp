@@ -60,6 +60,9 @@ private:
 
     DistributedRenderer& renderer_;
     const LiveBase base_;
+    // Set when telling the services of a change failed (not a lost service, which is recovered from):
+    // they may then hold different scenes, so no further frame is rendered.
+    std::string failed_;
     std::uint64_t frames_ = 0;
     std::mutex mutex_;
     std::condition_variable wake_;

@@ -10,6 +10,7 @@ requests without it (401, no pixel)."""
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -21,6 +22,7 @@ from serve_helpers import (DIMS, SPACING, TRANSFER, Serve, WebSocket, decode_png
                            scene, write_json, write_volume)
 
 BIN = sys.argv[1]
+SOURCE = os.path.realpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", ".."))
 CLUSTER = ["--renderers", "2", "--compositors", "1", "--blocks", "2x2x2", "--tiles", "4x4"]
 failures = []
 
@@ -166,12 +168,29 @@ def main():
                   "a bad viewer request gets its error, no frame")
             ws.close()
 
+            # The Python example of the README, against this session.
+            orbit = os.path.join(work, "orbit")
+            subprocess.run([sys.executable, os.path.join(SOURCE, "docs", "serve_orbit.py"), f"http://127.0.0.1:{s.port}",
+                            "--frames", "3", "--out", orbit], check=True, capture_output=True, timeout=60)
+            views = []
+            for i in range(3):
+                with open(os.path.join(orbit, f"orbit_{i:03d}.png"), "rb") as f:
+                    views.append(decode_png(f.read()))
+            check(all(lit_pixels(v) > 300 for v in views) and max_difference(views[0], views[1]) > 20,
+                  "docs/serve_orbit.py saves an orbit of 3 different frames")
+
             # Shading on over bricks without the ghost layer it needs: a new setup that reads them again.
             shutil.copy(os.path.join(work, "reference.raw"), live_file)
             shaded, stats = s.render({"render": {"effects": {"shading": True}}})
             expected = reference(work, "shaded", ref(shading=True))
             check(stats["blocks_loaded"] == 8 and max_difference(shaded, expected) <= 1,
                   f"shading on: the 8 blocks read again ({stats['blocks_loaded']}), the frame equals a shaded render")
+            # A renderer killed between frames: the next request is rendered by the survivor, the same image.
+            children = subprocess.run(["pgrep", "-P", str(s.proc.pid), "-f", "ertvr-render"], capture_output=True, text=True).stdout.split()
+            os.kill(int(children[-1]), signal.SIGKILL)
+            survived, stats = s.render({"render": {"effects": {"shading": True}}})
+            check(len(children) == 2 and stats.get("recoveries") == 1 and max_difference(survived, shaded) <= 1,
+                  f"a renderer killed: the session recovers ({stats.get('recoveries')} recovery) and renders the same frame")
             rc = s.stop()
             check(rc == 0, f"SIGTERM ends the session cleanly (exit {rc})")
 
