@@ -23,6 +23,7 @@ add_executable(ertvr
   live_request.cpp
   live_session.cpp
   volume_overview.cpp
+  sequential_reference.cpp
   viewer_server.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cpp)
 target_include_directories(ertvr PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

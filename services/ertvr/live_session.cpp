@@ -16,8 +16,8 @@ const char* ertName(proto::ErtMode ert) {
 }
 }  // namespace
 
-LiveSession::LiveSession(DistributedRenderer& renderer, LiveBase base)
-    : renderer_(renderer), base_(std::move(base)), thread_([this] { loop(); }) {}
+LiveSession::LiveSession(DistributedRenderer& renderer, LiveBase base, std::unique_ptr<SequentialReference> reference)
+    : renderer_(renderer), base_(std::move(base)), reference_(std::move(reference)), thread_([this] { loop(); }) {}
 
 LiveSession::~LiveSession() {
     {
@@ -121,7 +121,7 @@ LiveFrame LiveSession::renderJob(const LiveRequest& request) {
                              {"blocks_rendered", r["blocks_rendered"]}, {"blocks_culled", r["blocks_culled"]}});
     live.stats = {{"frame", frames_++},
                   {"samples", frame.samples},
-                  // N_s needs the sequential renderer over the whole volume, which a session does not hold.
+                  // N_s needs the sequential renderer over the whole volume: only with --compare-sequential.
                   {"samples_ratio_to_sequential", nullptr},
                   {"frame_ms", frame.wallMs},
                   {"restyle_ms", Ms(rendered - begin).count()},
@@ -136,6 +136,12 @@ LiveFrame LiveSession::renderJob(const LiveRequest& request) {
                   {"height", request.scene.image.height},
                   {"renderers", renderers}};
     if (frame.stats.contains("recoveries")) live.stats["recoveries"] = frame.stats["recoveries"].size();
+    if (reference_) {
+        const nlohmann::json sequential = reference_->compare(request, frame.image);
+        live.stats["sequential"] = sequential;
+        live.stats["samples_ratio_to_sequential"] =
+            static_cast<double>(frame.samples) / static_cast<double>(std::max<std::uint64_t>(sequential["samples"].get<std::uint64_t>(), 1));
+    }
     return live;
 }
 

@@ -8,6 +8,7 @@
 
 #include "distributed_render.hpp"
 #include "live_request.hpp"
+#include "sequential_reference.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -32,7 +33,8 @@ public:
     // Called on the session's thread with the frame, or with null and the error's text.
     using Delivery = std::function<void(const LiveFrame* frame, const std::string& error)>;
 
-    LiveSession(DistributedRenderer& renderer, LiveBase base);
+    // With `reference`, every frame's stats also hold N / N_s and the difference to the sequential frame.
+    LiveSession(DistributedRenderer& renderer, LiveBase base, std::unique_ptr<SequentialReference> reference = nullptr);
     ~LiveSession();  // finishes the frame under way; requests still waiting get an error
     LiveSession(const LiveSession&) = delete;
     LiveSession& operator=(const LiveSession&) = delete;
@@ -60,6 +62,7 @@ private:
 
     DistributedRenderer& renderer_;
     const LiveBase base_;
+    std::unique_ptr<SequentialReference> reference_;
     // Set when telling the services of a change failed (not a lost service, which is recovered from):
     // they may then hold different scenes, so no further frame is rendered.
     std::string failed_;

@@ -29,6 +29,7 @@ struct ServeOptions {
     std::string scene;
     std::string http = "127.0.0.1:8080";
     std::string token;
+    bool compareSequential = false;
     ClusterOptions cluster;
 };
 
@@ -93,7 +94,9 @@ void run(const ServeOptions& o) {
                                  {"setup_ms", setupMs},
                                  {"blocks_loaded", renderer.blocksLoaded()},
                                  {"mode", o.cluster.cluster.empty() ? "local" : "cluster"}};
-    LiveSession session(renderer, std::move(base));
+    std::unique_ptr<SequentialReference> reference;
+    if (o.compareSequential) reference = std::make_unique<SequentialReference>(scene, defaultThreads());
+    LiveSession session(renderer, std::move(base), std::move(reference));
     // From here a signal ends the session cleanly (the services are told) instead of the launcher.
     std::signal(SIGINT, requestStop);
     std::signal(SIGTERM, requestStop);
@@ -121,6 +124,9 @@ void addServeCommand(CLI::App& app) {
     cmd->add_option("--threads", options->cluster.threads, "Rendering threads of each renderer process (default 1)")
         ->check(service::integerAtLeast(1));
     addClusterOptions(*cmd, options->cluster);
+    cmd->add_flag("--compare-sequential", options->compareSequential,
+                  "Also render every frame sequentially here (the volume in this process) and report N / N_s and the "
+                  "largest difference in each frame's stats");
     cmd->callback([options] { run(*options); });
 }
 

@@ -115,7 +115,7 @@ async function onFrame(buffer) {
   const ratio = stats.samples_ratio_to_sequential;
   statusText.textContent =
     `frame ${stats.frame}: ${stats.width}x${stats.height}, ${stats.frame_ms.toFixed(1)} ms (server ${stats.server_ms.toFixed(1)} ms)\n` +
-    `N = ${(stats.samples / 1e6).toFixed(3)} M samples, N/N_s ${ratio == null ? "n/a (no sequential reference in a session)" : ratio.toFixed(3)}\n` +
+    `N = ${(stats.samples / 1e6).toFixed(3)} M samples, N/N_s ${ratio == null ? "n/a (serve --compare-sequential)" : ratio.toFixed(3)}\n` +
     `ERT ${stats.ert}, schedule ${stats.schedule}${stats.restyled ? ", tables rebuilt" : ""}` +
     `${stats.blocks_loaded ? ", " + stats.blocks_loaded + " blocks read" : ""}\n` +
     `${frameTimes.length} frames/s`;

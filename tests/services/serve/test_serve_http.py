@@ -69,7 +69,7 @@ def main():
         shutil.copy(live_file, os.path.join(work, "reference.raw"))
         ref = lambda **kw: scene(os.path.join(work, "reference.raw"), **kw)  # noqa: E731
         base = write_json(os.path.join(work, "live.json"), scene(live_file))
-        with Serve(BIN, base, "--ert", "none", *CLUSTER) as s:
+        with Serve(BIN, base, "--ert", "none", "--compare-sequential", *CLUSTER) as s:
             os.remove(live_file)  # from here on, a renderer that read a voxel again would fail
 
             status, _, body = s.request("GET", "/api/volume")
@@ -90,6 +90,9 @@ def main():
             check(max_difference(turned, expected) <= 1, f"a camera override equals ertvr render of that camera (max diff {max_difference(turned, expected)})")
             check(max_difference(turned, first) > 20, "and differs from the scene's own view")
             check(not stats["restyled"] and stats["blocks_loaded"] == 0, "a new camera is only a new frame")
+            check(stats["samples_ratio_to_sequential"] == 1.0 and stats["sequential"]["max_abs_difference"] < 1e-4,
+                  f"--compare-sequential: N / N_s = {stats['samples_ratio_to_sequential']} with ERT none, "
+                  f"max difference {stats['sequential']['max_abs_difference']:.2g}")
 
             transfer = {"points": [{"value": 0, "color": [0, 0, 0], "opacity": 0.0},
                                    {"value": 90, "color": [1.0, 0.2, 0.1], "opacity": 0.0},
@@ -97,6 +100,8 @@ def main():
             restyled, stats = s.render({"transfer_function": transfer})
             expected = reference(work, "transfer", ref(transfer=transfer))
             check(stats["restyled"] and stats["blocks_loaded"] == 0, "a transfer function change is a restyle, 0 blocks read")
+            check(stats["samples_ratio_to_sequential"] == 1.0 and stats["sequential"]["max_abs_difference"] < 1e-4,
+                  "after the restyle: N equals a sequential renderer's built for that transfer function, the image too")
             check(max_difference(restyled, expected) <= 1,
                   f"after the restyle the frame equals a fresh render with that transfer function (max diff {max_difference(restyled, expected)})")
             check(max_difference(restyled, first) > 20, "and differs from the old transfer function's")
