@@ -23,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 5;
+inline constexpr std::uint16_t kVersion = 6;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -43,6 +43,7 @@ enum class MessageType : std::uint16_t {
     BlockData,
     Heartbeat,
     Release,
+    Occupancy,
     Restyle
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
@@ -95,6 +96,12 @@ struct Setup {
     std::string session;
 };
 
+// A block's cells that are not empty space (MacrocellGrid::occupiedBox): empty when it has none.
+struct OccupiedBlock {
+    std::uint32_t block = 0;
+    CellBox cells;
+};
+
 // Service -> launcher, after Setup.
 struct Ready {
     Role role = Role::Renderer;
@@ -103,6 +110,9 @@ struct Ready {
     // Renderer: the blocks it read (or was shipped) for this setup; a new setup of the same session
     // (a recovery, a rejoin) keeps the bricks it still owns.
     std::uint32_t blocksLoaded = 0;
+    // Renderer, paper's method: each of its blocks' occupied cells, from its voxels and the transfer
+    // function (only a holder of the voxels can tell); the launcher passes them on in Occupancy.
+    std::vector<OccupiedBlock> occupied;
 };
 
 // Launcher -> all.
@@ -227,11 +237,20 @@ struct Release {
     std::string session;
 };
 
-// Launcher -> every renderer and compositor between frames of a live session (`ertvr serve`): the scene again with
-// another transfer function, render settings, projection or image size, over the same volume and
-// macrocells. The renderer rebuilds its transfer table, macrocell classification and ray caster from
-// the bricks it holds (no voxel is read again) and answers Ready with blocksLoaded 0; a compositor
-// takes the new tile grid and camera and answers Ready.
+// Launcher -> every RP and CP after each setup's readies (paper's method), before its first frame:
+// every block's occupied cells, by block id. Every process cuts its frame plans' footprints to them
+// (FramePlan::make), so they all agree on which pieces a frame has.
+struct Occupancy {
+    std::vector<CellBox> cells;
+};
+
+// Launcher -> every renderer and compositor between frames of a live session (`ertvr serve`): the
+// scene again with another transfer function, render settings, projection or image size, over the
+// same volume and macrocells. The renderer rebuilds its transfer table, macrocell classification and
+// ray caster from the bricks it holds (no voxel is read again) and answers Ready with blocksLoaded 0
+// and its blocks' occupied cells under the new transfer function; a compositor takes the new tile
+// grid and camera and answers Ready. Until the Occupancy the launcher then sends, both plan with
+// whole blocks.
 struct Restyle {
     std::string sceneJson;
     std::int32_t imageWidth = 0, imageHeight = 0;
@@ -239,7 +258,7 @@ struct Restyle {
 
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
                              RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData,
-                             Heartbeat, Release, Restyle>;
+                             Heartbeat, Release, Occupancy, Restyle>;
 
 class ProtocolError : public std::runtime_error {
 public:

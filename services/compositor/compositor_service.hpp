@@ -35,6 +35,8 @@ private:
     // plans' camera matter here, both in the session.
     void onRestyle(const proto::Restyle& restyle);
     void onSessionEnd() override;
+    // The blocks' occupied cells, which cut the footprints of every later frame's lists M.
+    void onOccupancy(const proto::Occupancy& o);
     void onFrameStart(const proto::FrameStart& start);
     void onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request);
     void onSubimage(const proto::Subimage& sub);

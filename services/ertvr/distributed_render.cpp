@@ -255,6 +255,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     }
     nlohmann::json ready = nlohmann::json::array();
     std::set<int> answered, refused;
+    OccupancyReport occupancy(setup.blockOwner.size());
     while (static_cast<int>(answered.size()) < r + c) {
         service::Incoming in;
         try {
@@ -278,6 +279,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
         const auto* m = std::get_if<proto::Ready>(&in.message);
         if (!m) continue;
         answered.insert(in.socket);
+        noteOccupied(*m, in.socket, setup.blockOwner, occupancy);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes},
@@ -290,6 +292,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
         return false;
     }
     const bool cyclic = !tree_;
+    if (cyclic) sendOccupancy(occupancy);
     setupStats_["method"] = cyclic ? "cyclic" : (options_.method == proto::Method::Src ? "src" : "srclb");
     setupStats_["renderers"] = r;
     setupStats_["compositors"] = c;
@@ -305,6 +308,34 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     setupStats_["ready"] = ready;
     setupStats_["session"] = session_;
     return true;
+}
+
+void DistributedRenderer::noteOccupied(const proto::Ready& ready, int socket, const std::vector<std::int32_t>& owners,
+                                       OccupancyReport& report) const {
+    for (const proto::OccupiedBlock& o : ready.occupied) {
+        if (ready.role != proto::Role::Renderer || o.block >= owners.size() ||
+            owners[o.block] != static_cast<std::int32_t>(ready.rank))
+            throw std::runtime_error("renderer at " + transport_.endpointOf(socket) + " reported block " +
+                                     std::to_string(o.block) + ", which it does not hold");
+        report.cells[o.block] = o.cells;
+        report.reported[o.block] = true;
+    }
+}
+
+void DistributedRenderer::sendOccupancy(const OccupancyReport& report) {
+    // Every process cuts its footprints to the occupied cells; all must have the same boxes before
+    // the next frame (the same connection delivers them before any frame start).
+    long long occupiedCells = 0, blocksOccupied = 0;
+    for (std::size_t b = 0; b < report.cells.size(); ++b) {
+        if (!report.reported[b]) throw std::runtime_error("no renderer reported the occupied cells of block " + std::to_string(b));
+        occupiedCells += report.cells[b].cellCount();
+        blocksOccupied += report.cells[b].cellCount() > 0;
+    }
+    const proto::Occupancy occupancy{report.cells};
+    for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
+        for (const Peer& p : *peers) transport_.send(p.socket, occupancy);
+    setupStats_["blocks_occupied"] = blocksOccupied;
+    setupStats_["occupied_cells"] = occupiedCells;
 }
 
 void DistributedRenderer::assignShares() {
@@ -510,10 +541,16 @@ void DistributedRenderer::sendRestyle(const proto::Restyle& restyle) {
     try {
         for (const Peer& p : compositors_) transport_.send(p.socket, restyle);
         for (const Peer& p : renderers_) transport_.send(p.socket, restyle);
+        // The transfer function decides which cells are empty: the renderers report them anew.
+        OccupancyReport occupancy(setup_.blockOwner.size());
         for (std::size_t ready = 0; ready < compositors_.size() + renderers_.size();) {
             const service::Incoming in = receiveOrThrow("every service to rebuild its tables for the new scene");
-            if (std::holds_alternative<proto::Ready>(in.message)) ++ready;
+            const auto* m = std::get_if<proto::Ready>(&in.message);
+            if (!m) continue;
+            noteOccupied(*m, in.socket, setup_.blockOwner, occupancy);
+            ++ready;
         }
+        sendOccupancy(occupancy);
     } catch (const service::PeerLost& lost) {
         // The survivors get a setup of the new scene (setup_ has it): those that restyled keep their
         // bricks, the others read theirs again.

@@ -140,7 +140,19 @@ private:
     bool trySetup(std::string& busy);
     // One attempt at a frame; throws service::PeerLost when a live service is lost meanwhile.
     DistributedFrame renderOnce(const ViewSpec& view);
-    // Sends every live service `restyle` and waits until all are ready.
+    // The occupied cells of every block (paper's method), as the renderers' readies report them.
+    struct OccupancyReport {
+        explicit OccupancyReport(std::size_t blocks) : cells(blocks), reported(blocks, false) {}
+        std::vector<CellBox> cells;
+        std::vector<bool> reported;
+    };
+    // Takes a ready's boxes into `report`, throwing for a block its sender does not own (`owners`).
+    void noteOccupied(const proto::Ready& ready, int socket, const std::vector<std::int32_t>& owners,
+                      OccupancyReport& report) const;
+    // Sends every live service the Occupancy of `report` (every block must be in it) and counts it
+    // in the setup stats.
+    void sendOccupancy(const OccupancyReport& report);
+    // Sends every live service `restyle`, waits until all are ready, then sends the new Occupancy.
     void sendRestyle(const proto::Restyle& restyle);
     // Removes the lost service, deals its blocks or tiles to the survivors and sets everyone up again;
     // returns what happened, for the frame's stats.

@@ -4,8 +4,6 @@
 // classification (the cells' value ranges stay, they depend on the voxels alone) and the ray caster.
 #include "renderer_service.hpp"
 
-#include "process_stats.hpp"
-
 #include <algorithm>
 #include <stdexcept>
 
@@ -38,7 +36,7 @@ void RendererService::onRestyle(const proto::Restyle& restyle) {
     session_ = std::move(session);
     log_.info("restyle: tables and %lld empty macrocells rebuilt from the %zu blocks held", grid_->emptyCellCount(),
               owned_.size());
-    sendToLauncher(proto::Ready{proto::Role::Renderer, setup.rank, peakRssBytes(), 0});
+    sendToLauncher(readyMessage(0));  // the occupied cells change with the transfer function
 }
 
 }  // namespace ertvr::service
