@@ -78,6 +78,7 @@ void LiveSession::loop() {
             if (stopping_) return;
             job = std::move(queue_.front());
             queue_.pop_front();
+            busy_ = true;
         }
         try {
             const LiveFrame frame = renderJob(job.request);
@@ -85,7 +86,17 @@ void LiveSession::loop() {
         } catch (const std::exception& e) {
             job.deliver(nullptr, e.what());
         }
+        {
+            std::lock_guard lock(mutex_);
+            busy_ = false;
+        }
+        idle_.notify_all();
     }
+}
+
+void LiveSession::waitIdle(std::chrono::milliseconds timeout) {
+    std::unique_lock lock(mutex_);
+    idle_.wait_for(lock, timeout, [&] { return !busy_; });
 }
 
 LiveFrame LiveSession::renderJob(const LiveRequest& request) {

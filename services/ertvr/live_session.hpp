@@ -49,6 +49,9 @@ public:
     void request(int viewer, LiveRequest request, Delivery deliver);
     // The viewer has gone: its waiting request is dropped without a delivery.
     void forget(int viewer);
+    // Waits (at most `timeout`) until no frame is being rendered or delivered: a server that stops
+    // calls it before the deliveries' target goes.
+    void waitIdle(std::chrono::milliseconds timeout);
     const LiveBase& base() const { return base_; }
 
 private:
@@ -71,6 +74,8 @@ private:
     std::condition_variable wake_;
     std::deque<Job> queue_;  // in arrival order; a viewer's newer request takes its older one's place
     bool stopping_ = false;
+    bool busy_ = false;  // a job taken from the queue is being rendered or delivered
+    std::condition_variable idle_;
     std::thread thread_;
 };
 

@@ -75,7 +75,10 @@ ViewerServer::ViewerServer(LiveSession& session, nlohmann::json volume, nlohmann
 }
 
 ViewerServer::~ViewerServer() {
-    mg_stop(context_);
+    mg_stop(context_);  // every handler has returned, every viewer is closed and forgotten
+    // A viewer's frame taken before it closed may still be on its way here (sendToViewer, which
+    // then finds it gone): wait for it, bounded by the launcher's own waits for the frame.
+    session_.waitIdle(std::chrono::minutes(5));
     mg_exit_library();
 }
 
@@ -111,7 +114,7 @@ int ViewerServer::onRequest(mg_connection* conn, void* self) { return static_cas
 int ViewerServer::handle(mg_connection* conn) {
     const mg_request_info* info = mg_get_request_info(conn);
     const std::string_view method(info->request_method), uri(info->local_uri);
-    const bool get = method == "GET" || method == "HEAD";
+    const bool get = method == "GET";
     if (uri == "/api/render") {
         if (method != "POST") sendError(conn, 405, "Method Not Allowed", "/api/render: POST a JSON object of overrides");
         else handleRender(conn);
