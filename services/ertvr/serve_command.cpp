@@ -81,8 +81,9 @@ void run(const ServeOptions& o) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - setupStart).count();
     std::printf("%s", renderer.assignmentText().c_str());
 
-    LiveBase base{scene, renderer.ert(), renderer.schedule(), parseDimsPair(o.cluster.tiles, "--tiles")};
     const nlohmann::json& setup = renderer.setupStats();
+    // The tiles set up (--tiles, or the guideline's with --auto).
+    LiveBase base{scene, renderer.ert(), renderer.schedule(), setup["tiles"].get<std::array<int, 2>>()};
     const nlohmann::json info = {{"scene", scene.echo},
                                  {"scene_file", scene.source.string()},
                                  {"ert", o.cluster.ert},
