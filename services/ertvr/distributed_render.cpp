@@ -255,7 +255,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     }
     nlohmann::json ready = nlohmann::json::array();
     std::set<int> answered, refused;
-    OccupancyReport occupancy(setup.blockOwner.size());
+    occupied_.assign(setup.blockOwner.size(), std::nullopt);
     while (static_cast<int>(answered.size()) < r + c) {
         service::Incoming in;
         try {
@@ -279,7 +279,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
         const auto* m = std::get_if<proto::Ready>(&in.message);
         if (!m) continue;
         answered.insert(in.socket);
-        noteOccupied(*m, in.socket, setup.blockOwner, occupancy);
+        takeOccupied(*m, in.socket, setup.blockOwner);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes},
@@ -292,7 +292,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
         return false;
     }
     const bool cyclic = !tree_;
-    if (cyclic) sendOccupancy(occupancy);
+    if (cyclic) sendOccupancy();
     setupStats_["method"] = cyclic ? "cyclic" : (options_.method == proto::Method::Src ? "src" : "srclb");
     setupStats_["renderers"] = r;
     setupStats_["compositors"] = c;
@@ -310,32 +310,31 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     return true;
 }
 
-void DistributedRenderer::noteOccupied(const proto::Ready& ready, int socket, const std::vector<std::int32_t>& owners,
-                                       OccupancyReport& report) const {
+void DistributedRenderer::takeOccupied(const proto::Ready& ready, int socket, const std::vector<std::int32_t>& blockOwner) {
     for (const proto::OccupiedBlock& o : ready.occupied) {
-        if (ready.role != proto::Role::Renderer || o.block >= owners.size() ||
-            owners[o.block] != static_cast<std::int32_t>(ready.rank))
+        if (ready.role != proto::Role::Renderer || o.block >= occupied_.size() ||
+            blockOwner[o.block] != static_cast<std::int32_t>(ready.rank))
             throw std::runtime_error("renderer at " + transport_.endpointOf(socket) + " reported block " +
                                      std::to_string(o.block) + ", which it does not hold");
-        report.cells[o.block] = o.cells;
-        report.reported[o.block] = true;
+        occupied_[o.block] = o.cells;
     }
 }
 
-void DistributedRenderer::sendOccupancy(const OccupancyReport& report) {
-    // Every process cuts its footprints to the occupied cells; all must have the same boxes before
-    // the next frame (the same connection delivers them before any frame start).
-    long long occupiedCells = 0, blocksOccupied = 0;
-    for (std::size_t b = 0; b < report.cells.size(); ++b) {
-        if (!report.reported[b]) throw std::runtime_error("no renderer reported the occupied cells of block " + std::to_string(b));
-        occupiedCells += report.cells[b].cellCount();
-        blocksOccupied += report.cells[b].cellCount() > 0;
+void DistributedRenderer::sendOccupancy() {
+    // Every process cuts its footprints to the occupied cells, so all must have the same boxes before
+    // the next frame; the connection that carries this carries the frame start after it.
+    proto::Occupancy occupancy;
+    long long cells = 0, blocks = 0;
+    for (std::size_t b = 0; b < occupied_.size(); ++b) {
+        if (!occupied_[b]) throw std::runtime_error("no renderer reported the occupied cells of block " + std::to_string(b));
+        occupancy.cells.push_back(*occupied_[b]);
+        cells += occupied_[b]->cellCount();
+        blocks += occupied_[b]->cellCount() > 0;
     }
-    const proto::Occupancy occupancy{report.cells};
     for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
         for (const Peer& p : *peers) transport_.send(p.socket, occupancy);
-    setupStats_["blocks_occupied"] = blocksOccupied;
-    setupStats_["occupied_cells"] = occupiedCells;
+    setupStats_["blocks_occupied"] = blocks;
+    setupStats_["occupied_cells"] = cells;
 }
 
 void DistributedRenderer::assignShares() {
@@ -542,15 +541,15 @@ void DistributedRenderer::sendRestyle(const proto::Restyle& restyle) {
         for (const Peer& p : compositors_) transport_.send(p.socket, restyle);
         for (const Peer& p : renderers_) transport_.send(p.socket, restyle);
         // The transfer function decides which cells are empty: the renderers report them anew.
-        OccupancyReport occupancy(setup_.blockOwner.size());
+        occupied_.assign(setup_.blockOwner.size(), std::nullopt);
         for (std::size_t ready = 0; ready < compositors_.size() + renderers_.size();) {
             const service::Incoming in = receiveOrThrow("every service to rebuild its tables for the new scene");
             const auto* m = std::get_if<proto::Ready>(&in.message);
             if (!m) continue;
-            noteOccupied(*m, in.socket, setup_.blockOwner, occupancy);
+            takeOccupied(*m, in.socket, setup_.blockOwner);
             ++ready;
         }
-        sendOccupancy(occupancy);
+        sendOccupancy();
     } catch (const service::PeerLost& lost) {
         // The survivors get a setup of the new scene (setup_ has it): those that restyled keep their
         // bricks, the others read theirs again.

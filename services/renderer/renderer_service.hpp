@@ -73,10 +73,10 @@ private:
     // A live session's new transfer function, render settings or image size, over the bricks held
     // (renderer_restyle.cpp); answers Ready with no block loaded.
     void onRestyle(const proto::Restyle& restyle);
-    // The Ready of a setup or restyle: with the paper's method, each block's occupied cells under the
-    // current transfer function.
-    proto::Ready readyMessage(std::uint32_t blocksLoaded) const;
     void onSessionEnd() override;
+    // The Ready of a setup or a restyle: its blocks' occupied cells (paper's method), from the
+    // classification.
+    proto::Ready readyMessage(std::uint32_t blocksLoaded) const;
     // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges;
     // the bricks of `kept` it still holds are used as they are. Returns how many blocks it read.
     std::uint32_t loadHoldings(std::vector<OwnedBlock> kept);
