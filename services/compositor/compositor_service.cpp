@@ -8,6 +8,7 @@ bool CompositorService::handle(Incoming& in) {
     if (auto* m = std::get_if<proto::Setup>(&in.message)) onSetup(*m);
     else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) onFrameStart(*f);
     else if (auto* o = std::get_if<proto::Occupancy>(&in.message)) onOccupancy(*o);
+    else if (auto* restyle = std::get_if<proto::Restyle>(&in.message)) onRestyle(*restyle);
     else if (auto* r = std::get_if<proto::TransparencyRequest>(&in.message)) onTransparencyRequest(in.peer, *r);
     else if (auto* sub = std::get_if<proto::Subimage>(&in.message)) onSubimage(*sub);
     else if (auto* d = std::get_if<proto::RendererFinish>(&in.message)) onRendererFinish(*d);
@@ -47,6 +48,18 @@ void CompositorService::onSetup(const proto::Setup& setup) {
 void CompositorService::onOccupancy(const proto::Occupancy& o) {
     if (!session_) throw std::runtime_error("occupancy before setup");
     session_->setOccupancy(o);
+}
+
+void CompositorService::onRestyle(const proto::Restyle& restyle) {
+    if (!session_) throw std::runtime_error("restyle before setup");
+    proto::Setup setup = session_->setup;
+    setup.sceneJson = restyle.sceneJson;
+    setup.imageWidth = restyle.imageWidth;
+    setup.imageHeight = restyle.imageHeight;
+    session_ = std::make_unique<Session>(setup);
+    frame_.reset();
+    tiles_.clear();
+    sendToLauncher(proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes(), 0, {}});
 }
 
 void CompositorService::onFrameStart(const proto::FrameStart& start) {

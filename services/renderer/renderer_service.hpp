@@ -70,8 +70,12 @@ private:
     };
 
     void onSetup(const proto::Setup& setup);
+    // A live session's new transfer function, render settings or image size, over the bricks held
+    // (renderer_restyle.cpp); answers Ready with no block loaded.
+    void onRestyle(const proto::Restyle& restyle);
     void onSessionEnd() override;
-    // The Ready of a setup: its blocks' occupied cells (paper's method), from the classification.
+    // The Ready of a setup or a restyle: its blocks' occupied cells (paper's method), from the
+    // classification.
     proto::Ready readyMessage(std::uint32_t blocksLoaded) const;
     // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges;
     // the bricks of `kept` it still holds are used as they are. Returns how many blocks it read.

@@ -66,7 +66,8 @@ bool Service::admit(const Incoming& in) {
                               std::holds_alternative<proto::BlockData>(in.message) ||
                               std::holds_alternative<proto::Occupancy>(in.message) ||
                               std::holds_alternative<proto::Shutdown>(in.message) ||
-                              std::holds_alternative<proto::Release>(in.message);
+                              std::holds_alternative<proto::Release>(in.message) ||
+                              std::holds_alternative<proto::Restyle>(in.message);
     // The session's launcher also when it reconnects (a new routing id, the same session).
     const bool ours = launcher_.empty() || in.peer == launcher_ || (setup && setup->session == sessionId_);
     if (!launcherOnly || ours) {

@@ -357,6 +357,18 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         REQUIRE(std::holds_alternative<Release>(m));
         CHECK(std::get<Release>(m).session == "9c0d@host-a");
     }
+    SECTION("restyle") {
+        const Restyle sent{R"({"render": {"step": 0.5}})", 320, 200};
+        const Bytes bytes = encode(sent);
+        const Message m = decode(bytes.data(), bytes.size());
+        REQUIRE(std::holds_alternative<Restyle>(m));
+        const auto& got = std::get<Restyle>(m);
+        CHECK(got.sceneJson == sent.sceneJson);
+        CHECK(got.imageWidth == 320);
+        CHECK(got.imageHeight == 200);
+        CHECK_THROWS_WITH(encode(Restyle{"{}", 0, 200}), Contains("restyle: imageWidth"));
+        CHECK_THROWS_WITH(encode(Restyle{"{}", 70000, 200}), Contains("restyle: imageWidth") && Contains("exceeds"));
+    }
 }
 
 TEST_CASE("subimage pixels in half and 8-bit precision", "[proto]") {
@@ -423,9 +435,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x05, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x06, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x05, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x06, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
