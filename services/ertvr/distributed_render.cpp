@@ -279,7 +279,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
         const auto* m = std::get_if<proto::Ready>(&in.message);
         if (!m) continue;
         answered.insert(in.socket);
-        takeOccupied(*m, in.socket, setup.blockOwner);
+        takeOccupied(*m, in.socket);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes},
@@ -310,10 +310,10 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     return true;
 }
 
-void DistributedRenderer::takeOccupied(const proto::Ready& ready, int socket, const std::vector<std::int32_t>& blockOwner) {
+void DistributedRenderer::takeOccupied(const proto::Ready& ready, int socket) {
     for (const proto::OccupiedBlock& o : ready.occupied) {
         if (ready.role != proto::Role::Renderer || o.block >= occupied_.size() ||
-            blockOwner[o.block] != static_cast<std::int32_t>(ready.rank))
+            setup_.blockOwner[o.block] != static_cast<std::int32_t>(ready.rank))
             throw std::runtime_error("renderer at " + transport_.endpointOf(socket) + " reported block " +
                                      std::to_string(o.block) + ", which it does not hold");
         occupied_[o.block] = o.cells;
@@ -546,7 +546,7 @@ void DistributedRenderer::sendRestyle(const proto::Restyle& restyle) {
             const service::Incoming in = receiveOrThrow("every service to rebuild its tables for the new scene");
             const auto* m = std::get_if<proto::Ready>(&in.message);
             if (!m) continue;
-            takeOccupied(*m, in.socket, setup_.blockOwner);
+            takeOccupied(*m, in.socket);
             ++ready;
         }
         sendOccupancy();

@@ -138,9 +138,9 @@ private:
     // One round of setups: true when every service is ready; false when some refused as busy (those
     // that accepted are released again). `busy` receives a refusal's text.
     bool trySetup(std::string& busy);
-    // Notes the occupied cells a renderer's Ready reports (of blocks `blockOwner` gives it; throws
-    // for any other), and sends every live service all blocks' (throws if one was not reported).
-    void takeOccupied(const proto::Ready& ready, int socket, const std::vector<std::int32_t>& blockOwner);
+    // Notes the occupied cells a renderer's Ready reports (of the blocks setup_ gives it; throws for
+    // any other), and sends every live service all blocks' (throws if one was not reported).
+    void takeOccupied(const proto::Ready& ready, int socket);
     void sendOccupancy();
     // One attempt at a frame; throws service::PeerLost when a live service is lost meanwhile.
     DistributedFrame renderOnce(const ViewSpec& view);
