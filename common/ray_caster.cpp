@@ -92,69 +92,111 @@ struct VoxelAccess {
     const V* at(int i, int j, int k) const { return data + (i + strideY * j + strideZ * k - origin); }
 };
 
-// SIMD inside one sample (Google Highway, 4-lane vectors): the 8 voxels of a trilinear sample as
-// two vectors of 4, interpolated along z, y and x in turn; a transfer-table node as one RGBA vector;
-// the colour accumulated as one vector. Half the instructions of the scalar code, and no gathers,
-// which on some cores (AMD Zen 2) cost more than the scalar loads they replace: a kernel that
-// batches samples across SIMD lanes with gathers measured 1.4x slower there.
+// SIMD across the samples of one ray (Google Highway): a packet of up to 8 consecutive samples
+// (8 lanes with AVX2, 4 with SSE4) has its positions, voxel fetches, trilinear weights and
+// transfer-table positions computed lane-parallel; the voxels come in by gathers, one 32-bit word
+// per pair of neighbours along x (two gathers of floats for float voxels). Only the compositing
+// stays a scalar chain, sample by sample in order, so that the ray stops at exactly the sample the
+// threshold is crossed at and counts exactly the samples it takes. Each lane's arithmetic depends on
+// its sample index alone, never on where the packet starts, so a sample has the same bits whichever
+// region or run takes it (docs/design-notes.md §1).
 namespace simd {
 namespace hn = hwy::HWY_NAMESPACE;
 using D4 = hn::FixedTag<float, 4>;
-using D2 = hn::FixedTag<float, 2>;
 using V4 = hn::Vec<D4>;
-using V2 = hn::Vec<D2>;
+using DF = hn::CappedTag<float, 8>;
+using DI = hn::RebindToSigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+constexpr std::size_t kMaxLanes = 8;
 
-// [p[0], p[1], p[row], p[row + 1]] as floats: two pairs of neighbours along x.
+// The values at byte offsets `offset` and at the next voxel along x, as floats. Voxels of type V
+// convert to float exactly, so a sample does not depend on the type a brick stores.
 template <class V>
-HWY_INLINE V4 twoPairs(const V* p, std::size_t row) {
-    const D4 d4;
+HWY_INLINE void pairAt(const V* base, VI offset, VF& v0, VF& v1) {
+    const DF df;
+    const DI di;
     if constexpr (std::is_same_v<V, float>) {
-        return hn::Combine(d4, hn::LoadU(D2(), p + row), hn::LoadU(D2(), p));
+        v0 = hn::GatherOffset(df, base, offset);
+        v1 = hn::GatherOffset(df, base + 1, offset);
     } else {
-        // The four values as one integer word (little-endian), widened to int32 lanes.
-        using Pair = std::conditional_t<sizeof(V) == 1, std::uint16_t, std::uint32_t>;
-        Pair first, second;
-        std::memcpy(&first, p, sizeof first);
-        std::memcpy(&second, p + row, sizeof second);
-        using Word = std::conditional_t<sizeof(V) == 1, std::uint32_t, std::uint64_t>;
-        const Word word = static_cast<Word>(first) | static_cast<Word>(second) << (8 * sizeof(Pair));
-        const hn::FixedTag<V, 4> dv;
-        const hn::FixedTag<Word, 1> dw;
-        const hn::FixedTag<std::int32_t, 4> di;
-        return hn::ConvertTo(d4, hn::PromoteTo(di, hn::BitCast(dv, hn::Set(dw, word))));
+        const VI word = hn::GatherOffset(di, reinterpret_cast<const std::int32_t*>(base), offset);  // little-endian
+        if constexpr (std::is_same_v<V, std::uint8_t>) {
+            v0 = hn::ConvertTo(df, hn::And(word, hn::Set(di, 0xFF)));
+            v1 = hn::ConvertTo(df, hn::And(hn::ShiftRight<8>(word), hn::Set(di, 0xFF)));
+        } else if constexpr (std::is_same_v<V, std::uint16_t>) {
+            v0 = hn::ConvertTo(df, hn::And(word, hn::Set(di, 0xFFFF)));
+            v1 = hn::ConvertTo(df, hn::And(hn::ShiftRight<16>(word), hn::Set(di, 0xFFFF)));
+        } else {
+            static_assert(std::is_same_v<V, std::int16_t>);
+            v0 = hn::ConvertTo(df, hn::ShiftRight<16>(hn::ShiftLeft<16>(word)));
+            v1 = hn::ConvertTo(df, hn::ShiftRight<16>(word));
+        }
     }
 }
 
-// The value at (x, y, z), offset global voxel coordinates: the nearest voxel, or trilinear
-// interpolation of the eight around it along z, y and x in turn. Voxels of type V convert to float
-// exactly, so the sample does not depend on the type a brick stores.
+// The value at each lane's (x, y, z), offset global voxel coordinates: the nearest voxel, or
+// trilinear interpolation of the eight around it along z, y and x in turn. The gathers' offsets are
+// taken from lane 0's voxel, so that they fit 32 bits in a brick of any size.
 template <class V, Interpolation kInterp>
-HWY_INLINE float sample(const VoxelAccess<V>& voxels, float x, float y, float z) {
+HWY_INLINE VF sample(const VoxelAccess<V>& voxels, VF x, VF y, VF z) {
+    const DF df;
+    const DI di;
     if constexpr (kInterp == Interpolation::Nearest) {
-        return static_cast<float>(*voxels.at(static_cast<int>(x + 0.5f), static_cast<int>(y + 0.5f), static_cast<int>(z + 0.5f)));
+        x = x + hn::Set(df, 0.5f);
+        y = y + hn::Set(df, 0.5f);
+        z = z + hn::Set(df, 0.5f);
+    }
+    const VI ix = hn::ConvertTo(di, x), iy = hn::ConvertTo(di, y), iz = hn::ConvertTo(di, z);
+    const int ix0 = hn::GetLane(ix), iy0 = hn::GetLane(iy), iz0 = hn::GetLane(iz);
+    const V* base = voxels.at(ix0, iy0, iz0);
+    const VI element = (ix - hn::Set(di, ix0)) + (iy - hn::Set(di, iy0)) * hn::Set(di, static_cast<int>(voxels.strideY)) +
+                       (iz - hn::Set(di, iz0)) * hn::Set(di, static_cast<int>(voxels.strideZ));
+    const VI offset = element * hn::Set(di, static_cast<int>(sizeof(V)));
+    if constexpr (kInterp == Interpolation::Nearest) {
+        VF v0, v1;
+        pairAt(base, offset, v0, v1);
+        return v0;
     } else {
-        const int ix = static_cast<int>(x), iy = static_cast<int>(y), iz = static_cast<int>(z);
-        const float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy), fz = z - static_cast<float>(iz);
-        const V* p = voxels.at(ix, iy, iz);
-        const std::size_t row = static_cast<std::size_t>(voxels.strideY);
-        const V4 front = twoPairs(p, row), back = twoPairs(p + voxels.strideZ, row);
-        const V4 alongZ = hn::MulAdd(hn::Set(D4(), fz), back - front, front);  // [x0y0, x1y0, x0y1, x1y1]
-        const V2 low = hn::LowerHalf(alongZ), high = hn::UpperHalf(D2(), alongZ);
-        const V2 alongY = hn::MulAdd(hn::Set(D2(), fy), high - low, low);  // [x0, x1]
-        const V2 alongX = hn::MulAdd(hn::Set(D2(), fx), hn::Reverse2(D2(), alongY) - alongY, alongY);
-        return hn::GetLane(alongX);
+        const VF fx = x - hn::ConvertTo(df, ix), fy = y - hn::ConvertTo(df, iy), fz = z - hn::ConvertTo(df, iz);
+        const VI row = hn::Set(di, static_cast<int>(voxels.strideY * sizeof(V)));
+        const VI slice = hn::Set(di, static_cast<int>(voxels.strideZ * sizeof(V)));
+        VF a0, a1, b0, b1, c0, c1, d0, d1;  // x pairs at (y, z), (y + 1, z), (y, z + 1), (y + 1, z + 1)
+        pairAt(base, offset, a0, a1);
+        pairAt(base, offset + row, b0, b1);
+        pairAt(base, offset + slice, c0, c1);
+        pairAt(base, offset + slice + row, d0, d1);
+        const VF z00 = hn::MulAdd(fz, c0 - a0, a0), z10 = hn::MulAdd(fz, c1 - a1, a1);
+        const VF z01 = hn::MulAdd(fz, d0 - b0, b0), z11 = hn::MulAdd(fz, d1 - b1, b1);
+        const VF y0 = hn::MulAdd(fy, z01 - z00, z00), y1 = hn::MulAdd(fy, z11 - z10, z10);
+        return hn::MulAdd(fx, y1 - y0, y0);
     }
 }
 
-// The transfer table's premultiplied RGBA at `value`, as TransferTable::lookup() computes it
-// (`rgba` and `mapping` are the table's).
-HWY_INLINE V4 lookup(const float* rgba, const TransferTable::NodeMapping& mapping, float value) {
-    const float x = mapping.position(value);
-    const int i = static_cast<int>(x);
-    const float f = x - static_cast<float>(i);
+// TransferTable::NodeMapping::position() for every lane.
+HWY_INLINE VF nodePosition(const TransferTable::NodeMapping& mapping, VF value) {
+    const DF df;
+    const VF x = (value - hn::Set(df, mapping.offset)) * hn::Set(df, mapping.scale);
+    return hn::Min(hn::Max(x, hn::Zero(df)), hn::Set(df, mapping.maxIndex));
+}
+
+// The transfer table's premultiplied RGBA at node position x (node i and the fraction f toward
+// node i + 1), as TransferTable::lookup() computes it.
+HWY_INLINE V4 lookup(const float* rgba, int i, float f) {
     const float* node = rgba + 4 * i;
     const V4 p = hn::LoadU(D4(), node), q = hn::LoadU(D4(), node + 4);
     return hn::MulAdd(hn::Set(D4(), f), q - p, p);
+}
+
+// x^power for a whole number power >= 0, by repeated squaring: a few multiplies where std::pow is a
+// call into libm.
+HWY_INLINE VF wholePower(VF x, int power) {
+    VF result = hn::Set(DF(), 1.0f);
+    for (; power > 0; power >>= 1) {
+        if (power & 1) result = result * x;
+        x = x * x;
+    }
+    return result;
 }
 
 }  // namespace simd
@@ -298,13 +340,18 @@ private:
         }
     }
 
-    // Walks the cells to the next one with samples in non-empty space and makes its samples the
-    // current run; false when the ray leaves the region first (its skipped samples counted).
+    // Walks the cells to the next one with samples in non-empty space and makes the samples of it
+    // and of the non-empty cells right behind it the current run (one run, so that the packets of
+    // march() stay full across cell faces); false when the ray leaves the region first (its skipped
+    // samples counted). The walk stops at the first empty cell after the run, where the next call
+    // resumes.
     bool nextRun(const KernelContext& c, RenderCounters& n) {
         const MacrocellGrid& g = *c.grid;
         const std::uint8_t* reach = g.emptyReach();
+        bool found = false;
         for (;;) {
             const int d = reach[g.cellIndex(cell_[0], cell_[1], cell_[2])];
+            if (d >= 1 && found) return true;
             if (d >= 2) {
                 // Every cell within d - 1 of this one is empty: leap to where the ray leaves that
                 // cube (clipped to the region). Its exit is on a cell plane, at the t the walk would
@@ -320,14 +367,15 @@ private:
                 continue;
             }
             const double tCellEnd = std::min({tNext_[0], tNext_[1], tNext_[2], tb_});
-            bool found = false;
             if (d == 0) {
                 const long long kBegin = sampleIndex(tEnter_), kEnd = sampleIndex(tCellEnd);
                 if (kEnd > kBegin) {
-                    n.samplesSkippedEmpty += static_cast<std::uint64_t>(kBegin - kDone_);
-                    kRun_ = kBegin;
-                    kRunEnd_ = kDone_ = kEnd;
-                    found = true;
+                    if (!found) {
+                        n.samplesSkippedEmpty += static_cast<std::uint64_t>(kBegin - kDone_);
+                        kRun_ = kBegin;
+                        found = true;
+                    }
+                    kRunEnd_ = kDone_ = kEnd;  // a cell's first sample is the one after the previous cell's last
                 }
             }
             if (tCellEnd >= tb_) {
@@ -347,7 +395,6 @@ private:
                 walkDone_ = true;
                 return found || leave(n);
             }
-            if (found) return true;
         }
     }
 
@@ -358,65 +405,120 @@ private:
         return false;
     }
 
-    // Samples kBegin..kEnd-1 of a run through non-empty space; sets terminated_ at the threshold.
-    // With float accumulation the colour is one vector (lane 3 unused); with double, scalars.
+    // Samples kBegin..kEnd-1 of a run through non-empty space, a packet of consecutive samples at a
+    // time; sets terminated_ at the threshold. With float accumulation the colour is one vector
+    // (lane 3 unused); with double, scalars.
     void march(const KernelContext& c, long long kBegin, long long kEnd) {
-        simd::V4 colour = colour_;
+        using namespace simd;
+        const DF df;
+        const std::size_t lanes = hn::Lanes(df);
+        V4 colour = colour_;
         Accum T = T_;
         // Everything the loop reads but never changes, in locals the compiler can keep in registers
         // (reached through `c`, it reloaded them from memory every sample).
         const VoxelAccess<V> voxels{static_cast<const V*>(c.voxels), c.strideY, c.strideZ, c.originIndex};
         const TransferTable::NodeMapping mapping = c.table->mapping();
         const float* nodes = c.table->rgba();
-        const float firstX = first_[0], firstY = first_[1], firstZ = first_[2];
-        const float stepX = step_[0], stepY = step_[1], stepZ = step_[2];
+        const VF firstX = hn::Set(df, first_[0]), firstY = hn::Set(df, first_[1]), firstZ = hn::Set(df, first_[2]);
+        const VF stepX = hn::Set(df, step_[0]), stepY = hn::Set(df, step_[1]), stepZ = hn::Set(df, step_[2]);
+        const VF lastSample = hn::Set(df, static_cast<float>(kEnd - 1));
         const Accum stopBelow = stopBelow_;
-        const long long count = kEnd - kBegin;
-        long long k = 0;
-        for (; k < count; ++k) {
-            const float fk = static_cast<float>(kBegin + k);
-            const float x = firstX + fk * stepX, y = firstY + fk * stepY, z = firstZ + fk * stepZ;
-            simd::V4 s = simd::lookup(nodes, mapping, simd::sample<V, kInterp>(voxels, x, y, z));
-            const float alpha = hn::ExtractLane(s, 3);
+        HWY_ALIGN int nodeIndex[kMaxLanes];
+        HWY_ALIGN float nodeFraction[kMaxLanes];
+        // Shading: each lane's looked-up RGBA and alpha (zero past the run), shade and highlight.
+        HWY_ALIGN float looked[4 * kMaxLanes], alphas[kMaxLanes] = {}, shade[kMaxLanes], highlight[kMaxLanes];
+        long long k = kBegin;
+        while (k < kEnd) {
+            // Lanes past the run's last sample repeat it, so that every read stays in the brick;
+            // they are never composited.
+            const VF fk = hn::Min(hn::Iota(df, static_cast<float>(k)), lastSample);
+            const VF x = hn::MulAdd(fk, stepX, firstX), y = hn::MulAdd(fk, stepY, firstY), z = hn::MulAdd(fk, stepZ, firstZ);
+            const VF position = nodePosition(mapping, sample<V, kInterp>(voxels, x, y, z));
+            const VI node = hn::ConvertTo(DI(), position);
+            hn::Store(node, DI(), nodeIndex);
+            hn::Store(position - hn::ConvertTo(df, node), df, nodeFraction);
+            const std::size_t taken = static_cast<std::size_t>(std::min<long long>(kEnd - k, static_cast<long long>(lanes)));
             if constexpr (kShaded) {
-                if (alpha > 0.0f) {
-                    const float gx = (simd::sample<V, kInterp>(voxels, x + 1, y, z) - simd::sample<V, kInterp>(voxels, x - 1, y, z)) * c.gradientScale[0];
-                    const float gy = (simd::sample<V, kInterp>(voxels, x, y + 1, z) - simd::sample<V, kInterp>(voxels, x, y - 1, z)) * c.gradientScale[1];
-                    const float gz = (simd::sample<V, kInterp>(voxels, x, y, z + 1) - simd::sample<V, kInterp>(voxels, x, y, z - 1)) * c.gradientScale[2];
-                    ++gradients_;
-                    const float g2 = gx * gx + gy * gy + gz * gz;
-                    // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
-                    if (g2 > 1e-20f) {
-                        const float ndotl = std::abs(gx * light_[0] + gy * light_[1] + gz * light_[2]) / std::sqrt(g2);
-                        const float shade = c.shading.ambient + c.shading.diffuse * ndotl;
-                        // x^shininess: an integer exponent (the usual case) by repeated squaring,
-                        // a few multiplies where std::pow is a call into libm.
-                        const float power = c.shininessPower >= 0 ? __builtin_powi(ndotl, c.shininessPower)
-                                                                  : std::pow(ndotl, c.shading.shininess);
-                        const float highlight = c.shading.specular * power * alpha;
-                        s = hn::MulAdd(s, hn::Set(simd::D4(), shade), hn::Set(simd::D4(), highlight));
-                    }
+                for (std::size_t i = 0; i < taken; ++i) {
+                    const V4 s = lookup(nodes, nodeIndex[i], nodeFraction[i]);
+                    hn::Store(s, D4(), looked + 4 * i);
+                    alphas[i] = hn::ExtractLane(s, 3);
+                }
+                for (std::size_t i = taken; i < lanes; ++i) alphas[i] = 0.0f;
+                shadePacket(c, voxels, x, y, z, alphas, shade, highlight);
+            }
+            std::size_t i = 0;
+            for (; i < taken; ++i) {
+                V4 s;
+                float alpha;
+                if constexpr (kShaded) {
+                    s = hn::Load(D4(), looked + 4 * i);
+                    alpha = alphas[i];
+                    gradients_ += alpha > 0.0f;
+                    s = hn::MulAdd(s, hn::Set(D4(), shade[i]), hn::Set(D4(), highlight[i] * alpha));
+                } else {
+                    s = lookup(nodes, nodeIndex[i], nodeFraction[i]);
+                    alpha = hn::ExtractLane(s, 3);
+                }
+                if constexpr (std::is_same_v<Accum, float>) {
+                    colour = hn::MulAdd(hn::Set(D4(), T), s, colour);
+                } else {
+                    HWY_ALIGN float rgba[4];
+                    hn::Store(s, D4(), rgba);
+                    cr_ += T * static_cast<Accum>(rgba[0]);
+                    cg_ += T * static_cast<Accum>(rgba[1]);
+                    cb_ += T * static_cast<Accum>(rgba[2]);
+                }
+                T *= Accum(1) - static_cast<Accum>(alpha);
+                if (T < stopBelow) {
+                    terminated_ = true;
+                    ++i;
+                    break;
                 }
             }
-            if constexpr (std::is_same_v<Accum, float>) {
-                colour = hn::MulAdd(hn::Set(simd::D4(), T), s, colour);
-            } else {
-                HWY_ALIGN float rgba[4];
-                hn::Store(s, simd::D4(), rgba);
-                cr_ += T * static_cast<Accum>(rgba[0]);
-                cg_ += T * static_cast<Accum>(rgba[1]);
-                cb_ += T * static_cast<Accum>(rgba[2]);
-            }
-            T *= Accum(1) - static_cast<Accum>(alpha);
-            if (T < stopBelow) {
-                terminated_ = true;
-                ++k;
-                break;
-            }
+            k += static_cast<long long>(i);
+            if (terminated_) break;
         }
         colour_ = colour;
         T_ = T;
-        samples_ += static_cast<std::uint64_t>(k);
+        samples_ += static_cast<std::uint64_t>(k - kBegin);
+    }
+
+    // Blinn-Phong with the headlight for a packet: each lane's colour becomes colour * shade +
+    // highlight * alpha (shade 1 and highlight 0 where the sample is transparent or its neighbourhood
+    // flat). The gradient, a central difference of six more samples per lane, is evaluated only for a
+    // packet with a sample of non-zero alpha.
+    void shadePacket(const KernelContext& c, const VoxelAccess<V>& voxels, simd::VF x, simd::VF y, simd::VF z,
+                     const float* alphas, float* shade, float* highlight) const {
+        using namespace simd;
+        const DF df;
+        const VF one = hn::Set(df, 1.0f);
+        const auto opaque = hn::Gt(hn::Load(df, alphas), hn::Zero(df));
+        if (hn::AllFalse(df, opaque)) {
+            hn::Store(one, df, shade);
+            hn::Store(hn::Zero(df), df, highlight);
+            return;
+        }
+        const VF gx = (sample<V, kInterp>(voxels, x + one, y, z) - sample<V, kInterp>(voxels, x - one, y, z)) * hn::Set(df, c.gradientScale[0]);
+        const VF gy = (sample<V, kInterp>(voxels, x, y + one, z) - sample<V, kInterp>(voxels, x, y - one, z)) * hn::Set(df, c.gradientScale[1]);
+        const VF gz = (sample<V, kInterp>(voxels, x, y, z + one) - sample<V, kInterp>(voxels, x, y, z - one)) * hn::Set(df, c.gradientScale[2]);
+        const VF g2 = hn::MulAdd(gx, gx, hn::MulAdd(gy, gy, gz * gz));
+        // Where g2 is too small to light, any finite divisor will do: the lane is left unlit.
+        const VF ndotl = hn::Abs(hn::MulAdd(gx, hn::Set(df, light_[0]), hn::MulAdd(gy, hn::Set(df, light_[1]), gz * hn::Set(df, light_[2])))) /
+                         hn::Sqrt(hn::Max(g2, hn::Set(df, 1e-30f)));
+        VF power;
+        if (c.shininessPower >= 0) {
+            power = wholePower(ndotl, c.shininessPower);
+        } else {
+            HWY_ALIGN float lanes[kMaxLanes];
+            hn::Store(ndotl, df, lanes);
+            for (std::size_t i = 0; i < hn::Lanes(df); ++i) lanes[i] = std::pow(lanes[i], c.shading.shininess);
+            power = hn::Load(df, lanes);
+        }
+        // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
+        const auto lit = hn::And(opaque, hn::Gt(g2, hn::Set(df, 1e-20f)));
+        hn::Store(hn::IfThenElse(lit, hn::MulAdd(ndotl, hn::Set(df, c.shading.diffuse), hn::Set(df, c.shading.ambient)), one), df, shade);
+        hn::Store(hn::IfThenElseZero(lit, hn::Set(df, c.shading.specular) * power), df, highlight);
     }
 
     GridRay r_;
