@@ -59,7 +59,7 @@ struct KernelContext {
     // gradient's neighbours included, has a positive coordinate and int() is floor()); VoxelAccess
     // finds a position's voxel in the brick.
     std::ptrdiff_t strideY, strideZ, originIndex;
-    CellBox region;
+    CellBox region;  // the occupied cells of the region render() was given: where rays walk
     PixelRect rect;
     const float* transparencyIn;
     SubImage* out;
@@ -71,8 +71,10 @@ struct KernelContext {
     // What is the same for every ray of the call, computed once rather than per pixel: the planes
     // of the whole volume's box and of the region (voxel coordinates, [axis][lo, hi]) and, for an
     // orthographic camera, the rays' direction in voxel coordinates and its inverse.
-    double volumePlanes[3][2], regionPlanes[3][2];
+    double volumePlanes[3][2], regionPlanes[3][2], occupiedPlanes[3][2];
     double inverseSpacing[3], inverseCellSize;
+    std::ptrdiff_t cellStride[3];  // from a cell's index to its neighbours' along each axis
+    const double* planes[3];  // the grid's planes per axis, MacrocellGrid::plane(axis, c) at [c]: a load in the cell walk
     float gradientScale[3];  // 1 / (2 spacing): a central difference per world unit
     bool orthographic;
     double direction[3], inverse[3];
@@ -208,7 +210,7 @@ struct GridRay {
     double o[3], d[3], inv[3];
 
     double tAt(double plane, int axis) const { return (plane - o[axis]) * inv[axis]; }
-    double tAt(const MacrocellGrid& g, int axis, int c) const { return tAt(g.plane(axis, c), axis); }
+    double tAt(const KernelContext& c, int axis, int cell) const { return tAt(c.planes[axis][cell], axis); }
 
     // Clips the ray to the box between `planes` ([axis][lo, hi], half-open); false when it misses.
     bool clip(const double (&planes)[3][2], double& tIn, double& tOut) const {
@@ -239,7 +241,7 @@ template <class V, bool kShaded, Interpolation kInterp, class Accum, bool kSkipp
 class RayMarch {
 public:
     // False when the ray takes no sample in the region (nothing to write).
-    bool begin(const KernelContext& c, int px, int py, float tInFront) {
+    bool begin(const KernelContext& c, int px, int py, float tInFront, RenderCounters& n) {
         const Ray ray = c.camera->ray(px + 0.5, py + 0.5);
         for (int a = 0; a < 3; ++a) {
             r_.o[a] = ray.origin[a] * c.inverseSpacing[a];
@@ -257,6 +259,19 @@ public:
         ta = std::max(ta, t0_);
         if (ta >= tb_) return false;
         invDt_ = c.invDt;
+        // Only the region's occupied cells are walked: the region's samples before and after them
+        // fall in empty cells, and are counted so.
+        double tOccupiedIn, tOccupiedOut;
+        const bool crossesOccupied = r_.clip(c.occupiedPlanes, tOccupiedIn, tOccupiedOut);
+        const double tc = crossesOccupied ? std::max(ta, tOccupiedIn) : tb_;
+        const double td = crossesOccupied ? std::min(tb_, tOccupiedOut) : tb_;
+        if (tc >= td) {
+            n.samplesSkippedEmpty += static_cast<std::uint64_t>(sampleIndex(tb_) - sampleIndex(ta));
+            return false;
+        }
+        n.samplesSkippedEmpty += static_cast<std::uint64_t>(sampleIndex(tc) - sampleIndex(ta) + sampleIndex(tb_) - sampleIndex(td));
+        ta = tc;
+        tb_ = td;
         // Sample k sits at first + k * step (offset global coordinates), a function of k alone: the
         // same position, to the bit, whichever region or run of cells it is taken in, so a
         // decomposition into blocks samples exactly what the sequential renderer samples. (Float
@@ -318,26 +333,26 @@ private:
     // (rounding may put it one cell off); the loops then settle on the cell that definition gives,
     // comparing t exactly as the walk does.
     void locate(const KernelContext& c, double t) {
-        const MacrocellGrid& g = *c.grid;
         for (int a = 0; a < 3; ++a) {
             const int lo = c.region.lo[a], hi = c.region.hi[a];
             const double guess = std::floor((r_.o[a] + t * r_.d[a] + 0.5) * c.inverseCellSize);
             int ci = guess < lo ? lo : guess > hi - 1 ? hi - 1 : static_cast<int>(guess);
             if (stepDir_[a] > 0) {
-                while (ci + 1 < hi && r_.tAt(g, a, ci + 1) <= t) ++ci;
-                while (ci > lo && r_.tAt(g, a, ci) > t) --ci;
-                tNext_[a] = r_.tAt(g, a, ci + 1);
+                while (ci + 1 < hi && r_.tAt(c, a, ci + 1) <= t) ++ci;
+                while (ci > lo && r_.tAt(c, a, ci) > t) --ci;
+                tNext_[a] = r_.tAt(c, a, ci + 1);
             } else if (stepDir_[a] < 0) {
-                while (ci + 1 < hi && r_.tAt(g, a, ci + 1) > t) ++ci;
-                while (ci > lo && r_.tAt(g, a, ci) <= t) --ci;
-                tNext_[a] = r_.tAt(g, a, ci);
+                while (ci + 1 < hi && r_.tAt(c, a, ci + 1) > t) ++ci;
+                while (ci > lo && r_.tAt(c, a, ci) <= t) --ci;
+                tNext_[a] = r_.tAt(c, a, ci);
             } else {
-                while (ci + 1 < hi && g.plane(a, ci + 1) <= r_.o[a]) ++ci;
-                while (ci > lo && g.plane(a, ci) > r_.o[a]) --ci;
+                while (ci + 1 < hi && c.planes[a][ci + 1] <= r_.o[a]) ++ci;
+                while (ci > lo && c.planes[a][ci] > r_.o[a]) --ci;
                 tNext_[a] = kInfinity;
             }
             cell_[a] = ci;
         }
+        cellIndex_ = static_cast<std::ptrdiff_t>(c.grid->cellIndex(cell_[0], cell_[1], cell_[2]));
     }
 
     // Walks the cells to the next one with samples in non-empty space and makes the samples of it
@@ -350,7 +365,7 @@ private:
         const std::uint8_t* reach = g.emptyReach();
         bool found = false;
         for (;;) {
-            const int d = reach[g.cellIndex(cell_[0], cell_[1], cell_[2])];
+            const int d = reach[cellIndex_];
             if (d >= 1 && found) return true;
             if (d >= 2) {
                 // Every cell within d - 1 of this one is empty: leap to where the ray leaves that
@@ -358,8 +373,8 @@ private:
                 // reach it with, so what follows is what the walk would do.
                 double tExit = tb_;
                 for (int a = 0; a < 3; ++a) {
-                    if (stepDir_[a] > 0) tExit = std::min(tExit, r_.tAt(g, a, std::min(cell_[a] + d, c.region.hi[a])));
-                    else if (stepDir_[a] < 0) tExit = std::min(tExit, r_.tAt(g, a, std::max(cell_[a] - d + 1, c.region.lo[a])));
+                    if (stepDir_[a] > 0) tExit = std::min(tExit, r_.tAt(c, a, std::min(cell_[a] + d, c.region.hi[a])));
+                    else if (stepDir_[a] < 0) tExit = std::min(tExit, r_.tAt(c, a, std::max(cell_[a] - d + 1, c.region.lo[a])));
                 }
                 if (tExit >= tb_) return leave(n);
                 locate(c, tExit);
@@ -387,8 +402,9 @@ private:
             for (int a = 0; a < 3; ++a) {
                 if (tNext_[a] != tCellEnd) continue;
                 cell_[a] += stepDir_[a];
+                cellIndex_ += stepDir_[a] * c.cellStride[a];
                 if (cell_[a] < c.region.lo[a] || cell_[a] >= c.region.hi[a]) left = true;
-                else tNext_[a] = r_.tAt(g, a, stepDir_[a] > 0 ? cell_[a] + 1 : cell_[a]);
+                else tNext_[a] = r_.tAt(c, a, stepDir_[a] > 0 ? cell_[a] + 1 : cell_[a]);
             }
             tEnter_ = tCellEnd;
             if (left) {
@@ -532,6 +548,7 @@ private:
     // The cell walk (kSkipping): the current cell, the t of each axis's next plane, where the ray
     // entered the cell, and the sample index up to which samples are rendered or counted skipped.
     int cell_[3] = {0, 0, 0}, stepDir_[3] = {0, 0, 0};
+    std::ptrdiff_t cellIndex_ = 0;  // cell_'s index in the grid
     double tNext_[3] = {0, 0, 0}, tEnter_ = 0;
     long long kDone_ = 0;
 };
@@ -548,7 +565,7 @@ void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounter
                 continue;
             }
             RayMarch<V, kShaded, kInterp, Accum, kSkipping> ray;
-            if (!ray.begin(c, x, y, tIn)) continue;
+            if (!ray.begin(c, x, y, tIn, n)) continue;
             ray.run(c, n);
             ray.end(c.out->pixels.data() + 4 * at, n);
         }
@@ -616,7 +633,7 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     c.strideZ = static_cast<std::ptrdiff_t>(brick.dims()[0]) * brick.dims()[1];
     const auto shift = [&](int a) { return static_cast<std::ptrdiff_t>(brick.origin()[a]) + static_cast<std::ptrdiff_t>(kPositionOffset); };
     c.originIndex = shift(0) + c.strideY * shift(1) + c.strideZ * shift(2);
-    c.region = region;
+    c.region = grid_.occupiedBox(region);
     c.rect = rect;
     c.transparencyIn = transparencyIn;
     c.out = &out;
@@ -633,7 +650,18 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
         c.volumePlanes[a][1] = grid_.plane(a, all.hi[a]);
         c.regionPlanes[a][0] = grid_.plane(a, region.lo[a]);
         c.regionPlanes[a][1] = grid_.plane(a, region.hi[a]);
+        c.occupiedPlanes[a][0] = grid_.plane(a, c.region.lo[a]);
+        c.occupiedPlanes[a][1] = grid_.plane(a, c.region.hi[a]);
     }
+    std::vector<double> planes[3];
+    for (int a = 0; a < 3; ++a) {
+        planes[a].resize(static_cast<std::size_t>(all.hi[a]) + 1);
+        for (int p = 0; p <= all.hi[a]; ++p) planes[a][static_cast<std::size_t>(p)] = grid_.plane(a, p);
+        c.planes[a] = planes[a].data();
+    }
+    c.cellStride[0] = 1;
+    c.cellStride[1] = all.hi[0];
+    c.cellStride[2] = static_cast<std::ptrdiff_t>(all.hi[0]) * all.hi[1];
     for (int a = 0; a < 3; ++a) {
         c.inverseSpacing[a] = 1.0 / spacing_[a];
         c.gradientScale[a] = static_cast<float>(0.5 / spacing_[a]);

@@ -44,7 +44,7 @@ struct SubImage {
 struct RenderCounters {
     std::uint64_t samples = 0;               // N: samples interpolated and accumulated
     std::uint64_t samplesSkippedEmpty = 0;   // samples that fell in empty macrocells
-    std::uint64_t raysCast = 0;              // rays that crossed the region
+    std::uint64_t raysCast = 0;              // rays that crossed the region's occupied cells
     std::uint64_t raysTerminatedEarly = 0;   // rays stopped by ERT inside the region
     std::uint64_t pixelsSkippedOpaque = 0;   // pixels not cast because T_in was already below epsilon
     std::uint64_t gradientEvaluations = 0;   // central-difference gradients (0 unless shading is on)
