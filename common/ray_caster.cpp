@@ -137,43 +137,138 @@ HWY_INLINE void pairAt(const V* base, VI offset, VF& v0, VF& v1) {
     }
 }
 
-// The value at each lane's (x, y, z), offset global voxel coordinates: the nearest voxel, or
-// trilinear interpolation of the eight around it along z, y and x in turn. The gathers' offsets are
-// taken from lane 0's voxel, so that they fit 32 bits in a brick of any size.
-template <class V, Interpolation kInterp>
-HWY_INLINE VF sample(const VoxelAccess<V>& voxels, VF x, VF y, VF z) {
-    const DF df;
-    const DI di;
-    if constexpr (kInterp == Interpolation::Nearest) {
-        x = x + hn::Set(df, 0.5f);
-        y = y + hn::Set(df, 0.5f);
-        z = z + hn::Set(df, 0.5f);
-    }
-    const VI ix = hn::ConvertTo(di, x), iy = hn::ConvertTo(di, y), iz = hn::ConvertTo(di, z);
-    const int ix0 = hn::GetLane(ix), iy0 = hn::GetLane(iy), iz0 = hn::GetLane(iz);
-    const V* base = voxels.at(ix0, iy0, iz0);
-    const VI element = (ix - hn::Set(di, ix0)) + (iy - hn::Set(di, iy0)) * hn::Set(di, static_cast<int>(voxels.strideY)) +
-                       (iz - hn::Set(di, iz0)) * hn::Set(di, static_cast<int>(voxels.strideZ));
-    const VI offset = element * hn::Set(di, static_cast<int>(sizeof(V)));
-    if constexpr (kInterp == Interpolation::Nearest) {
-        VF v0, v1;
-        pairAt(base, offset, v0, v1);
-        return v0;
+// The value at byte offsets `offset` alone (one gather, where pairAt() takes two for floats).
+template <class V>
+HWY_INLINE VF valueAt(const V* base, VI offset) {
+    if constexpr (std::is_same_v<V, float>) {
+        return hn::GatherOffset(DF(), base, offset);
     } else {
-        const VF fx = x - hn::ConvertTo(df, ix), fy = y - hn::ConvertTo(df, iy), fz = z - hn::ConvertTo(df, iz);
-        const VI row = hn::Set(di, static_cast<int>(voxels.strideY * sizeof(V)));
-        const VI slice = hn::Set(di, static_cast<int>(voxels.strideZ * sizeof(V)));
-        VF a0, a1, b0, b1, c0, c1, d0, d1;  // x pairs at (y, z), (y + 1, z), (y, z + 1), (y + 1, z + 1)
-        pairAt(base, offset, a0, a1);
-        pairAt(base, offset + row, b0, b1);
-        pairAt(base, offset + slice, c0, c1);
-        pairAt(base, offset + slice + row, d0, d1);
-        const VF z00 = hn::MulAdd(fz, c0 - a0, a0), z10 = hn::MulAdd(fz, c1 - a1, a1);
-        const VF z01 = hn::MulAdd(fz, d0 - b0, b0), z11 = hn::MulAdd(fz, d1 - b1, b1);
-        const VF y0 = hn::MulAdd(fy, z01 - z00, z00), y1 = hn::MulAdd(fy, z11 - z10, z10);
-        return hn::MulAdd(fx, y1 - y0, y0);
+        VF v0, v1;
+        pairAt(base, offset, v0, v1);  // the second value costs one shift, and no read
+        return v0;
     }
 }
+
+// Where a packet's lanes read: the voxel each lane's position (offset global voxel coordinates)
+// falls in, as byte offsets from lane 0's voxel, so that they fit 32 bits in a brick of any size.
+template <class V>
+struct PacketVoxels {
+    const V* base;
+    VI offset, row, slice;  // each lane's voxel; one step along y and along z, in bytes
+    VI ix, iy, iz;          // each lane's voxel, global coordinates plus kPositionOffset
+
+    PacketVoxels(const VoxelAccess<V>& voxels, VF x, VF y, VF z) {
+        const DI di;
+        ix = hn::ConvertTo(di, x);
+        iy = hn::ConvertTo(di, y);
+        iz = hn::ConvertTo(di, z);
+        const int ix0 = hn::GetLane(ix), iy0 = hn::GetLane(iy), iz0 = hn::GetLane(iz);
+        base = voxels.at(ix0, iy0, iz0);
+        row = hn::Set(di, static_cast<int>(voxels.strideY * static_cast<std::ptrdiff_t>(sizeof(V))));
+        slice = hn::Set(di, static_cast<int>(voxels.strideZ * static_cast<std::ptrdiff_t>(sizeof(V))));
+        offset = (ix - hn::Set(di, ix0)) * hn::Set(di, static_cast<int>(sizeof(V))) + (iy - hn::Set(di, iy0)) * row +
+                 (iz - hn::Set(di, iz0)) * slice;
+    }
+    VI step() const { return hn::Set(DI(), static_cast<int>(sizeof(V))); }  // one voxel along x
+};
+
+// The nearest voxel to each lane's position; with shading, the central differences of the nearest
+// voxels one voxel either side along each axis.
+template <class V>
+struct NearestPacket {
+    const VoxelAccess<V>& voxels;
+    VF x, y, z, value;
+
+    static VF at(const VoxelAccess<V>& voxels, VF x, VF y, VF z) {
+        const DF df;
+        const PacketVoxels<V> voxel(voxels, x + hn::Set(df, 0.5f), y + hn::Set(df, 0.5f), z + hn::Set(df, 0.5f));
+        return valueAt(voxel.base, voxel.offset);
+    }
+    NearestPacket(const VoxelAccess<V>& voxels, VF x, VF y, VF z) : voxels(voxels), x(x), y(y), z(z), value(at(voxels, x, y, z)) {}
+
+    void gradient(VF& gx, VF& gy, VF& gz) const {
+        const VF one = hn::Set(DF(), 1.0f);
+        gx = at(voxels, x + one, y, z) - at(voxels, x - one, y, z);
+        gy = at(voxels, x, y + one, z) - at(voxels, x, y - one, z);
+        gz = at(voxels, x, y, z + one) - at(voxels, x, y, z - one);
+    }
+};
+
+// Trilinear interpolation at each lane's position, of the eight voxels around it along z, y and x
+// in turn; with shading, the gradient from the same voxels and sixteen more.
+template <class V>
+struct TrilinearPacket {
+    PacketVoxels<V> at;
+    VF fx, fy, fz;
+    VF a0, a1, b0, b1, c0, c1, d0, d1;  // pairs along x at (y, z), (y + 1, z), (y, z + 1), (y + 1, z + 1)
+    VF z00, z10, z01, z11;              // along z at (x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1)
+    VF y0, y1;                          // along z and y at x and x + 1
+    VF value;
+
+    TrilinearPacket(const VoxelAccess<V>& voxels, VF x, VF y, VF z) : at(voxels, x, y, z) {
+        const DF df;
+        fx = x - hn::ConvertTo(df, at.ix);
+        fy = y - hn::ConvertTo(df, at.iy);
+        fz = z - hn::ConvertTo(df, at.iz);
+        pairAt(at.base, at.offset, a0, a1);
+        pairAt(at.base, at.offset + at.row, b0, b1);
+        pairAt(at.base, at.offset + at.slice, c0, c1);
+        pairAt(at.base, at.offset + at.slice + at.row, d0, d1);
+        z00 = hn::MulAdd(fz, c0 - a0, a0);
+        z10 = hn::MulAdd(fz, c1 - a1, a1);
+        z01 = hn::MulAdd(fz, d0 - b0, b0);
+        z11 = hn::MulAdd(fz, d1 - b1, b1);
+        y0 = hn::MulAdd(fy, z01 - z00, z00);
+        y1 = hn::MulAdd(fy, z11 - z10, z10);
+        value = hn::MulAdd(fx, y1 - y0, y0);
+    }
+
+    // Central differences of the interpolated field one voxel either side along each axis, per unit
+    // of the voxel grid: the samples one voxel away share this sample's weights, and all but the
+    // outer layer of their voxels, so only the voxels one past the eight are read (ghost 2 holds
+    // them), and the shared interpolations are not redone.
+    void gradient(VF& gx, VF& gy, VF& gz) const {
+        const VI x1 = at.step(), y1r = at.row, z1s = at.slice;
+        // Along x: the columns at x - 1 and x + 2, interpolated along z and y like y0 and y1.
+        const auto column = [&](VI o) {
+            const VF v00 = valueAt(at.base, o), v10 = valueAt(at.base, o + y1r);
+            const VF v01 = valueAt(at.base, o + z1s), v11 = valueAt(at.base, o + z1s + y1r);
+            const VF lo = hn::MulAdd(fz, v01 - v00, v00), hi = hn::MulAdd(fz, v11 - v10, v10);
+            return hn::MulAdd(fy, hi - lo, lo);
+        };
+        const VF before = column(at.offset - x1), after = column(at.offset + x1 + x1);
+        gx = hn::MulAdd(fx, after - y1, y1) - hn::MulAdd(fx, y0 - before, before);
+        // Along y: the rows at y - 1 and y + 2, interpolated along z and x.
+        const auto rowAt = [&](VI o) {
+            VF p, q, r, s;
+            pairAt(at.base, o, p, q);
+            pairAt(at.base, o + z1s, r, s);
+            const VF lo = hn::MulAdd(fz, r - p, p), hi = hn::MulAdd(fz, s - q, q);
+            return hn::MulAdd(fx, hi - lo, lo);
+        };
+        const VF rowThis = hn::MulAdd(fx, z10 - z00, z00), rowNext = hn::MulAdd(fx, z11 - z01, z01);
+        const VF rowBefore = rowAt(at.offset - y1r), rowAfter = rowAt(at.offset + y1r + y1r);
+        gy = hn::MulAdd(fy, rowAfter - rowNext, rowNext) - hn::MulAdd(fy, rowThis - rowBefore, rowBefore);
+        // Along z: the slices at z - 1 and z + 2, interpolated along y and x.
+        const auto sliceOf = [&](VF v0, VF v1, VF w0, VF w1) {  // pairs at y and y + 1
+            const VF lo = hn::MulAdd(fy, w0 - v0, v0), hi = hn::MulAdd(fy, w1 - v1, v1);
+            return hn::MulAdd(fx, hi - lo, lo);
+        };
+        const auto sliceAt = [&](VI o) {
+            VF p, q, r, s;
+            pairAt(at.base, o, p, q);
+            pairAt(at.base, o + y1r, r, s);
+            return sliceOf(p, q, r, s);
+        };
+        const VF sliceThis = sliceOf(a0, a1, b0, b1), sliceNext = sliceOf(c0, c1, d0, d1);
+        const VF sliceBefore = sliceAt(at.offset - z1s), sliceAfter = sliceAt(at.offset + z1s + z1s);
+        gz = hn::MulAdd(fz, sliceAfter - sliceNext, sliceNext) - hn::MulAdd(fz, sliceThis - sliceBefore, sliceBefore);
+    }
+};
+
+// A packet's samples (and, with shading, their gradients) with the scene's interpolation.
+template <class V, Interpolation kInterp>
+using SamplePacket = std::conditional_t<kInterp == Interpolation::Nearest, NearestPacket<V>, TrilinearPacket<V>>;
 
 // TransferTable::NodeMapping::position() for every lane.
 HWY_INLINE VF nodePosition(const TransferTable::NodeMapping& mapping, VF value) {
@@ -449,7 +544,8 @@ private:
             // they are never composited.
             const VF fk = hn::Min(hn::Iota(df, static_cast<float>(k)), lastSample);
             const VF x = hn::MulAdd(fk, stepX, firstX), y = hn::MulAdd(fk, stepY, firstY), z = hn::MulAdd(fk, stepZ, firstZ);
-            const VF position = nodePosition(mapping, sample<V, kInterp>(voxels, x, y, z));
+            const SamplePacket<V, kInterp> samples(voxels, x, y, z);
+            const VF position = nodePosition(mapping, samples.value);
             const VI node = hn::ConvertTo(DI(), position);
             hn::Store(node, DI(), nodeIndex);
             hn::Store(position - hn::ConvertTo(df, node), df, nodeFraction);
@@ -461,7 +557,7 @@ private:
                     alphas[i] = hn::ExtractLane(s, 3);
                 }
                 for (std::size_t i = taken; i < lanes; ++i) alphas[i] = 0.0f;
-                shadePacket(c, voxels, x, y, z, alphas, shade, highlight);
+                shadePacket(c, samples, alphas, shade, highlight);
             }
             std::size_t i = 0;
             for (; i < taken; ++i) {
@@ -502,10 +598,10 @@ private:
 
     // Blinn-Phong with the headlight for a packet: each lane's colour becomes colour * shade +
     // highlight * alpha (shade 1 and highlight 0 where the sample is transparent or its neighbourhood
-    // flat). The gradient, a central difference of six more samples per lane, is evaluated only for a
-    // packet with a sample of non-zero alpha.
-    void shadePacket(const KernelContext& c, const VoxelAccess<V>& voxels, simd::VF x, simd::VF y, simd::VF z,
-                     const float* alphas, float* shade, float* highlight) const {
+    // flat). The gradient, central differences one voxel either side, is evaluated only for a packet
+    // with a sample of non-zero alpha.
+    void shadePacket(const KernelContext& c, const simd::SamplePacket<V, kInterp>& samples, const float* alphas, float* shade,
+                     float* highlight) const {
         using namespace simd;
         const DF df;
         const VF one = hn::Set(df, 1.0f);
@@ -515,9 +611,11 @@ private:
             hn::Store(hn::Zero(df), df, highlight);
             return;
         }
-        const VF gx = (sample<V, kInterp>(voxels, x + one, y, z) - sample<V, kInterp>(voxels, x - one, y, z)) * hn::Set(df, c.gradientScale[0]);
-        const VF gy = (sample<V, kInterp>(voxels, x, y + one, z) - sample<V, kInterp>(voxels, x, y - one, z)) * hn::Set(df, c.gradientScale[1]);
-        const VF gz = (sample<V, kInterp>(voxels, x, y, z + one) - sample<V, kInterp>(voxels, x, y, z - one)) * hn::Set(df, c.gradientScale[2]);
+        VF gx, gy, gz;
+        samples.gradient(gx, gy, gz);
+        gx = gx * hn::Set(df, c.gradientScale[0]);
+        gy = gy * hn::Set(df, c.gradientScale[1]);
+        gz = gz * hn::Set(df, c.gradientScale[2]);
         const VF g2 = hn::MulAdd(gx, gx, hn::MulAdd(gy, gy, gz * gz));
         // Where g2 is too small to light, any finite divisor will do: the lane is left unlit.
         const VF ndotl = hn::Abs(hn::MulAdd(gx, hn::Set(df, light_[0]), hn::MulAdd(gy, hn::Set(df, light_[1]), gz * hn::Set(df, light_[2])))) /
