@@ -936,32 +936,43 @@ std::uint64_t sampleIndex(const std::array<int, 3>& dims, int i, int j, int k) {
            static_cast<std::uint64_t>(i);
 }
 
-// Reads each box run by run where it lies: one row of the box at a time, or all its rows of a slice
-// at once when the box spans whole rows, since those rows are contiguous in the file and in the box.
-void readRuns(SeekableSamples& samples, const OpenVolume& volume, const std::vector<VoxelBox>& boxes,
-              std::vector<VoxelRegion>& regions) {
+// The rule for NaN and infinite voxels: the file is refused. Nothing downstream (interpolation, the
+// transfer table, the macrocell ranges) has a meaning for them. Only floats can hold them.
+void checkFinite(const fs::path& file, const VoxelBox& box, const VoxelRegion& region) {
+    const auto* floats = std::get_if<std::vector<float>>(&region.values);
+    if (!floats) return;
+    const auto bad = std::find_if(floats->begin(), floats->end(), [](float v) { return !std::isfinite(v); });
+    if (bad == floats->end()) return;
+    const std::size_t at = static_cast<std::size_t>(bad - floats->begin());
+    const std::size_t nx = static_cast<std::size_t>(region.dims[0]), ny = static_cast<std::size_t>(region.dims[1]);
+    const std::string voxel = "(" + std::to_string(box.lo[0] + at % nx) + ", " + std::to_string(box.lo[1] + (at / nx) % ny) +
+                              ", " + std::to_string(box.lo[2] + at / (nx * ny)) + ")";
+    fail(file, "data", "voxel " + voxel + " is " + (std::isnan(*bad) ? "NaN" : "infinite") +
+                           "; volumes must hold finite values");
+}
+
+// Reads a box run by run where it lies: one row of the box at a time, or all its rows of a slice at
+// once when the box spans whole rows, since those rows are contiguous in the file and in the box.
+void readRuns(SeekableSamples& samples, const OpenVolume& volume, const VoxelBox& box, VoxelRegion& region) {
     const auto& dims = volume.header.dims;
     const std::size_t sampleBytes = voxelSize(volume.header.type);
-    Bytes run;
-    for (std::size_t b = 0; b < boxes.size(); ++b) {
-        const VoxelBox& box = boxes[b];
-        const int rowsPerRun = box.lo[0] == 0 && box.hi[0] == dims[0] ? box.hi[1] - box.lo[1] : 1;
-        const auto runSamples = static_cast<std::size_t>(box.hi[0] - box.lo[0]) * static_cast<std::size_t>(rowsPerRun);
-        run.resize(runSamples * sampleBytes);
-        for (int k = box.lo[2]; k < box.hi[2]; ++k)
-            for (int j = box.lo[1]; j < box.hi[1]; j += rowsPerRun) {
-                samples.in.seekg(static_cast<std::streamoff>(samples.offset + sampleIndex(dims, box.lo[0], j, k) * sampleBytes));
-                readExactly(samples.in, run.data(), run.size(), samples.path);
-                decodeInto(run.data(), runSamples, volume.header.type, volume.coding, regions[b],
-                           regions[b].index(0, j - box.lo[1], k - box.lo[2]));
-            }
-    }
+    const int rowsPerRun = box.lo[0] == 0 && box.hi[0] == dims[0] ? box.hi[1] - box.lo[1] : 1;
+    const auto runSamples = static_cast<std::size_t>(box.hi[0] - box.lo[0]) * static_cast<std::size_t>(rowsPerRun);
+    Bytes run(runSamples * sampleBytes);
+    for (int k = box.lo[2]; k < box.hi[2]; ++k)
+        for (int j = box.lo[1]; j < box.hi[1]; j += rowsPerRun) {
+            samples.in.seekg(static_cast<std::streamoff>(samples.offset + sampleIndex(dims, box.lo[0], j, k) * sampleBytes));
+            readExactly(samples.in, run.data(), run.size(), samples.path);
+            decodeInto(run.data(), runSamples, volume.header.type, volume.coding, region,
+                       region.index(0, j - box.lo[1], k - box.lo[2]));
+        }
 }
 
 // Reads the whole stream z slice by z slice, so its size is checked as readVolume checks it, and copies
-// each slice's rows into every box that covers the slice.
-void readSlices(StreamedSamples& samples, const OpenVolume& volume, const std::vector<VoxelBox>& boxes,
-                std::vector<VoxelRegion>& regions) {
+// each slice's rows into every box that covers the slice. A box is allocated when the stream reaches
+// its first slice and handed on after its last, so only the boxes across the current slice are held.
+void readSlices(StreamedSamples& samples, const OpenVolume& volume, const fs::path& file, const std::vector<VoxelBox>& boxes,
+                const RegionSink& sink) {
     const auto& dims = volume.header.dims;
     const std::size_t sampleBytes = voxelSize(volume.header.type);
     Bytes slice(static_cast<std::size_t>(dims[0]) * static_cast<std::size_t>(dims[1]) * sampleBytes);
@@ -970,53 +981,52 @@ void readSlices(StreamedSamples& samples, const OpenVolume& volume, const std::v
         samples.stream->read(slice.data(), chunk);
         left -= chunk;
     }
+    std::vector<std::optional<VoxelRegion>> open(boxes.size());
     for (int k = 0; k < dims[2]; ++k) {
         samples.stream->read(slice.data(), slice.size());
         for (std::size_t b = 0; b < boxes.size(); ++b) {
             const VoxelBox& box = boxes[b];
             if (k < box.lo[2] || k >= box.hi[2]) continue;
+            if (k == box.lo[2]) open[b].emplace(box.dims(), volume.header.spacing, volume.header.type, volume.header.type);
             for (int j = box.lo[1]; j < box.hi[1]; ++j)
                 decodeInto(slice.data() + sampleIndex(dims, box.lo[0], j, 0) * sampleBytes,
-                           static_cast<std::size_t>(box.hi[0] - box.lo[0]), volume.header.type, volume.coding,
-                           regions[b], regions[b].index(0, j - box.lo[1], k - box.lo[2]));
+                           static_cast<std::size_t>(box.hi[0] - box.lo[0]), volume.header.type, volume.coding, *open[b],
+                           open[b]->index(0, j - box.lo[1], k - box.lo[2]));
+            if (k + 1 == box.hi[2]) {
+                checkFinite(file, box, *open[b]);
+                sink(b, std::move(*open[b]));
+                open[b].reset();
+            }
         }
     }
     samples.stream->finish();
 }
 
-std::vector<VoxelRegion> readRegions(OpenVolume& volume, const fs::path& file, const std::vector<VoxelBox>& boxes) {
-    // The file's type, while the values (after a rescale) are values of it: see decodeInto.
-    const VoxelType stored = volume.header.type;
-    std::vector<VoxelRegion> regions;
-    regions.reserve(boxes.size());
-    for (const VoxelBox& box : boxes) {
+void readRegions(OpenVolume& volume, const fs::path& file, const std::vector<VoxelBox>& boxes, const RegionSink& sink) {
+    for (const VoxelBox& box : boxes)
         if (const std::string problem = boxProblem(box, volume.header.dims); !problem.empty())
             fail(file, "box " + toString(box), problem);
-        regions.emplace_back(box.dims(), volume.header.spacing, stored, volume.header.type);
+    if (auto* streamed = std::get_if<StreamedSamples>(&volume.samples)) {
+        readSlices(*streamed, volume, file, boxes, sink);
+        return;
     }
-    if (auto* seekable = std::get_if<SeekableSamples>(&volume.samples))
-        readRuns(*seekable, volume, boxes, regions);
-    else if (auto* streamed = std::get_if<StreamedSamples>(&volume.samples))
-        readSlices(*streamed, volume, boxes, regions);
-    else
-        for (std::size_t b = 0; b < boxes.size(); ++b)
+    // The file's type, while the values (after a rescale) are values of it: see decodeInto.
+    const VoxelType stored = volume.header.type;
+    for (std::size_t b = 0; b < boxes.size(); ++b) {
+        VoxelRegion region(boxes[b].dims(), volume.header.spacing, stored, volume.header.type);
+        if (auto* seekable = std::get_if<SeekableSamples>(&volume.samples))
+            readRuns(*seekable, volume, boxes[b], region);
+        else
             std::visit([&](auto& values) { std::get<Hdf5Dataset>(volume.samples).read(boxes[b], stored, values.data()); },
-                       regions[b].values);
-    // The rule for NaN and infinite voxels: the file is refused. Nothing downstream (interpolation,
-    // the transfer table, the macrocell ranges) has a meaning for them. Only floats can hold them.
-    for (std::size_t b = 0; b < regions.size(); ++b) {
-        const auto* floats = std::get_if<std::vector<float>>(&regions[b].values);
-        if (!floats) continue;
-        const auto bad = std::find_if(floats->begin(), floats->end(), [](float v) { return !std::isfinite(v); });
-        if (bad == floats->end()) continue;
-        const std::size_t at = static_cast<std::size_t>(bad - floats->begin());
-        const std::size_t nx = static_cast<std::size_t>(regions[b].dims[0]), ny = static_cast<std::size_t>(regions[b].dims[1]);
-        const std::string voxel = "(" + std::to_string(boxes[b].lo[0] + at % nx) + ", " +
-                                  std::to_string(boxes[b].lo[1] + (at / nx) % ny) + ", " +
-                                  std::to_string(boxes[b].lo[2] + at / (nx * ny)) + ")";
-        fail(file, "data", "voxel " + voxel + " is " + (std::isnan(*bad) ? "NaN" : "infinite") +
-                               "; volumes must hold finite values");
+                       region.values);
+        checkFinite(file, boxes[b], region);
+        sink(b, std::move(region));
     }
+}
+
+std::vector<VoxelRegion> readRegions(OpenVolume& volume, const fs::path& file, const std::vector<VoxelBox>& boxes) {
+    std::vector<VoxelRegion> regions(boxes.size());
+    readRegions(volume, file, boxes, [&](std::size_t b, VoxelRegion&& region) { regions[b] = std::move(region); });
     return regions;
 }
 
@@ -1071,6 +1081,12 @@ std::vector<VoxelRegion> readVoxelRegions(const fs::path& file, VolumeFormat for
                                           const std::vector<VoxelBox>& boxes, const std::string& dataset) {
     OpenVolume volume = openVolume(file, format, raw, dataset);
     return readRegions(volume, file, boxes);
+}
+
+void readVoxelRegions(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                      const std::vector<VoxelBox>& boxes, const std::string& dataset, const RegionSink& sink) {
+    OpenVolume volume = openVolume(file, format, raw, dataset);
+    readRegions(volume, file, boxes, sink);
 }
 
 std::vector<Volume> readVolumeRegions(const fs::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -72,6 +73,13 @@ std::vector<Volume> readVolumeRegions(const std::filesystem::path& file, VolumeF
 std::vector<VoxelRegion> readVoxelRegions(const std::filesystem::path& file, VolumeFormat format,
                                           const std::optional<RawLayout>& raw, const std::vector<VoxelBox>& boxes,
                                           const std::string& dataset = {});
+// The same, each box handed to sink (its index in boxes, its voxels) as soon as it is read, so a reader
+// holds one box at a time (raw, uncompressed NRRD, HDF5) or the boxes across the current z slice (gzip
+// NRRD and NIfTI, streamed once; a box is handed on after its last slice, before the stream's end is
+// checked, so a caller must drop what it made when this throws).
+using RegionSink = std::function<void(std::size_t, VoxelRegion&&)>;
+void readVoxelRegions(const std::filesystem::path& file, VolumeFormat format, const std::optional<RawLayout>& raw,
+                      const std::vector<VoxelBox>& boxes, const std::string& dataset, const RegionSink& sink);
 
 struct NrrdWriteOptions {
     VoxelType type = VoxelType::Float32;

@@ -42,14 +42,22 @@ VolumeHeader describeVolume(const VolumeSpec& spec) {
     return header;
 }
 
-std::vector<VoxelRegion> loadVoxelRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes) {
-    std::vector<VoxelRegion> regions;
-    if (spec.generator) {
-        for (Volume& generated : generateVolumeRegions(*spec.generator, boxes)) regions.emplace_back(std::move(generated));
-    } else {
-        regions = readVoxelRegions(*spec.file, spec.format, spec.raw, boxes, spec.dataset);
+void loadVoxelRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes, const RegionSink& sink) {
+    const auto mapped = [&](std::size_t b, VoxelRegion&& region) {
+        applySceneMapping(spec, region);
+        sink(b, std::move(region));
+    };
+    if (!spec.generator) {
+        readVoxelRegions(*spec.file, spec.format, spec.raw, boxes, spec.dataset, mapped);
+        return;
     }
-    for (VoxelRegion& region : regions) applySceneMapping(spec, region);
+    std::vector<Volume> generated = generateVolumeRegions(*spec.generator, boxes);
+    for (std::size_t b = 0; b < generated.size(); ++b) mapped(b, VoxelRegion(std::move(generated[b])));
+}
+
+std::vector<VoxelRegion> loadVoxelRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes) {
+    std::vector<VoxelRegion> regions(boxes.size());
+    loadVoxelRegions(spec, boxes, [&](std::size_t b, VoxelRegion&& region) { regions[b] = std::move(region); });
     return regions;
 }
 

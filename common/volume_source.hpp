@@ -21,5 +21,7 @@ std::vector<Volume> loadVolumeRegions(const VolumeSpec& spec, const std::vector<
 // The same voxels kept in the file's type (readVoxelRegions) unless the scene's range mapping makes
 // fractions of them; generators give floats.
 std::vector<VoxelRegion> loadVoxelRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes);
+// The same voxels, each box handed to sink as soon as it is read (see readVoxelRegions with a sink).
+void loadVoxelRegions(const VolumeSpec& spec, const std::vector<VoxelBox>& boxes, const RegionSink& sink);
 
 }  // namespace ertvr
