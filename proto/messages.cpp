@@ -496,6 +496,11 @@ void check(const Occupancy& m) {
 void check(const Restyle& m) {
     checkImageSize("restyle", m.imageWidth, m.imageHeight);
 }
+void check(const SetupProgress& m) {
+    if (m.blocksReady > m.blocksTotal)
+        fail("setup_progress", "blocksReady",
+             "expected at most blocksTotal (" + std::to_string(m.blocksTotal) + "), got " + std::to_string(m.blocksReady));
+}
 void check(const BlockData& m) {
     std::uint64_t voxels = 1;
     for (int a = 0; a < 3; ++a) {
@@ -836,6 +841,16 @@ void read(Reader& r, Restyle& m) {
     m.imageWidth = r.i32("imageWidth");
     m.imageHeight = r.i32("imageHeight");
 }
+void write(Writer& w, const SetupProgress& m) {
+    w.u32(m.rank);
+    w.u32(m.blocksReady);
+    w.u32(m.blocksTotal);
+}
+void read(Reader& r, SetupProgress& m) {
+    m.rank = r.u32("rank");
+    m.blocksReady = r.u32("blocksReady");
+    m.blocksTotal = r.u32("blocksTotal");
+}
 
 template <typename T>
 Message readAs(Reader& r) {
@@ -863,6 +878,7 @@ Message readBody(MessageType type, Reader& r) {
         case MessageType::Release: return readAs<Release>(r);
         case MessageType::Occupancy: return readAs<Occupancy>(r);
         case MessageType::Restyle: return readAs<Restyle>(r);
+        case MessageType::SetupProgress: return readAs<SetupProgress>(r);
     }
     throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
 }
@@ -870,7 +886,7 @@ Message readBody(MessageType type, Reader& r) {
 // typeOf maps the variant index to the enum; these keep the two lists in the same order.
 template <MessageType type, typename T>
 constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Restyle));
+static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::SetupProgress));
 static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
               kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
               kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
@@ -879,7 +895,7 @@ static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &
               kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece> &&
               kAt<MessageType::BlockData, BlockData> && kAt<MessageType::Heartbeat, Heartbeat> &&
               kAt<MessageType::Release, Release> && kAt<MessageType::Occupancy, Occupancy> &&
-              kAt<MessageType::Restyle, Restyle>);
+              kAt<MessageType::Restyle, Restyle> && kAt<MessageType::SetupProgress, SetupProgress>);
 
 }  // namespace
 
@@ -936,6 +952,7 @@ std::string_view typeName(MessageType type) {
         case MessageType::Release: return "release";
         case MessageType::Occupancy: return "occupancy";
         case MessageType::Restyle: return "restyle";
+        case MessageType::SetupProgress: return "setup_progress";
     }
     return "unknown";
 }

@@ -23,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 6;
+inline constexpr std::uint16_t kVersion = 7;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -44,7 +44,8 @@ enum class MessageType : std::uint16_t {
     Heartbeat,
     Release,
     Occupancy,
-    Restyle
+    Restyle,
+    SetupProgress
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
 // Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
@@ -256,9 +257,18 @@ struct Restyle {
     std::int32_t imageWidth = 0, imageHeight = 0;
 };
 
+// Renderer -> launcher during a setup, after each block it read (or was shipped) has become a brick,
+// before its Ready: how many of the blocksTotal it loads for this setup are ready. The launcher shows
+// the setup's progress from them and, with shipBlocks, ships a renderer more blocks only as it reports
+// the earlier ones done, so neither side queues more than a few blocks.
+struct SetupProgress {
+    std::uint32_t rank = 0;
+    std::uint32_t blocksReady = 0, blocksTotal = 0;
+};
+
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
                              RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData,
-                             Heartbeat, Release, Occupancy, Restyle>;
+                             Heartbeat, Release, Occupancy, Restyle, SetupProgress>;
 
 class ProtocolError : public std::runtime_error {
 public:

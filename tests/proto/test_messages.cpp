@@ -369,6 +369,23 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK_THROWS_WITH(encode(Restyle{"{}", 0, 200}), Contains("restyle: imageWidth"));
         CHECK_THROWS_WITH(encode(Restyle{"{}", 70000, 200}), Contains("restyle: imageWidth") && Contains("exceeds"));
     }
+    SECTION("setup_progress") {
+        const Bytes bytes = encode(SetupProgress{3, 17, 64});
+        CHECK(bytes.size() == 8 + 12);
+        const Message m = decode(bytes.data(), bytes.size());
+        REQUIRE(std::holds_alternative<SetupProgress>(m));
+        const auto& got = std::get<SetupProgress>(m);
+        CHECK(got.rank == 3);
+        CHECK(got.blocksReady == 17);
+        CHECK(got.blocksTotal == 64);
+        CHECK(roundTrip(SetupProgress{0, 0, 0}).blocksTotal == 0);  // a renderer keeping every block
+        CHECK_THROWS_WITH(encode(SetupProgress{3, 65, 64}), Contains("setup_progress: blocksReady") && Contains("at most"));
+        Bytes tampered = bytes;
+        tampered[8 + 4] = 65;  // blocksReady, little-endian: 65 of 64
+        CHECK_THROWS_WITH(decode(tampered.data(), tampered.size()), Contains("setup_progress: blocksReady"));
+        Bytes shortened(bytes.begin(), bytes.end() - 1);
+        CHECK_THROWS_WITH(decode(shortened.data(), shortened.size()), Contains("setup_progress"));
+    }
 }
 
 TEST_CASE("subimage pixels in half and 8-bit precision", "[proto]") {
@@ -435,9 +452,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x06, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x07, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x06, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x07, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
