@@ -3,6 +3,7 @@ add_executable(ertvr
   main.cpp
   render_command.cpp
   distributed_render.cpp
+  setup_progress.cpp
   local_cluster.cpp
   info_command.cpp
   resample_command.cpp

@@ -251,12 +251,13 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     for (int i = 0; i < r; ++i) {
         setup.rank = static_cast<std::uint32_t>(i);
         transport_.send(renderers_[static_cast<std::size_t>(i)].socket, setup);
-        if (setup.shipBlocks) shipHoldings(setup);
     }
     nlohmann::json ready = nlohmann::json::array();
     std::set<int> answered, refused;
     occupied_.assign(setup.blockOwner.size(), std::nullopt);
-    while (static_cast<int>(answered.size()) < r + c) {
+    SetupProgress progress(r, transport_.now());
+    // Takes one service's message into this setup's answers: a ready, a refusal or a renderer's progress.
+    const auto takeOne = [&] {
         service::Incoming in;
         try {
             in = receiveOrThrow("every service to finish its setup");
@@ -269,22 +270,35 @@ bool DistributedRenderer::trySetup(std::string& busy) {
             throw std::runtime_error(std::string(e.what()) + " (no ready from:" + missing + ")");
         }
         // After a recovery, the abandoned frame's last messages may still come in: only answers to
-        // this setup count, a ready or a refusal (each service sends one).
+        // this setup count, a ready or a refusal (each service sends one), and progress before them.
+        if (const auto* p = std::get_if<proto::SetupProgress>(&in.message)) {
+            const auto peer = std::find_if(renderers_.begin(), renderers_.end(), [&](const Peer& q) { return q.socket == in.socket; });
+            if (peer != renderers_.end() && !answered.count(in.socket)) {
+                progress.take(static_cast<std::size_t>(peer - renderers_.begin()), *p);
+                if (const auto line = progress.line(transport_.now())) log_.info("setup: %s", line->c_str());
+            }
+            return;
+        }
         if (const auto* e = std::get_if<proto::Error>(&in.message); e && e->code == proto::kErrorBusy) {
             answered.insert(in.socket);
             refused.insert(in.socket);
             busy = "service at " + transport_.endpointOf(in.socket) + " is " + e->text;
-            continue;
+            return;
         }
         const auto* m = std::get_if<proto::Ready>(&in.message);
-        if (!m) continue;
+        if (!m) return;
         answered.insert(in.socket);
         takeOccupied(*m, in.socket);
         ready.push_back({{"role", m->role == proto::Role::Renderer ? "renderer" : "compositor"},
                          {"rank", m->rank},
                          {"peak_rss_bytes", m->peakRssBytes},
                          {"blocks_loaded", m->blocksLoaded}});
-    }
+    };
+    if (setup.shipBlocks)
+        shipBlocks(setup, progress, [&](int rank) { return refused.count(renderers_[static_cast<std::size_t>(rank)].socket) > 0; },
+                   takeOne);
+    while (static_cast<int>(answered.size()) < r + c) takeOne();
+    log_.info("setup: %s", progress.summary(transport_.now()).c_str());
     if (!refused.empty()) {
         for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
             for (const Peer& p : *peers)
@@ -306,6 +320,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     setupStats_["block_owner"] = setup.blockOwner;
     setupStats_["tile_owner"] = setup.tileOwner;
     setupStats_["ready"] = ready;
+    setupStats_["progress"] = progress.shown();
     setupStats_["session"] = session_;
     return true;
 }
@@ -437,30 +452,54 @@ nlohmann::json DistributedRenderer::rejoin() {
             {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - begin).count()}};
 }
 
-void DistributedRenderer::shipHoldings(const proto::Setup& rendererSetup) {
-    // One renderer at a time, so the launcher holds at most one renderer's share of the volume.
+void DistributedRenderer::shipBlocks(const proto::Setup& rendererSetup, const SetupProgress& progress,
+                                     const std::function<bool(int)>& refused, const std::function<void()>& takeOne) {
+    // Every renderer's holdings in one read, dealt in turn (holding 0 of each renderer, then holding 1,
+    // ...), so that every renderer makes bricks while the launcher reads. A renderer is shipped its next
+    // block only while fewer than kWindow of those it was shipped are unreported; meanwhile the
+    // launcher takes the services' messages. So the launcher holds about one block (gzip NRRD and NIfTI:
+    // the blocks across the current z slice, streamed once), never the volume, and no socket queues
+    // more than kWindow blocks.
+    constexpr std::uint32_t kWindow = 2;
     const service::Session session(rendererSetup);
-    const auto holdings = session.holdings(static_cast<int>(rendererSetup.rank));
+    const int r = static_cast<int>(renderers_.size());
+    std::vector<std::vector<service::Session::Holding>> holdings;
+    for (int rank = 0; rank < r; ++rank) holdings.push_back(session.holdings(rank));
+    std::size_t most = 0;
+    for (const auto& h : holdings) most = std::max(most, h.size());
+    std::vector<std::pair<int, std::uint32_t>> dealt;  // (rank, holding) of every box, in reading order
     std::vector<VoxelBox> boxes;
-    for (const auto& h : holdings) boxes.push_back(h.source);
-    // In the file's type: the launcher holds one renderer's share as the renderer will, not 4x in floats.
-    const std::vector<VoxelRegion> regions = loadVoxelRegions(scene_.volume, boxes);
+    for (std::size_t k = 0; k < most; ++k)
+        for (int rank = 0; rank < r; ++rank)
+            if (k < holdings[static_cast<std::size_t>(rank)].size()) {
+                dealt.emplace_back(rank, static_cast<std::uint32_t>(k));
+                boxes.push_back(holdings[static_cast<std::size_t>(rank)][k].source);
+            }
+    std::vector<std::uint32_t> shipped(static_cast<std::size_t>(r), 0);
+    // In the file's type until it is cut into slabs: the launcher holds a block as the renderer will.
+    loadVoxelRegions(scene_.volume, boxes, [&](std::size_t b, VoxelRegion&& region) {
+        const auto [rank, holding] = dealt[b];
+        const auto who = static_cast<std::size_t>(rank);
+        while (!refused(rank) && shipped[who] >= progress.ready(who) + kWindow) takeOne();
+        if (refused(rank)) return;  // busy with another launcher's session: it takes no blocks
+        sendSlabs(renderers_[who].socket, holding, boxes[b], region);
+        ++shipped[who];
+    });
+}
+
+void DistributedRenderer::sendSlabs(int socket, std::uint32_t holding, const VoxelBox& b, const VoxelRegion& region) {
     constexpr std::size_t kSlabValues = std::size_t(8) << 20;  // 32 MiB of floats per message at most
-    for (std::size_t i = 0; i < boxes.size(); ++i) {
-        const VoxelBox& b = boxes[i];
-        const std::size_t slice = static_cast<std::size_t>(b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
-        const int slabDepth = static_cast<int>(std::max<std::size_t>(1, kSlabValues / slice));
-        for (int z = b.lo[2]; z < b.hi[2]; z += slabDepth) {
-            proto::BlockData piece{static_cast<std::uint32_t>(i), {b.lo[0], b.lo[1], z},
-                                   {b.hi[0], b.hi[1], std::min(z + slabDepth, b.hi[2])}, {}};
-            std::visit(
-                [&](const auto& values) {
-                    const auto first = values.begin() + static_cast<std::ptrdiff_t>(slice * (z - b.lo[2]));
-                    piece.values.assign(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
-                },
-                regions[i].values);
-            transport_.send(renderers_[rendererSetup.rank].socket, piece);
-        }
+    const std::size_t slice = static_cast<std::size_t>(b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
+    const int slabDepth = static_cast<int>(std::max<std::size_t>(1, kSlabValues / slice));
+    for (int z = b.lo[2]; z < b.hi[2]; z += slabDepth) {
+        proto::BlockData piece{holding, {b.lo[0], b.lo[1], z}, {b.hi[0], b.hi[1], std::min(z + slabDepth, b.hi[2])}, {}};
+        std::visit(
+            [&](const auto& values) {
+                const auto first = values.begin() + static_cast<std::ptrdiff_t>(slice * (z - b.lo[2]));
+                piece.values.assign(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
+            },
+            region.values);
+        transport_.send(socket, piece);
     }
 }
 

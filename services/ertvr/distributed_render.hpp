@@ -13,6 +13,7 @@
 #include "log.hpp"
 #include "messages.hpp"
 #include "scene.hpp"
+#include "setup_progress.hpp"
 #include "volume_io.hpp"
 #include "zmq_transport.hpp"
 
@@ -20,6 +21,7 @@
 
 #include <array>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -149,8 +151,14 @@ private:
     // Removes the lost service, deals its blocks or tiles to the survivors and sets everyone up again;
     // returns what happened, for the frame's stats.
     nlohmann::json recover(const service::PeerLost& lost);
-    // Reads the voxels renderer `rank` holds and sends them in z-slabs.
-    void shipHoldings(const proto::Setup& rendererSetup);
+    // With shipBlocks: reads every renderer's holdings and ships each renderer its blocks in turn, a
+    // few ahead of what `progress` says it has made bricks of, calling takeOne (one message into the
+    // setup's answers) while every renderer still to be shipped is that far ahead; none to a renderer
+    // that refused (`refused`, by rank).
+    void shipBlocks(const proto::Setup& rendererSetup, const SetupProgress& progress,
+                    const std::function<bool(int)>& refused, const std::function<void()>& takeOne);
+    // One block's voxels to a renderer in z-slabs of BlockData, as its holding number `holding`.
+    void sendSlabs(int socket, std::uint32_t holding, const VoxelBox& box, const VoxelRegion& region);
     // Waits for one message from any service; throws on timeout (naming who is missing) or on an
     // Error, and PeerLost when a live service is lost (a service lost before is no news).
     service::Incoming receiveOrThrow(const std::string& waitingFor);

@@ -4,6 +4,7 @@
 #include "volume_source.hpp"
 
 #include <algorithm>
+#include <optional>
 #include <stdexcept>
 
 namespace ertvr::service {
@@ -118,38 +119,44 @@ std::uint32_t RendererService::loadHoldings(std::vector<OwnedBlock> kept) {
         boxes.push_back(holdings[i].source);
     }
     kept.clear();  // the blocks it no longer owns go before the new ones are read
-    // In the file's type (uint8: a quarter of floats), so the peak is about the share itself.
+    // Each block becomes a brick as soon as its voxels are in (in the file's type: uint8 is a quarter of
+    // floats) and its region goes at once, so the peak is the share plus about one block, and the
+    // launcher hears of every block as it is ready.
     // Nothing to read when every block is kept: the source is not even opened (a live session's new
     // setup, say for another ERT mode, must not depend on the file still being there).
-    std::vector<VoxelRegion> regions;
-    if (!boxes.empty())
-        regions = session_->setup.shipBlocks ? receiveShippedRegions(boxes) : loadVoxelRegions(session_->scene.volume, boxes);
-    for (std::size_t k = 0; k < toRead.size(); ++k) {
+    const auto total = static_cast<std::uint32_t>(toRead.size());
+    std::uint32_t ready = 0;
+    const RegionSink take = [&](std::size_t k, VoxelRegion&& region) {
         const Session::Holding& h = holdings[toRead[k]];
         const VoxelBox voxels = session_->geometry.voxels(h.cells);
-        owned_.push_back({h.id, Brick::fromRegion(regions[k], boxes[k].lo, session_->setup.volumeDims, voxels.lo, voxels.hi,
+        owned_.push_back({h.id, Brick::fromRegion(region, boxes[k].lo, session_->setup.volumeDims, voxels.lo, voxels.hi,
                                                   session_->ghost())});
-        regions[k] = VoxelRegion();  // freed as soon as its brick exists: the peak stays near one copy
+        region = VoxelRegion();
         grid_->computeRanges(owned_.back().brick, h.cells);
+        sendToLauncher(proto::SetupProgress{session_->setup.rank, ++ready, total});
+    };
+    sendToLauncher(proto::SetupProgress{session_->setup.rank, 0, total});  // the launcher learns v at once
+    if (!boxes.empty()) {
+        if (session_->setup.shipBlocks) receiveShippedRegions(boxes, take);
+        else loadVoxelRegions(session_->scene.volume, boxes, take);
     }
     if (session_->setup.method != proto::Method::Cyclic) holdings_ = holdings.front().cells;
-    return static_cast<std::uint32_t>(toRead.size());
+    return total;
 }
 
-std::vector<VoxelRegion> RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes) {
-    // BlockData carries floats.
-    std::vector<VoxelRegion> regions;
-    std::size_t missing = 0;
-    for (const VoxelBox& box : boxes) {
-        regions.emplace_back(box.dims(), session_->setup.spacing, VoxelType::Float32, VoxelType::Float32);
-        missing += regions.back().voxelCount();
-    }
-    while (missing > 0) {
+void RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes, const RegionSink& take) {
+    // BlockData carries floats. A holding's region exists from its first slab to its last, then goes to
+    // take: the launcher ships a few blocks at a time, so only those are held besides the bricks.
+    std::vector<std::optional<VoxelRegion>> open(boxes.size());
+    std::vector<std::size_t> missing;
+    for (const VoxelBox& box : boxes)
+        missing.push_back(static_cast<std::size_t>(box.dims()[0]) * box.dims()[1] * box.dims()[2]);
+    for (std::size_t left = boxes.size(); left > 0;) {
         auto in = transport_.receive(options_.replyTimeout);
         if (!in)
             throw std::runtime_error("setup: the launcher shipped no block data for " +
                                      std::to_string(options_.replyTimeout.count() / 1000) + " s (" +
-                                     std::to_string(missing) + " voxels missing)");
+                                     std::to_string(left) + " of " + std::to_string(boxes.size()) + " blocks missing)");
         if (!admit(*in)) continue;
         const auto* piece = std::get_if<proto::BlockData>(&in->message);
         if (!piece) {
@@ -160,16 +167,23 @@ std::vector<VoxelRegion> RendererService::receiveShippedRegions(const std::vecto
         const std::size_t i = piece->holding;
         const bool used = i < boxes.size() && piece->lo[0] == boxes[i].lo[0] && piece->lo[1] == boxes[i].lo[1] &&
                           piece->hi[0] == boxes[i].hi[0] && piece->hi[1] == boxes[i].hi[1] &&
-                          piece->lo[2] >= boxes[i].lo[2] && piece->hi[2] <= boxes[i].hi[2];
-        if (used) {
-            std::copy(piece->values.begin(), piece->values.end(),
-                      std::get<std::vector<float>>(regions[i].values).begin() +
-                          static_cast<std::ptrdiff_t>(regions[i].index(0, 0, piece->lo[2] - boxes[i].lo[2])));
-            missing -= piece->values.size();
+                          piece->lo[2] >= boxes[i].lo[2] && piece->hi[2] <= boxes[i].hi[2] &&
+                          piece->values.size() <= missing[i];
+        if (!used) {
+            log_.warn("ignored block data for a box this renderer does not hold");
+            continue;
         }
-        if (!used) log_.warn("ignored block data for a box this renderer does not hold");
+        if (!open[i]) open[i].emplace(boxes[i].dims(), session_->setup.spacing, VoxelType::Float32, VoxelType::Float32);
+        std::copy(piece->values.begin(), piece->values.end(),
+                  std::get<std::vector<float>>(open[i]->values).begin() +
+                      static_cast<std::ptrdiff_t>(open[i]->index(0, 0, piece->lo[2] - boxes[i].lo[2])));
+        missing[i] -= piece->values.size();
+        if (missing[i] == 0) {
+            take(i, std::move(*open[i]));
+            open[i].reset();
+            --left;
+        }
     }
-    return regions;
 }
 
 void RendererService::renderFrame(const proto::FrameStart& start) {

@@ -26,6 +26,7 @@
 #include "service.hpp"
 #include "session.hpp"
 #include "transfer_function.hpp"
+#include "volume_io.hpp"
 
 #include <chrono>
 #include <map>
@@ -80,8 +81,9 @@ private:
     // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges;
     // the bricks of `kept` it still holds are used as they are. Returns how many blocks it read.
     std::uint32_t loadHoldings(std::vector<OwnedBlock> kept);
-    // The launcher's BlockData pieces of `boxes` (setup with shipBlocks).
-    std::vector<VoxelRegion> receiveShippedRegions(const std::vector<VoxelBox>& boxes);
+    // The launcher's BlockData pieces of `boxes` (setup with shipBlocks): each holding goes to take as
+    // its last slab arrives.
+    void receiveShippedRegions(const std::vector<VoxelBox>& boxes, const RegionSink& take);
     void renderFrame(const proto::FrameStart& start);
     // Global ERT, schedule ready: renders the pieces (block x tile) of `work` as their exact
     // transparency arrives.

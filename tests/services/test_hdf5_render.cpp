@@ -84,3 +84,43 @@ TEST_CASE("an HDF5 volume renders as the same voxels in raw, sequential and dist
     }
     fs::remove_all(dir);
 }
+
+TEST_CASE("a setup reports every block as it arrives, read or shipped, from HDF5 and from a gzip NRRD stream",
+          "[distributed][hdf5][ship]") {
+    const fs::path dir = distTempDir();
+    const Volume volume = byteVolume();
+    Hdf5WriteOptions options;
+    options.chunk = std::array<hsize_t, 3>{7, 9, 8};
+    options.gzip = 6;
+    writeHdf5(dir / "v.h5", "/density", volume, options);
+    // Streamed once, slice by slice: the boxes are handed on as the stream passes their last slice.
+    writeNrrd(volume, dir / "v.nrrd", NrrdWriteOptions{VoxelType::UInt8, true, false});
+    const Config k{3, 2, "4x3x3", "5x4", 30, 20, false, false, ""};
+    const int blocks = 4 * 3 * 3;
+    for (const nlohmann::json& source : {nlohmann::json{{"file", "v.h5"}, {"dataset", "/density"}},
+                                         nlohmann::json{{"file", "v.nrrd"}}}) {
+        std::ofstream(dir / "s.json") << fileScene(k, 1.0, source).dump();
+        const Run sequential = runSequential(dir / "s.json");
+        for (const std::string ship : {"", "--ship-blocks"}) {
+            INFO(source.dump() << " " << ship);
+            const Run run = runDistributed(dir, dir / "s.json", k, "none", ship);
+            CHECK(maxDifference(run.image, sequential.image) <= 1e-4);
+            CHECK(run.samples == sequential.samples);
+            std::ifstream in(dir / "d-none.json");
+            const auto stats = nlohmann::json::parse(in);
+            const auto& cluster = stats.at("cluster");
+            // The last line the launcher gave: every renderer's every block a brick.
+            const auto& progress = cluster.at("progress");
+            REQUIRE(!progress.empty());
+            CHECK(progress.back().at("ready") == blocks);
+            CHECK(progress.back().at("total") == blocks);
+            std::uint64_t loaded = 0;
+            for (const auto& r : cluster.at("ready"))
+                if (r.at("role") == "renderer") loaded += r.at("blocks_loaded").get<std::uint64_t>();
+            CHECK(loaded == static_cast<std::uint64_t>(blocks));
+            // At most one line a second besides the last, however many blocks arrive.
+            CHECK(progress.size() <= static_cast<std::size_t>(stats.at("setup_ms").get<double>() / 1000.0) + 2);
+        }
+    }
+    fs::remove_all(dir);
+}
