@@ -145,6 +145,10 @@ class _Reader:
         return s
 
 
+# block_data's voxel types (VoxelType: uint8, int16, uint16, float32), little-endian.
+VOXEL_DTYPES = {0: "u1", 1: "<i2", 2: "<u2", 3: "<f4"}
+
+
 def export_voxels(ertvr, scene_path, work_dir, timeout=300):
     """The voxels ertvr renders for the scene, as ertvr's launcher ships them to a renderer: returns
     (values as float32 array [z][y][x], spacing). One stand-in renderer and one stand-in compositor
@@ -197,11 +201,14 @@ def export_voxels(ertvr, scene_path, work_dir, timeout=300):
                     r = _Reader(payload)
                     r.take("I")
                     lo, hi = r.take("3i"), r.take("3i")
+                    _source_type, stored_type = r.take("BB")  # the values in the file's type (VoxelType)
                     (count,) = r.take("I")
                     shape = (hi[2] - lo[2], hi[1] - lo[1], hi[0] - lo[0])
-                    if count != shape[0] * shape[1] * shape[2]:
-                        raise RuntimeError(f"block_data: {count} values for box {lo}..{hi} (protocol version {version})")
-                    values = np.frombuffer(payload, dtype="<f4", count=count, offset=r.pos).reshape(shape)
+                    if count != shape[0] * shape[1] * shape[2] or stored_type not in VOXEL_DTYPES:
+                        raise RuntimeError(f"block_data: {count} values of type {stored_type} for box {lo}..{hi}"
+                                           f" (protocol version {version})")
+                    values = np.frombuffer(payload, dtype=VOXEL_DTYPES[stored_type], count=count,
+                                           offset=r.pos).reshape(shape).astype(np.float32)
                     volume[lo[2]:hi[2], lo[1]:hi[1], lo[0]:hi[0]] = values
                     filled += count
     finally:

@@ -128,6 +128,24 @@ public:
         }
     }
 
+    // Voxels: their type (u8, VoxelType), u32 count, then each value little-endian in that type.
+    void voxels(std::string_view field, const VoxelRegion::Values& values) {
+        u8(static_cast<std::uint8_t>(values.index()));
+        std::visit(
+            [&](const auto& v) {
+                using T = typename std::decay_t<decltype(v)>::value_type;
+                count(field, v.size(), sizeof(T));
+                if constexpr (std::endian::native == std::endian::little || sizeof(T) == 1) {
+                    const auto* bytes = reinterpret_cast<const std::uint8_t*>(v.data());
+                    out_.insert(out_.end(), bytes, bytes + v.size() * sizeof(T));
+                } else {
+                    using U = std::conditional_t<sizeof(T) == 2, std::uint16_t, std::uint32_t>;
+                    for (const T value : v) little(std::bit_cast<U>(value));
+                }
+            },
+            values);
+    }
+
     // Pixels in a narrower encoding: u32 count, then each value rounded to the encoding.
     void encodedFloats(std::string_view field, const std::vector<float>& values, PixelEncoding encoding) {
         if (encoding == PixelEncoding::Float32) return floats(field, values);
@@ -260,6 +278,27 @@ public:
             for (std::size_t i = 0; i < n; ++i)
                 values[i] = std::bit_cast<float>(loadLittle<std::uint32_t>(bytes + i * sizeof(float)));
         }
+        return values;
+    }
+
+    VoxelRegion::Values voxels(std::string_view field) {
+        const std::uint8_t type = u8(field);
+        if (type > static_cast<std::uint8_t>(VoxelType::Float32))
+            fail(type_, field, "voxel type " + std::to_string(type) + ", expected 0-3");
+        VoxelRegion::Values values;
+        withVoxelType(static_cast<VoxelType>(type), [&](auto tag) {
+            using T = typename decltype(tag)::type;
+            const std::size_t n = count(field, sizeof(T));
+            const std::uint8_t* bytes = take(field, n * sizeof(T));
+            std::vector<T> v(n);
+            if constexpr (std::endian::native == std::endian::little || sizeof(T) == 1) {
+                if (n > 0) std::memcpy(v.data(), bytes, n * sizeof(T));
+            } else {
+                using U = std::conditional_t<sizeof(T) == 2, std::uint16_t, std::uint32_t>;
+                for (std::size_t i = 0; i < n; ++i) v[i] = std::bit_cast<T>(loadLittle<U>(bytes + i * sizeof(T)));
+            }
+            values = std::move(v);
+        });
         return values;
     }
 
@@ -509,9 +548,9 @@ void check(const BlockData& m) {
                                           std::to_string(m.hi[a]) + ")");
         voxels *= static_cast<std::uint64_t>(m.hi[a] - m.lo[a]);
     }
-    if (m.values.size() != voxels)
-        fail("block_data", "values",
-             "expected " + std::to_string(voxels) + " values for the box, got " + std::to_string(m.values.size()));
+    const std::size_t values = std::visit([](const auto& v) { return v.size(); }, m.values);
+    if (values != voxels)
+        fail("block_data", "values", "expected " + std::to_string(voxels) + " values for the box, got " + std::to_string(values));
 }
 void check(const SwapPiece& m) {
     if (m.round < -1) fail("swap_piece", "round", "must be >= -1, got " + std::to_string(m.round));
@@ -650,14 +689,19 @@ void write(Writer& w, const BlockData& m) {
     w.u32(m.holding);
     for (std::int32_t v : m.lo) w.i32(v);
     for (std::int32_t v : m.hi) w.i32(v);
-    w.floats("values", m.values);
+    w.u8(static_cast<std::uint8_t>(m.sourceType));
+    w.voxels("values", m.values);
 }
 
 void read(Reader& r, BlockData& m) {
     m.holding = r.u32("holding");
     for (std::int32_t& v : m.lo) v = r.i32("lo");
     for (std::int32_t& v : m.hi) v = r.i32("hi");
-    m.values = r.floats("values");
+    const std::uint8_t source = r.u8("sourceType");
+    if (source > static_cast<std::uint8_t>(VoxelType::Float32))
+        fail("block_data", "sourceType", "voxel type " + std::to_string(source) + ", expected 0-3");
+    m.sourceType = static_cast<VoxelType>(source);
+    m.values = r.voxels("values");
 }
 
 void write(Writer& w, const SwapPiece& m) {

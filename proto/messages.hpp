@@ -218,11 +218,14 @@ struct SwapPiece {
 // The alternatives are in MessageType order (typeOf relies on it).
 // Launcher -> renderer after a setup with shipBlocks: the voxels of the box [lo, hi) (x fastest), a
 // z-slab of the renderer's holding number `holding` (in the order both sides compute); the scene's
-// value mapping is already applied.
+// value mapping is already applied. The values go as the launcher read them, in the file's type
+// unless the mapping made fractions (a uint8 share ships its own size, not 4 bytes a voxel), with the
+// file's type, so the renderer's brick is the one it would have built from the file.
 struct BlockData {
     std::uint32_t holding = 0;
     std::array<std::int32_t, 3> lo{}, hi{};
-    std::vector<float> values;
+    VoxelType sourceType = VoxelType::Float32;
+    VoxelRegion::Values values;
 };
 
 // Launcher -> every service, every second from a thread of its own while a run lasts: a service

@@ -476,7 +476,7 @@ void DistributedRenderer::shipBlocks(const proto::Setup& rendererSetup, const Se
                 boxes.push_back(holdings[static_cast<std::size_t>(rank)][k].source);
             }
     std::vector<std::uint32_t> shipped(static_cast<std::size_t>(r), 0);
-    // In the file's type until it is cut into slabs: the launcher holds a block as the renderer will.
+    // In the file's type, as it ships and as the renderer will hold it.
     loadVoxelRegions(scene_.volume, boxes, [&](std::size_t b, VoxelRegion&& region) {
         const auto [rank, holding] = dealt[b];
         const auto who = static_cast<std::size_t>(rank);
@@ -488,15 +488,16 @@ void DistributedRenderer::shipBlocks(const proto::Setup& rendererSetup, const Se
 }
 
 void DistributedRenderer::sendSlabs(int socket, std::uint32_t holding, const VoxelBox& b, const VoxelRegion& region) {
-    constexpr std::size_t kSlabValues = std::size_t(8) << 20;  // 32 MiB of floats per message at most
+    constexpr std::size_t kSlabBytes = std::size_t(32) << 20;  // per message at most
     const std::size_t slice = static_cast<std::size_t>(b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
-    const int slabDepth = static_cast<int>(std::max<std::size_t>(1, kSlabValues / slice));
+    const int slabDepth = static_cast<int>(std::max<std::size_t>(1, kSlabBytes / (slice * voxelSize(region.storedType()))));
     for (int z = b.lo[2]; z < b.hi[2]; z += slabDepth) {
-        proto::BlockData piece{holding, {b.lo[0], b.lo[1], z}, {b.hi[0], b.hi[1], std::min(z + slabDepth, b.hi[2])}, {}};
+        proto::BlockData piece{holding, {b.lo[0], b.lo[1], z}, {b.hi[0], b.hi[1], std::min(z + slabDepth, b.hi[2])},
+                               region.sourceType, {}};
         std::visit(
             [&](const auto& values) {
                 const auto first = values.begin() + static_cast<std::ptrdiff_t>(slice * (z - b.lo[2]));
-                piece.values.assign(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
+                piece.values = std::decay_t<decltype(values)>(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
             },
             region.values);
         transport_.send(socket, piece);

@@ -145,8 +145,8 @@ std::uint32_t RendererService::loadHoldings(std::vector<OwnedBlock> kept) {
 }
 
 void RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes, const RegionSink& take) {
-    // BlockData carries floats. A holding's region exists from its first slab to its last, then goes to
-    // take: the launcher ships a few blocks at a time, so only those are held besides the bricks.
+    // A holding's region exists from its first slab to its last, then goes to take: the launcher ships a
+    // few blocks at a time, so only those are held besides the bricks.
     std::vector<std::optional<VoxelRegion>> open(boxes.size());
     std::vector<std::size_t> missing;
     for (const VoxelBox& box : boxes)
@@ -163,21 +163,30 @@ void RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes, 
             ignore(*in, " while receiving block data");
             continue;
         }
-        // A piece is a z-slab of one holding, full in x and y (the launcher cuts them so).
+        // A piece is a z-slab of one holding, full in x and y (the launcher cuts them so), its values in
+        // the type of the holding's other slabs.
         const std::size_t i = piece->holding;
+        const std::size_t values = std::visit([](const auto& v) { return v.size(); }, piece->values);
         const bool used = i < boxes.size() && piece->lo[0] == boxes[i].lo[0] && piece->lo[1] == boxes[i].lo[1] &&
                           piece->hi[0] == boxes[i].hi[0] && piece->hi[1] == boxes[i].hi[1] &&
-                          piece->lo[2] >= boxes[i].lo[2] && piece->hi[2] <= boxes[i].hi[2] &&
-                          piece->values.size() <= missing[i];
+                          piece->lo[2] >= boxes[i].lo[2] && piece->hi[2] <= boxes[i].hi[2] && values <= missing[i] &&
+                          (!open[i] || (open[i]->values.index() == piece->values.index() &&
+                                        open[i]->sourceType == piece->sourceType));
         if (!used) {
             log_.warn("ignored block data for a box this renderer does not hold");
             continue;
         }
-        if (!open[i]) open[i].emplace(boxes[i].dims(), session_->setup.spacing, VoxelType::Float32, VoxelType::Float32);
-        std::copy(piece->values.begin(), piece->values.end(),
-                  std::get<std::vector<float>>(open[i]->values).begin() +
-                      static_cast<std::ptrdiff_t>(open[i]->index(0, 0, piece->lo[2] - boxes[i].lo[2])));
-        missing[i] -= piece->values.size();
+        if (!open[i])
+            open[i].emplace(boxes[i].dims(), session_->setup.spacing, static_cast<VoxelType>(piece->values.index()),
+                            piece->sourceType);
+        std::visit(
+            [&](const auto& v) {
+                std::copy(v.begin(), v.end(),
+                          std::get<std::decay_t<decltype(v)>>(open[i]->values).begin() +
+                              static_cast<std::ptrdiff_t>(open[i]->index(0, 0, piece->lo[2] - boxes[i].lo[2])));
+            },
+            piece->values);
+        missing[i] -= values;
         if (missing[i] == 0) {
             take(i, std::move(*open[i]));
             open[i].reset();

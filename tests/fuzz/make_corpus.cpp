@@ -123,7 +123,8 @@ std::vector<Message> samples() {
     out.push_back(Shutdown{});
     out.push_back(SwapPiece{7, 0, rect, ramp(24)});
     out.push_back(SwapPiece{7, -1, PixelRect{}, {}});
-    out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, ramp(12)});
+    out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, VoxelType::Float32, ramp(12)});
+    out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, VoxelType::UInt8, std::vector<std::uint8_t>(12, 7)});
     out.push_back(Heartbeat{"5e1f0a2c@render-host"});
     out.push_back(Release{"5e1f0a2c@render-host"});
     out.push_back(Occupancy{{{{0, 0, 0}, {4, 4, 2}}, {{4, 0, 0}, {4, 0, 0}}, {{0, 4, 2}, {3, 8, 4}}}});

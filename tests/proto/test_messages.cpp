@@ -239,15 +239,31 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK_THROWS_WITH(encode(piece), Contains("swap_piece: pixels"));
     }
     SECTION("block_data") {
-        BlockData block{4, {1, 2, 3}, {3, 3, 5}, {}};
-        for (int i = 0; i < 4; ++i) block.values.push_back(0.5f * i);
+        BlockData block{4, {1, 2, 3}, {3, 3, 5}, ertvr::VoxelType::UInt8, std::vector<float>{}};
+        for (int i = 0; i < 4; ++i) std::get<std::vector<float>>(block.values).push_back(0.5f * i);
         Message back = roundTrip(block);
         CHECK(std::get<BlockData>(back).values == block.values);
         CHECK(std::get<BlockData>(back).hi == block.hi);
         CHECK(std::get<BlockData>(back).holding == 4);
-        block.values.pop_back();
+        CHECK(std::get<BlockData>(back).sourceType == ertvr::VoxelType::UInt8);
+        // In the file's type: a byte a voxel for uint8, two for int16 (sign kept), bit for bit.
+        const BlockData bytes{1, {0, 0, 0}, {2, 2, 1}, ertvr::VoxelType::UInt8, std::vector<std::uint8_t>{0, 1, 200, 255}};
+        const Bytes wire = encode(bytes);
+        CHECK(wire.size() == 8 + 4 + 24 + 1 + 1 + 4 + 4);
+        CHECK(std::get<BlockData>(decode(wire.data(), wire.size())).values == bytes.values);
+        const BlockData shorts{1, {0, 0, 0}, {3, 1, 1}, ertvr::VoxelType::Int16, std::vector<std::int16_t>{-32768, -1, 32767}};
+        CHECK(roundTrip(shorts).values == shorts.values);
+        const BlockData words{1, {0, 0, 0}, {2, 1, 1}, ertvr::VoxelType::UInt16, std::vector<std::uint16_t>{0, 65535}};
+        CHECK(roundTrip(words).values == words.values);
+        Bytes badType = wire;
+        badType[8 + 4 + 24 + 1] = 4;  // the values' type: no such voxel type
+        CHECK_THROWS_WITH(decode(badType.data(), badType.size()), Contains("block_data: values: voxel type 4"));
+        Bytes badSource = wire;
+        badSource[8 + 4 + 24] = 9;
+        CHECK_THROWS_WITH(decode(badSource.data(), badSource.size()), Contains("block_data: sourceType"));
+        std::get<std::vector<float>>(block.values).pop_back();
         CHECK_THROWS_WITH(encode(block), Contains("block_data: values: expected 4 values"));
-        BlockData empty{0, {2, 2, 2}, {2, 3, 3}, {}};
+        BlockData empty{0, {2, 2, 2}, {2, 3, 3}, ertvr::VoxelType::Float32, std::vector<float>{}};
         CHECK_THROWS_WITH(encode(empty), Contains("block_data: box"));
     }
     SECTION("frame_start with SRCLB splits") {
