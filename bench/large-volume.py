@@ -8,7 +8,12 @@ while it polls /proc for the peak RSS (VmHWM) of the launcher and of every rende
 started, and reads the stats file (the renderers' peak RSS as each reports it, setup and frame times,
 N). Then runs the sequential renderer (`--sequential`) under the renderers' memory bound as an address
 space limit (prlimit --as), to show it cannot hold the volume. With --setup-renderers it also measures
-the setup time against r (on the same file).
+the setup time against r (on the same file), and with --setup-ship-blocks also with the launcher
+shipping the blocks (--ship-blocks).
+
+This machine is shared: whatever else runs takes cores from the renderers. So every run also records
+the CPU time the rest of the machine used meanwhile (/proc/stat's busy time less this run's processes'),
+and the setup rows give the cores left to the run beside the setup time.
 
 Writes large-volume.{json,csv,md} and the frame (large-volume.png) into --out-dir (default bench/results/<UTC date>) with the machine,
 date, commit and this command. The bound, per process: 1.2 x its share (volume bytes / r for a
@@ -16,7 +21,7 @@ renderer, 0 for the launcher and the compositor) + 64 MiB.
 
   bench/large-volume.py [--ertvr build/bin/ertvr] [--size 2048] [--renderers 8] [--blocks 8]
                         [--chunk 32] [--gzip 1] [--data /tmp/ertvr-large] [--setup-renderers 2,4,8]
-                        [--out-dir DIR]
+                        [--setup-ship-blocks] [--out-dir DIR]
 """
 import argparse, datetime, json, os, platform, shutil, subprocess, sys, tempfile, threading, time
 from report_common import write_markdown
@@ -52,14 +57,25 @@ def scene(path, data):
                "render": {"macrocell": 16}}, open(path, "w"))
 
 
-def vm_hwm(pid):
+def memory(pid):
+    """(VmHWM, RssAnon, RssFile) in bytes: the peak, and what the resident pages are now, anonymous
+    (heap, stacks: the data) or file-backed (the executable and the libraries it maps)."""
+    fields = {}
     try:
         for line in open(f"/proc/{pid}/status"):
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) * 1024
+            key, _, value = line.partition(":")
+            if key in ("VmHWM", "RssAnon", "RssFile"):
+                fields[key] = int(value.split()[0]) * 1024
     except OSError:
-        pass
-    return None
+        return None
+    return (fields["VmHWM"], fields.get("RssAnon", 0), fields.get("RssFile", 0)) if "VmHWM" in fields else None
+
+
+def machine_busy_seconds():
+    """CPU time the machine's processes have used since boot (user, nice, system) plus what a hypervisor
+    took (steal); interrupts are left out, since this run's own network traffic makes most of them."""
+    fields = [int(x) for x in open("/proc/stat").readline().split()[1:]]
+    return (sum(fields[:3]) + fields[7]) / os.sysconf("SC_CLK_TCK")
 
 
 def cpu_seconds(pid):
@@ -93,19 +109,23 @@ def cmdline(pid):
 
 
 def run_polled(cmd):
-    """Runs cmd; returns (exit code, stdout, stderr, {pid: (name, peak RSS bytes, CPU seconds)}) for it and its
-    descendants (the CPU time as last seen, up to 0.2 s before the process ended)."""
-    peaks = {}
+    """Runs cmd; returns (exit code, stdout, stderr, {pid: (name, peak RSS bytes, CPU seconds)}, {pid: (largest
+    RssAnon, largest RssFile)}, CPU seconds the rest of the machine used meanwhile) for it and its descendants
+    (the CPU time as last seen, up to 0.2 s before the process ended)."""
+    peaks, rss = {}, {}
+    busy_before = machine_busy_seconds()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=root)
     done = threading.Event()
 
     def poll():
         while not done.is_set():
             for pid in [proc.pid] + descendants(proc.pid):
-                hwm, cpu = vm_hwm(pid), cpu_seconds(pid)
-                if hwm is not None and cpu is not None:
+                mem, cpu = memory(pid), cpu_seconds(pid)
+                if mem is not None and cpu is not None:
                     name = os.path.basename((cmdline(pid) or ["?"])[0])
-                    peaks[pid] = (name, max(hwm, peaks.get(pid, (name, 0, 0))[1]), cpu)
+                    peaks[pid] = (name, max(mem[0], peaks.get(pid, (name, 0, 0))[1]), cpu)
+                    anon, file = rss.get(pid, (0, 0))
+                    rss[pid] = (max(anon, mem[1]), max(file, mem[2]))
             done.wait(0.2)
 
     poller = threading.Thread(target=poll)
@@ -113,7 +133,8 @@ def run_polled(cmd):
     out, err = proc.communicate()
     done.set()
     poller.join()
-    return proc.returncode, out, err, peaks
+    others = machine_busy_seconds() - busy_before - sum(cpu for _, _, cpu in peaks.values())
+    return proc.returncode, out, err, peaks, rss, max(0.0, others)
 
 
 def baseline_rss(exe):
@@ -123,17 +144,30 @@ def baseline_rss(exe):
     return int(subprocess.run([sys.executable, "-c", code, exe], capture_output=True, text=True, check=True).stdout)
 
 
-def render(o, scene_path, r, work, tag):
+def render(o, scene_path, r, work, tag, extra=()):
     stats_path = os.path.join(work, f"{tag}.json")
     cmd = [o.ertvr, "render", scene_path, "--renderers", str(r), "--compositors", "1",
            "--blocks", f"{o.blocks}x{o.blocks}x{o.blocks}", "--tiles", "8x8", "--views", "1", "--timeout", "3600",
-           "--out", os.path.join(work, f"{tag}.png"), "--stats", stats_path]
+           "--out", os.path.join(work, f"{tag}.png"), "--stats", stats_path, *extra]
     start = time.monotonic()
-    rc, out, err, peaks = run_polled(cmd)
+    rc, out, err, peaks, rss, others = run_polled(cmd)
     wall = time.monotonic() - start
     if rc != 0:
         sys.exit(f"{' '.join(cmd)} failed ({rc}):\n{err}")
-    return cmd, json.load(open(stats_path)), peaks, wall, out
+    return cmd, json.load(open(stats_path)), peaks, wall, out, rss, others
+
+
+def setup_row(r, ship, st, peaks, wall, others):
+    renderers = [(v, c) for n, v, c in peaks.values() if n == "ertvr-render"]
+    launcher = [(v, c) for n, v, c in peaks.values() if n == "ertvr"]
+    progress = st["cluster"].get("progress", [])
+    return {"renderers": r, "ship_blocks": ship, "setup_ms": st["setup_ms"], "frame_ms": st["frames"][0]["wall_ms"],
+            "renderer_peak_rss_max_bytes": max(v for v, c in renderers), "launcher_peak_rss_bytes": max(v for v, c in launcher),
+            "launcher_cpu_s": max(c for v, c in launcher),
+            "share_bytes": st["cluster"]["volume_bytes"] / r, "renderer_cpu_s_max": max(c for v, c in renderers),
+            "renderer_cpu_s_sum": sum(c for v, c in renderers), "wall_s": wall, "others_cpu_s": others,
+            # Cores the rest of the machine left this run, on average over it.
+            "cores_left": os.cpu_count() - others / wall, "progress": progress}
 
 
 def main():
@@ -146,6 +180,7 @@ def main():
     ap.add_argument("--gzip", type=int, default=1)
     ap.add_argument("--data", default="/tmp/ertvr-large")
     ap.add_argument("--setup-renderers", default="", help="also measure setup for these r (comma-separated)")
+    ap.add_argument("--setup-ship-blocks", action="store_true", help="and for each also with --ship-blocks")
     ap.add_argument("--out-dir")
     o = ap.parse_args()
     day = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
@@ -161,7 +196,7 @@ def main():
     with tempfile.TemporaryDirectory() as work:
         scene_path = os.path.join(work, "large.json")
         scene(scene_path, data)
-        cmd, stats, peaks, wall, _ = render(o, scene_path, o.renderers, work, "main")
+        cmd, stats, peaks, wall, _, rss_max, main_others = render(o, scene_path, o.renderers, work, "main")
         shutil.copy(os.path.join(work, "main.png"), os.path.join(out_dir, "large-volume.png"))
         frame = stats["frames"][0]
         share = stats["cluster"]["volume_bytes"] / o.renderers
@@ -171,7 +206,8 @@ def main():
             s = share if name == "ertvr-render" else 0
             processes.append({"process": name, "pid": pid, "peak_rss_bytes": rss, "cpu_s": cpu, "share_bytes": s,
                               "bound_bytes": bound(s), "within_bound": rss <= bound(s),
-                              "baseline_bytes": baselines.get(name)})
+                              "baseline_bytes": baselines.get(name), "rss_anon_max_bytes": rss_max[pid][0],
+                              "rss_file_max_bytes": rss_max[pid][1]})
         # What a renderer reports (getrusage in the process itself) next to the poll's VmHWM.
         frame_renderers = [{"rank": r["rank"], "peak_rss_bytes": r["peak_rss_bytes"], "cpu_ms": r.get("cpu_ms"),
                             "render_ms": r.get("render_ms")} for r in frame["renderers"]]
@@ -181,22 +217,21 @@ def main():
         seq_cmd = ["prlimit", f"--as={limit}", o.ertvr, "render", scene_path, "--sequential", "--views", "1",
                    "--out", os.path.join(work, "seq.png"), "--stats", os.path.join(work, "seq.json")]
         start = time.monotonic()
-        seq_rc, _, seq_err, seq_peaks = run_polled(seq_cmd)
+        seq_rc, _, seq_err, seq_peaks, _, _ = run_polled(seq_cmd)
         seq = {"command": " ".join(seq_cmd), "limit_bytes": limit, "exit_code": seq_rc, "seconds": time.monotonic() - start,
                "stderr": seq_err.strip().splitlines()[-1] if seq_err.strip() else "",
                "peak_rss_bytes": max((rss for n, rss, cpu in seq_peaks.values()), default=0),
                "needs_bytes": voxels * 4 + voxels * 1}  # the float Volume, then its uint8 brick
 
         setup_rows = []
-        for r in [int(x) for x in o.setup_renderers.split(",") if x]:
-            _, st, pk, w, _ = render(o, scene_path, r, work, f"setup-{r}")
-            rss = max(v for n, v, c in pk.values() if n == "ertvr-render")
-            cpus = [c for n, v, c in pk.values() if n == "ertvr-render"]
-            setup_rows.append({"renderers": r, "setup_ms": st["setup_ms"], "frame_ms": st["frames"][0]["wall_ms"],
-                               "renderer_peak_rss_max_bytes": rss, "share_bytes": st["cluster"]["volume_bytes"] / r,
-                               "renderer_cpu_s_max": max(cpus), "renderer_cpu_s_sum": sum(cpus)})
-            print(f"setup r={r}: {st['setup_ms'] / 1000:.1f} s, frame {st['frames'][0]['wall_ms'] / 1000:.1f} s,"
-                  f" renderer RSS max {rss / MiB:.0f} MiB", flush=True)
+        runs = [(r, ship) for r in [int(x) for x in o.setup_renderers.split(",") if x]
+                for ship in ([False, True] if o.setup_ship_blocks else [False])]
+        for r, ship in runs:
+            tag = f"setup-{r}" + ("-ship" if ship else "")
+            _, st, pk, w, _, _, others = render(o, scene_path, r, work, tag, ["--ship-blocks"] if ship else [])
+            setup_rows.append(setup_row(r, ship, st, pk, w, others))
+            print(f"setup r={r}{' shipped' if ship else ''}: {st['setup_ms'] / 1000:.1f} s, frame"
+                  f" {st['frames'][0]['wall_ms'] / 1000:.1f} s, the machine's other CPU {others:.1f} s", flush=True)
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
     cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
@@ -210,7 +245,8 @@ def main():
     result = {"meta": meta, "voxels": voxels, "renderers": o.renderers, "share_bytes": share,
               "setup_ms": stats["setup_ms"], "frame_ms": frame["wall_ms"], "samples": frame["samples"],
               "sequential_samples": sequential_samples, "launcher_wall_s": wall, "processes": processes,
-              "renderers_reported": frame_renderers, "sequential_under_limit": seq, "setup_against_r": setup_rows}
+              "renderers_reported": frame_renderers, "sequential_under_limit": seq, "setup_against_r": setup_rows,
+              "others_cpu_s": main_others}
     json.dump(result, open(os.path.join(out_dir, "large-volume.json"), "w"), indent=1)
     with open(os.path.join(out_dir, "large-volume.csv"), "w") as csv:
         csv.write("process,pid,peak_rss_bytes,cpu_s,share_bytes,bound_bytes,within_bound,baseline_rss_bytes\n")
@@ -237,32 +273,40 @@ def main():
           "Peak RSS per process (VmHWM polled from /proc every 0.2 s; the renderers' own getrusage figures are in the JSON),",
           "against its share of the volume in the file's type (volume bytes / r; 0 for the launcher and the compositor)",
           "and the bound 1.2 x share + 64 MiB; baseline: the same executable's peak RSS for `--help` (its libraries and",
-          "their initialisers, before it holds any data):\n",
-          "| process | pid | peak RSS MiB | share MiB | bound MiB | peak / bound | baseline MiB | CPU s |",
-          "|---|---|---|---|---|---|---|---|"]
+          "their initialisers, before it holds any data); RssAnon and RssFile: the largest each was over the polls,",
+          "anonymous pages (the data, heap, stacks) and pages of mapped files (the executable and its libraries):\n",
+          "| process | pid | peak RSS MiB | share MiB | bound MiB | peak / bound | baseline MiB | RssAnon max MiB | RssFile max MiB | CPU s |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for p in processes:
         md.append(f"| {p['process']} | {p['pid']} | {p['peak_rss_bytes'] / MiB:.1f} | {p['share_bytes'] / MiB:.1f} |"
                   f" {p['bound_bytes'] / MiB:.1f} | {p['peak_rss_bytes'] / p['bound_bytes']:.3f} | {p['baseline_bytes'] / MiB:.1f} |"
-                  f" {p['cpu_s']:.1f} |")
+                  f" {p['rss_anon_max_bytes'] / MiB:.1f} | {p['rss_file_max_bytes'] / MiB:.1f} | {p['cpu_s']:.1f} |")
     md += ["", f"The sequential renderer under the same limit (`prlimit --as={limit}`, {limit / MiB:.0f} MiB of address space):"
                f" exit code {seq['exit_code']} after {seq['seconds']:.1f} s, peak RSS {seq['peak_rss_bytes'] / MiB:.0f} MiB;"
                f" it says: `{seq['stderr']}`. It needs the volume as floats and then its brick:"
                f" {seq['needs_bytes'] / 2**30:.1f} GiB ({'more' if seq['needs_bytes'] > mem else 'less'} than this machine's"
                f" {mem / 2**30:.1f} GiB)."]
     if setup_rows:
-        rows = setup_rows + [{"renderers": o.renderers, "setup_ms": stats["setup_ms"], "frame_ms": frame["wall_ms"],
-                              "renderer_peak_rss_max_bytes": max(p["peak_rss_bytes"] for p in services if p["process"] == "ertvr-render"),
-                              "share_bytes": share,
-                              "renderer_cpu_s_max": max(p["cpu_s"] for p in services if p["process"] == "ertvr-render"),
-                              "renderer_cpu_s_sum": sum(p["cpu_s"] for p in services if p["process"] == "ertvr-render")}]
-        md += ["", f"Setup against r (same file, same scene; the renderers read concurrently, on {os.cpu_count()} cores; CPU:"
-                   " each renderer's user + system time over the run, nearly all of it setup):\n",
-               "| r | setup s | frame s | renderer peak RSS max MiB | share MiB | renderer CPU s, max | renderers' CPU s, sum |",
-               "|---|---|---|---|---|---|---|"]
-        for s in sorted(rows, key=lambda x: x["renderers"]):
-            md.append(f"| {s['renderers']} | {s['setup_ms'] / 1000:.1f} | {s['frame_ms'] / 1000:.1f} |"
-                      f" {s['renderer_peak_rss_max_bytes'] / MiB:.0f} | {s['share_bytes'] / MiB:.0f} |"
-                      f" {s['renderer_cpu_s_max']:.1f} | {s['renderer_cpu_s_sum']:.1f} |")
+        rows = setup_rows + [setup_row(o.renderers, False, stats, peaks, wall, main_others)]
+        md += ["", f"Setup against r (same file, same scene, {os.cpu_count()} cores). CPU: each process's user + system"
+                   " time over the run, nearly all of it setup (the launcher's: reading and shipping, with --ship-blocks)."
+                   " Others' CPU: what the rest of the machine (other sessions' builds and runs) used during the run;"
+                   " cores left: the cores it left this run on average. Bound: the setup the work allows on the cores"
+                   " left, max(slowest process's CPU, all their CPU / min(processes working, cores left)); setup / bound"
+                   " near 1 means nothing serialises them:\n",
+               "| r | blocks shipped | setup s | frame s | renderer peak RSS max MiB | share MiB | launcher peak RSS MiB |"
+               " launcher CPU s | renderer CPU s, max | renderers' CPU s, sum | others' CPU s | cores left | bound s | setup / bound |",
+               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for s in sorted(rows, key=lambda x: (x["renderers"], x["ship_blocks"])):
+            working = s["renderers"] + (1 if s["ship_blocks"] else 0)
+            busiest = max(s["renderer_cpu_s_max"], s["launcher_cpu_s"] if s["ship_blocks"] else 0)
+            total = s["renderer_cpu_s_sum"] + (s["launcher_cpu_s"] if s["ship_blocks"] else 0)
+            bound_s = max(busiest, total / max(1e-9, min(working, s["cores_left"])))
+            md.append(f"| {s['renderers']} | {'yes' if s['ship_blocks'] else 'no'} | {s['setup_ms'] / 1000:.1f} |"
+                      f" {s['frame_ms'] / 1000:.1f} | {s['renderer_peak_rss_max_bytes'] / MiB:.0f} | {s['share_bytes'] / MiB:.0f} |"
+                      f" {s['launcher_peak_rss_bytes'] / MiB:.0f} | {s['launcher_cpu_s']:.1f} | {s['renderer_cpu_s_max']:.1f} |"
+                      f" {s['renderer_cpu_s_sum']:.1f} | {s['others_cpu_s']:.1f} | {s['cores_left']:.2f} | {bound_s:.1f} |"
+                      f" {s['setup_ms'] / 1000 / bound_s:.2f} |")
     write_markdown(os.path.join(out_dir, "large-volume.md"), md)
 
 
