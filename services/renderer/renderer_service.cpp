@@ -122,8 +122,6 @@ std::uint32_t RendererService::loadHoldings(std::vector<OwnedBlock> kept) {
     // Each block becomes a brick as soon as its voxels are in (in the file's type: uint8 is a quarter of
     // floats) and its region goes at once, so the peak is the share plus about one block, and the
     // launcher hears of every block as it is ready.
-    // Nothing to read when every block is kept: the source is not even opened (a live session's new
-    // setup, say for another ERT mode, must not depend on the file still being there).
     const auto total = static_cast<std::uint32_t>(toRead.size());
     std::uint32_t ready = 0;
     const RegionSink take = [&](std::size_t k, VoxelRegion&& region) {
@@ -131,11 +129,13 @@ std::uint32_t RendererService::loadHoldings(std::vector<OwnedBlock> kept) {
         const VoxelBox voxels = session_->geometry.voxels(h.cells);
         owned_.push_back({h.id, Brick::fromRegion(region, boxes[k].lo, session_->setup.volumeDims, voxels.lo, voxels.hi,
                                                   session_->ghost())});
-        region = VoxelRegion();
+        region = VoxelRegion();  // freed before the next block is read: the peak stays near one copy
         grid_->computeRanges(owned_.back().brick, h.cells);
         sendToLauncher(proto::SetupProgress{session_->setup.rank, ++ready, total});
     };
     sendToLauncher(proto::SetupProgress{session_->setup.rank, 0, total});  // the launcher learns v at once
+    // Nothing to read when every block is kept: the source is not even opened (a live session's new
+    // setup, say for another ERT mode, must not depend on the file still being there).
     if (!boxes.empty()) {
         if (session_->setup.shipBlocks) receiveShippedRegions(boxes, take);
         else loadVoxelRegions(session_->scene.volume, boxes, take);
