@@ -23,7 +23,7 @@ TEST_CASE("the volume box spans the voxel centres plus half a voxel", "[camera]"
     CHECK(box.hi.z == 1.5);
 }
 
-TEST_CASE("orbit azimuth 0 looks from +x with +z up; the centre ray hits the volume's centre", "[camera]") {
+TEST_CASE("orbit azimuth 0 looks from +x with +z up and the centre ray hits the volume's centre", "[camera]") {
     const Box box = volumeBox({10, 10, 10}, {1, 1, 1});
     const Camera camera = Camera::fromView(orthographic(), test::orbitView(0, 0), box, 11, 11);
     CHECK(camera.forward().x == Approx(-1.0));

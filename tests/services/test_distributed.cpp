@@ -30,7 +30,7 @@ using namespace ertvr;
 using namespace ertvr::test;
 namespace fs = std::filesystem;
 
-TEST_CASE("the distributed image equals the sequential one; global ERT renders between N_s and N_local",
+TEST_CASE("the distributed image equals the sequential one and global ERT renders between N_s and N_local",
           "[distributed]") {
     for (const Config& k : kGrid) {
         INFO(describe(k));
@@ -106,7 +106,7 @@ bool renderThroughCluster(const fs::path& dir, const fs::path& cluster, const Co
 
 }  // namespace
 
-TEST_CASE("with a cluster file the launcher uses services that are already running; they stay for the next "
+TEST_CASE("with a cluster file the launcher uses services that are already running and they stay for the next "
           "launcher until one is given --shutdown-services",
           "[distributed]") {
     const fs::path dir = distTempDir();

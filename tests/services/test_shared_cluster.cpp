@@ -80,7 +80,7 @@ fs::path firstView(const fs::path& out) {
 
 }  // namespace
 
-TEST_CASE("shared cluster: a second launcher is refused within 2 s while the first completes; a third renders",
+TEST_CASE("shared cluster: a second launcher is refused within 2 s while the first completes, then a third renders",
           "[distributed][shared]") {
     SharedCluster cluster;
     const Launch first = startLauncher(cluster, "first", 500, "");

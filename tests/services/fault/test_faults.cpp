@@ -148,7 +148,7 @@ TEST_CASE("fault: the launcher killed: services it did not start notice the miss
     fs::remove_all(dir);
 }
 
-TEST_CASE("fault: a renderer killed and restarted on its endpoint takes its blocks back at a frame boundary; "
+TEST_CASE("fault: a renderer killed and restarted on its endpoint takes its blocks back at a frame boundary and "
           "every image still equals the sequential one",
           "[fault][rejoin]") {
     const fs::path dir = distTempDir();
