@@ -184,7 +184,8 @@ struct NearestPacket {
         const PacketVoxels<V> voxel(voxels, x + hn::Set(df, 0.5f), y + hn::Set(df, 0.5f), z + hn::Set(df, 0.5f));
         return valueAt(voxel.base, voxel.offset);
     }
-    NearestPacket(const VoxelAccess<V>& voxels, VF x, VF y, VF z) : voxels(voxels), x(x), y(y), z(z), value(at(voxels, x, y, z)) {}
+    NearestPacket(const VoxelAccess<V>& access, VF px, VF py, VF pz)
+        : voxels(access), x(px), y(py), z(pz), value(at(access, px, py, pz)) {}
 
     void gradient(VF& gx, VF& gy, VF& gz) const {
         const VF one = hn::Set(DF(), 1.0f);
@@ -466,11 +467,7 @@ private:
                 // Every cell within d - 1 of this one is empty: leap to where the ray leaves that
                 // cube (clipped to the region). Its exit is on a cell plane, at the t the walk would
                 // reach it with, so what follows is what the walk would do.
-                double tExit = tb_;
-                for (int a = 0; a < 3; ++a) {
-                    if (stepDir_[a] > 0) tExit = std::min(tExit, r_.tAt(c, a, std::min(cell_[a] + d, c.region.hi[a])));
-                    else if (stepDir_[a] < 0) tExit = std::min(tExit, r_.tAt(c, a, std::max(cell_[a] - d + 1, c.region.lo[a])));
-                }
+                const double tExit = cubeExit(c, d);
                 if (tExit >= tb_) return leave(n);
                 locate(c, tExit);
                 tEnter_ = tExit;
@@ -507,6 +504,17 @@ private:
                 return found || leave(n);
             }
         }
+    }
+
+    // Where the ray leaves the cube of cells within d - 1 of its cell, clipped to the region (tb_ at
+    // most). The exit is on a cell plane, at the t the walk would reach it with.
+    double cubeExit(const KernelContext& c, int d) const {
+        double tExit = tb_;
+        for (int a = 0; a < 3; ++a) {
+            if (stepDir_[a] > 0) tExit = std::min(tExit, r_.tAt(c, a, std::min(cell_[a] + d, c.region.hi[a])));
+            else if (stepDir_[a] < 0) tExit = std::min(tExit, r_.tAt(c, a, std::max(cell_[a] - d + 1, c.region.lo[a])));
+        }
+        return tExit;
     }
 
     // The ray leaves the region: the samples between the last run and the exit were skipped.
