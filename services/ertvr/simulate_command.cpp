@@ -29,6 +29,7 @@ struct SimulateOptions {
     std::string network = "10,2";
     std::string schedule = "ready", method = "cyclic", ert = "global";
     int readyWaitMs = 20, views = 1, cores = 0, threads = 1, marginVoxels = 16;
+    int dealerHighWaterMark = service::kDealerHighWaterMark;
     std::string cost;
     bool noReference = false;
 };
@@ -46,6 +47,7 @@ void run(const SimulateOptions& o) {
     config.cores = o.cores;
     config.threads = o.threads;
     config.marginVoxels = o.marginVoxels;
+    config.dealerHighWaterMark = o.dealerHighWaterMark;
     config.tiles = parseDimsPair(o.tiles, "--tiles");
 
     const VolumeHeader header = describeVolume(scene.volume);
@@ -138,11 +140,10 @@ void run(const SimulateOptions& o) {
                     f.simulation["renderer_busy_ms_mean"].get<double>(), f.simulation["renderer_busy_ms_max"].get<double>(),
                     f.simulation["compositor_share"].get<double>(),
                     static_cast<unsigned long long>(f.simulation["messages"].get<std::uint64_t>()), pairQueue);
-        if (pairQueue > static_cast<std::size_t>(service::kDealerHighWaterMark))
-            std::printf("  over ZeroMQ's high-water mark (%d): where the sender is a DEALER (renderer, launcher) it "
-                        "waits there for its peer to read, a ROUTER (compositor, renderer replying) queues on; nothing "
-                        "is dropped\n",
-                        service::kDealerHighWaterMark);
+        if (const auto waits = f.simulation["hwm_waits"].get<std::uint64_t>(); waits > 0)
+            std::printf("  %llu DEALER sends (renderer, launcher) waited at the high-water mark (%d) for their peer "
+                        "to read; a ROUTER (compositor, renderer replying) queues on past it; nothing is dropped\n",
+                        static_cast<unsigned long long>(waits), o.dealerHighWaterMark);
         stats["frames"].push_back(frame);
     }
     writeImage(frames.front().frame.image, out, scene.image.background);
@@ -187,6 +188,10 @@ void addSimulateCommand(CLI::App& app) {
     cmd->add_option("--threads", options->threads,
                     "Threads each simulated renderer's ray casting uses here (speed only; default 1)")
         ->check(service::integerAtLeast(1));
+    cmd->add_option("--dealer-hwm", options->dealerHighWaterMark,
+                    "Messages a DEALER may have unread at its peer before its send waits, as ZeroMQ's (default " +
+                        std::to_string(service::kDealerHighWaterMark) + ", the real transport's; 0: no limit)")
+        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--out", options->out, "Image of the first view (.png or .exr; default out/<scene>-sim.png)");
     cmd->add_option("--stats", options->stats, "Stats file (default <out stem>.stats.json)");
     cmd->add_flag("--no-reference", options->noReference, "Skip the sequential reference (no N/N_s, no image check)");

@@ -49,7 +49,9 @@ nlohmann::json nodeJson(const std::string& role, int rank, const sim::NodeStats&
             {"bytes_out", now.bytesOut - before.bytesOut},
             {"queue_max", now.queueMax},
             {"queue_mean", now.queueMean},
-            {"peer_queue_max", now.peerQueueMax}};
+            {"peer_queue_max", now.peerQueueMax},
+            {"hwm_waits", now.hwmWaits - before.hwmWaits},
+            {"hwm_wait_ms", now.hwmWaitMs - before.hwmWaitMs}};
 }
 
 }  // namespace
@@ -57,7 +59,8 @@ nlohmann::json nodeJson(const std::string& role, int rank, const sim::NodeStats&
 std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationConfig& config, const std::vector<int>& views,
                                           double* simSeconds) {
     const auto start = std::chrono::steady_clock::now();
-    sim::VirtualNetwork network(config.network, config.costs, config.cores);
+    sim::VirtualNetwork network(config.network, config.costs, config.cores,
+                                static_cast<std::size_t>(std::max(0, config.dealerHighWaterMark)));
     sim::SimulatedCluster cluster(network, config.renderers, config.compositors, service::LogLevel::Warn);
     service::Logger log("ertvr-simulate", service::LogLevel::Warn);
     DistributedOptions d;
@@ -89,6 +92,8 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
             nlohmann::json processes = nlohmann::json::array();
             double rendererBusy = 0, rendererBusyMax = 0, compositorBusy = 0, compositorBusyMax = 0;
             std::uint64_t messages = 0, bytes = 0;
+            // The launcher's own waits (shipping blocks, starting frames) count with the services'.
+            std::uint64_t hwmWaits = after[0].hwmWaits - before[0].hwmWaits;
             std::size_t queueMax = 0, peerQueueMax = after[0].peerQueueMax;
             double queueMeanMax = 0;
             const auto add = [&](const std::string& role, int rank, int node) {
@@ -96,6 +101,7 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
                 nlohmann::json e = nodeJson(role, rank, after[i], before[i], frameMs);
                 const double busy = e["busy_ms"].get<double>();
                 peerQueueMax = std::max(peerQueueMax, after[i].peerQueueMax);
+                hwmWaits += e["hwm_waits"].get<std::uint64_t>();
                 if (role == "renderer") {
                     rendererBusy += busy;
                     rendererBusyMax = std::max(rendererBusyMax, busy);
@@ -126,6 +132,7 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
                             {"compositor_queue_max", queueMax},
                             {"compositor_queue_mean_max", queueMeanMax},
                             {"peer_queue_max", peerQueueMax},
+                            {"hwm_waits", hwmWaits},
                             {"messages", messages},
                             {"bytes", bytes},
                             {"processes", processes}};

@@ -7,6 +7,7 @@
 #include "distributed_render.hpp"
 #include "network_model.hpp"
 #include "scene.hpp"
+#include "transport.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -28,6 +29,8 @@ struct SimulationConfig {
     sim::CostModel costs;
     int cores = 0;    // 0: a core per process; else the processes share this many
     int threads = 1;  // threads each renderer's ray casting uses here (speed only: the model charges one core)
+    // Where a DEALER's send waits for its peer to read, as in a real run (0: never, to compare).
+    int dealerHighWaterMark = service::kDealerHighWaterMark;
 };
 
 struct SimulatedFrame {

@@ -35,17 +35,22 @@ int SimulatedTransport::connectDealer(const std::string& endpoint) {
     return static_cast<int>(sockets_.size()) - 1;
 }
 
-void SimulatedTransport::send(int socket, const proto::Message& message) {
+bool SimulatedTransport::postFromDealer(int socket, const proto::Message& message, sim::AtMark atMark) {
     const Socket& s = socketAt(socket, false);
     std::vector<std::uint8_t> bytes = proto::encode(message);
-    sent_.add(proto::typeOf(message), bytes.size());
+    const std::size_t size = bytes.size();
     // Every service's ROUTER is its first socket (bound before it connects anywhere).
-    network_.post(node_, s.peerNode, {0, peerId(node_, socket), std::move(bytes)});
+    if (!network_.post(node_, s.peerNode, {0, peerId(node_, socket), std::move(bytes)}, atMark)) return false;
+    sent_.add(proto::typeOf(message), size);  // counted once queued, as ZmqTransport does
+    return true;
+}
+
+void SimulatedTransport::send(int socket, const proto::Message& message) {
+    (void)postFromDealer(socket, message, AtMark::Wait);
 }
 
 bool SimulatedTransport::trySend(int socket, const proto::Message& message) {
-    send(socket, message);
-    return true;  // a simulated peer's queue is never full
+    return postFromDealer(socket, message, AtMark::GiveUp);
 }
 
 bool SimulatedTransport::sendTo(int socket, const std::string& peer, const proto::Message& message) {

@@ -1,7 +1,8 @@
 // The in-process Transport: one logical process's sockets on a VirtualNetwork. Messages are encoded
 // and decoded by the protocol's own codec (so sizes are the wire's and every message is validated),
 // and travel as the network model says. Its clock is the process's virtual clock; the launcher's
-// heartbeat is taken as heard until the launcher falls silent (VirtualNetwork::awaitOthers).
+// heartbeat is taken as heard until the launcher falls silent (VirtualNetwork::awaitOthers). A
+// DEALER's send waits at its peer's high-water mark, as a blocking ZeroMQ send does; a ROUTER's never.
 #pragma once
 
 #include "transport.hpp"
@@ -41,6 +42,8 @@ private:
         std::string endpoint;
     };
     const Socket& socketAt(int socket, bool router) const;
+    // A DEALER's send, which meets its peer's high-water mark as `atMark` says; false if given up.
+    bool postFromDealer(int socket, const proto::Message& message, AtMark atMark);
 
     VirtualNetwork& network_;
     int node_;

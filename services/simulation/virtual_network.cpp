@@ -6,8 +6,11 @@
 
 namespace ertvr::sim {
 
-VirtualNetwork::VirtualNetwork(NetworkModel network, CostModel costs, int cores)
-    : network_(network), costs_(costs), coreFree_(static_cast<std::size_t>(std::max(0, cores)), 0) {}
+VirtualNetwork::VirtualNetwork(NetworkModel network, CostModel costs, int cores, std::size_t dealerHighWaterMark)
+    : network_(network),
+      costs_(costs),
+      coreFree_(static_cast<std::size_t>(std::max(0, cores)), 0),
+      dealerHighWaterMark_(dealerHighWaterMark) {}
 
 int VirtualNetwork::addNode(const std::string& name) {
     const std::lock_guard lock(mutex_);
@@ -24,7 +27,8 @@ int VirtualNetwork::nodeNamed(const std::string& name) const {
 
 SimTime VirtualNetwork::wakeTime(const Node& n) const {
     switch (n.state) {
-    case State::Computing: return n.deadline;
+    case State::Computing:
+    case State::Blocked: return n.deadline;
     case State::Waiting: return n.inbox.empty() ? n.deadline : std::min(n.deadline, n.inbox.front().at);
     case State::Running: return n.clock;
     case State::Done: break;
@@ -77,14 +81,36 @@ void VirtualNetwork::enter(int node) {
 
 void VirtualNetwork::leave(int node) {
     const std::lock_guard lock(mutex_);
-    nodes_.at(static_cast<std::size_t>(node)).state = State::Done;
+    Node& n = nodes_.at(static_cast<std::size_t>(node));
+    n.state = State::Done;
+    // A send waiting for room here would wait for ever: it goes on, to a peer that reads no more.
+    for (Node& other : nodes_)
+        if (other.state == State::Blocked && other.blockedOn == node) other.deadline = n.clock;
     handOver();
 }
 
-void VirtualNetwork::post(int from, int to, Envelope envelope) {
-    const std::lock_guard lock(mutex_);
+bool VirtualNetwork::post(int from, int to, Envelope envelope, AtMark atMark) {
+    std::unique_lock lock(mutex_);
     Node& sender = nodes_.at(static_cast<std::size_t>(from));
     Node& receiver = nodes_.at(static_cast<std::size_t>(to));
+    if (receiver.unread.size() < nodes_.size()) {
+        receiver.unread.resize(nodes_.size(), 0);
+        receiver.limitedUnread.resize(nodes_.size(), 0);
+    }
+    const bool limited = atMark != AtMark::Unbounded && dealerHighWaterMark_ > 0;
+    std::size_t& queued = receiver.limitedUnread[static_cast<std::size_t>(from)];
+    // A receiver that has ended takes nothing more: a real sender would wait out its send timeout.
+    if (limited && queued >= dealerHighWaterMark_ && receiver.state != State::Done) {
+        if (atMark == AtMark::GiveUp) return false;
+        ++sender.stats.hwmWaits;
+        const SimTime before = sender.clock;
+        sender.state = State::Blocked;
+        sender.blockedOn = to;
+        sender.deadline = kNever;  // until take() makes room
+        yield(from, lock);
+        sender.blockedOn = -1;
+        sender.stats.hwmWaitMs += static_cast<double>(sender.clock - before) / 1e6;
+    }
     const std::size_t size = envelope.bytes.size();
     // 1 GB/s is one byte per nanosecond.
     const SimTime transfer = std::llround(static_cast<double>(size) / network_.bandwidthGBps);
@@ -98,10 +124,26 @@ void VirtualNetwork::post(int from, int to, Envelope envelope) {
     receiver.rxFree = at;
     ++sender.stats.messagesOut;
     sender.stats.bytesOut += size;
-    if (receiver.unread.size() < nodes_.size()) receiver.unread.resize(nodes_.size(), 0);
     receiver.stats.peerQueueMax = std::max(receiver.stats.peerQueueMax, ++receiver.unread[static_cast<std::size_t>(from)]);
-    receiver.inbox.push_back({at, seq_++, from, std::move(envelope)});
+    if (limited) ++queued;
+    receiver.inbox.push_back({at, seq_++, from, limited, std::move(envelope)});
     std::push_heap(receiver.inbox.begin(), receiver.inbox.end(), std::greater<>());
+    return true;
+}
+
+VirtualNetwork::Arrival VirtualNetwork::take(Node& n, int node) {
+    std::pop_heap(n.inbox.begin(), n.inbox.end(), std::greater<>());
+    Arrival a = std::move(n.inbox.back());
+    n.inbox.pop_back();
+    const auto from = static_cast<std::size_t>(a.from);
+    --n.unread[from];
+    if (a.limited) {
+        Node& sender = nodes_[from];
+        // Room again below the mark: the waiting send goes on at the moment this node reads.
+        if (--n.limitedUnread[from] < dealerHighWaterMark_ && sender.state == State::Blocked && sender.blockedOn == node)
+            sender.deadline = n.clock;
+    }
+    return a;
 }
 
 std::optional<Envelope> VirtualNetwork::receive(int node, SimTime timeout) {
@@ -121,10 +163,7 @@ std::optional<Envelope> VirtualNetwork::receive(int node, SimTime timeout) {
     n.stats.queueMax = std::max(n.stats.queueMax, backlog);
     n.queueSum += static_cast<double>(backlog);
     ++n.takes;
-    std::pop_heap(n.inbox.begin(), n.inbox.end(), std::greater<>());
-    --n.unread[static_cast<std::size_t>(n.inbox.back().from)];
-    Envelope envelope = std::move(n.inbox.back().envelope);
-    n.inbox.pop_back();
+    Envelope envelope = take(n, node).envelope;
     ++n.stats.messagesIn;
     n.stats.bytesIn += envelope.bytes.size();
     return envelope;
@@ -167,8 +206,7 @@ bool VirtualNetwork::awaitOthers(int node) {
         yield(node, lock);
         bool dropped = false;
         while (!n.inbox.empty() && n.inbox.front().at <= n.clock) {
-            std::pop_heap(n.inbox.begin(), n.inbox.end(), std::greater<>());
-            n.inbox.pop_back();
+            (void)take(n, node);
             dropped = true;
         }
         if (!dropped && othersAlive()) return false;  // woken with nothing to do while others live

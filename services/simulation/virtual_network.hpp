@@ -6,6 +6,7 @@
 // NetworkModel: latency plus size / bandwidth at the sender's interface and again at the receiver's,
 // each interface carrying one message at a time. Optionally the processes share `cores` CPU cores
 // (work waits for a free one, first come first served), to model p processes on a smaller machine.
+// A DEALER's send waits, as ZeroMQ's does, while its peer holds the high-water mark of its messages.
 #pragma once
 
 #include "cost_model.hpp"
@@ -44,12 +45,22 @@ struct NodeStats {
     // ZeroMQ would hold for that pair (the sender's queue, the wire, its own). Past the send
     // high-water mark a real DEALER waits for room, a ROUTER's queue grows (zmq_transport.cpp).
     std::size_t peerQueueMax = 0;
+    // This process's DEALER sends that found their peer at the high-water mark, and the virtual time
+    // it spent waiting for room there.
+    std::uint64_t hwmWaits = 0;
+    double hwmWaitMs = 0;
 };
+
+// How a send meets the high-water mark: a ROUTER's queue to a peer has none (SNDHWM 0); a DEALER's
+// send waits for room (a blocking send) or gives up (ZMQ_DONTWAIT).
+enum class AtMark { Unbounded, Wait, GiveUp };
 
 class VirtualNetwork {
 public:
-    // cores: 0 gives every process a core of its own.
-    VirtualNetwork(NetworkModel network, CostModel costs, int cores = 0);
+    // cores: 0 gives every process a core of its own. dealerHighWaterMark: the messages a DEALER may
+    // have unread at its peer before its next send waits (0: no limit, to compare a run without it).
+    VirtualNetwork(NetworkModel network, CostModel costs, int cores = 0,
+                   std::size_t dealerHighWaterMark = static_cast<std::size_t>(service::kDealerHighWaterMark));
 
     // Adds a process named `name` (its endpoint); all are added before the first one enters.
     int addNode(const std::string& name);
@@ -63,8 +74,11 @@ public:
     void enter(int node);
     void leave(int node);
 
-    // From `from`'s process, at its clock: `envelope` travels to node `to`.
-    void post(int from, int to, Envelope envelope);
+    // From `from`'s process, at its clock: `envelope` travels to node `to`. With AtMark::Wait, while
+    // `to` has the high-water mark of `from`'s limited messages posted and not yet taken, the sender
+    // waits in virtual time until `to` takes one (as a blocking send on a real DEALER does; its wait
+    // then ends when the peer reads); with AtMark::GiveUp it returns false there and posts nothing.
+    bool post(int from, int to, Envelope envelope, AtMark atMark = AtMark::Unbounded);
     // The next message that has arrived for `node`, waiting up to `timeout` ns of virtual time.
     std::optional<Envelope> receive(int node, SimTime timeout);
     // Advances `node`'s clock by the cost of `work` (after waiting for a core, if they are shared).
@@ -89,10 +103,12 @@ private:
         SimTime at;
         std::uint64_t seq;  // posting order, so ties keep the order of sending
         int from;
+        bool limited;  // a DEALER's: counts against the sender's high-water mark at this node
         Envelope envelope;
         bool operator>(const Arrival& o) const { return at != o.at ? at > o.at : seq > o.seq; }
     };
-    enum class State { Waiting, Computing, Running, Done };
+    // Blocked: a send waiting at the high-water mark, until the peer takes a message (deadline then).
+    enum class State { Waiting, Computing, Blocked, Running, Done };
     struct Node {
         std::string name;
         State state = State::Waiting;
@@ -104,6 +120,8 @@ private:
         double queueSum = 0;
         std::uint64_t takes = 0;
         std::vector<std::size_t> unread;  // by sender: posted to this node, not yet taken
+        std::vector<std::size_t> limitedUnread;  // by sender: the same, of its DEALER sends only
+        int blockedOn = -1;  // Blocked: the peer whose queue of this node's messages is full
         std::condition_variable turn;
     };
     // When `n` has something to do next.
@@ -112,10 +130,14 @@ private:
     void yield(int node, std::unique_lock<std::mutex>& lock);
     // Picks the node to run next and wakes it (none when every node has left).
     void handOver();
+    // `n` (node `node`) takes its earliest arrival, which must have arrived; a sender waiting at
+    // the high-water mark for room at `n` may go on from now.
+    Arrival take(Node& n, int node);
 
     NetworkModel network_;
     CostModel costs_;
     std::vector<SimTime> coreFree_;  // empty: one core per process
+    std::size_t dealerHighWaterMark_;
     mutable std::mutex mutex_;
     std::deque<Node> nodes_;  // a deque: nodes hold condition variables, which cannot move
     int running_ = -1;

@@ -1,7 +1,11 @@
 // `ertvr simulate` as a user runs it, on a small hydrogen atom: the simulated frame is the
-// sequential one, the same inputs give the same run, and at p = 2 its prediction agrees with a real
+// sequential one, the same inputs give the same run, a renderer sending past the DEALER's
+// high-water mark waits there as a real one does, and at p = 2 its prediction agrees with a real
 // ZeroMQ run of the same configuration on this machine.
 #include "../common/test_support.hpp"
+#include "image.hpp"
+#include "image_file.hpp"
+#include "transport.hpp"
 
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
@@ -102,4 +106,42 @@ TEST_CASE("at p = 2 the simulated renderer time agrees with a real run's within 
     const double realMs = rf.at("renderers").at(0).at("cpu_ms").get<double>();
     INFO("simulated " << simulatedMs << " ms, real " << realMs << " ms");
     CHECK(simulatedMs == Approx(realMs).epsilon(0.5));
+}
+
+TEST_CASE("past the DEALER high-water mark a simulated renderer waits for its compositor: same messages and image",
+          "[cli][simulation]") {
+    // The ready schedule asks for every (block, tile) piece at the frame's start: 32x32 tiles of 3x3
+    // pixels give each of the 2 renderers over a thousand requests to the one compositor at once,
+    // past the mark of 1000. A ready wait longer than the frame keeps every reply exact, so what is
+    // sent cannot depend on when: the two runs must send the same messages and render the same image.
+    const fs::path dir = ertvr::test::tempDir("ertvr-simulate-");
+    const fs::path scene = smallScene(dir);
+    const std::string common = "simulate " + scene.string() +
+                               " --cost 10,50,2 --renderers 2 --compositors 1 --blocks 4x4x4 --tiles 32x32"
+                               " --ready-wait 600000 --no-reference";
+    const nlohmann::json limited = run(common + " --out " + (dir / "limited.exr").string(), dir / "limited.json");
+    const nlohmann::json lifted = run(common + " --dealer-hwm 0 --out " + (dir / "lifted.exr").string(), dir / "lifted.json");
+    const nlohmann::json &fl = limited.at("frames").at(0), &fu = lifted.at("frames").at(0);
+    const int mark = ertvr::service::kDealerHighWaterMark;
+    for (const auto& r : fl.at("renderers")) REQUIRE(r.at("transparency_requests").get<int>() > mark);
+
+    CHECK(fl.at("simulation").at("hwm_waits").get<std::uint64_t>() > 0);
+    CHECK(fu.at("simulation").at("hwm_waits").get<std::uint64_t>() == 0);
+    const auto processes = [](const nlohmann::json& f, const char* role) {
+        std::vector<nlohmann::json> list;
+        for (const auto& p : f.at("simulation").at("processes"))
+            if (p.at("role") == role) list.push_back(p);
+        return list;
+    };
+    // Each renderer waited in virtual time; the compositor never held more than the mark of one
+    // renderer's messages, where without the mark it held more.
+    for (const auto& r : processes(fl, "renderer")) CHECK(r.at("hwm_wait_ms").get<double>() > 0);
+    CHECK(processes(fl, "compositor").at(0).at("peer_queue_max").get<int>() <= mark);
+    CHECK(processes(fu, "compositor").at(0).at("peer_queue_max").get<int>() > mark);
+    CHECK(fl.at("blocks_stale") == 0);
+    CHECK(fu.at("blocks_stale") == 0);
+    CHECK(fl.at("samples") == fu.at("samples"));
+    CHECK(fl.at("simulation").at("messages") == fu.at("simulation").at("messages"));
+    for (std::size_t r = 0; r < 2; ++r) CHECK(fl.at("renderers").at(r).at("sent") == fu.at("renderers").at(r).at("sent"));
+    CHECK(ertvr::maxDifference(ertvr::readImage(dir / "limited.exr"), ertvr::readImage(dir / "lifted.exr")) == 0);
 }

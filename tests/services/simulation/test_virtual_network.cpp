@@ -132,3 +132,72 @@ TEST_CASE("simulated transports carry protocol messages, a reply reaching the DE
     REQUIRE(net.awaitOthers(a));
     server.join();
 }
+
+TEST_CASE("a DEALER's send waits at the high-water mark until its peer takes a message", "[simulation]") {
+    // a sends 5 messages of about 1000 bytes to b, which spends 10 us on each, then one to c. With a
+    // mark of 2 the third send waits for b's first take (when the first arrives, at 2 us), the fourth
+    // and fifth for each later take, 10 us apart, and so c hears from a that much later; without a
+    // mark all six go at once. b gets the same five either way.
+    const service::WorkDone tenMicroseconds{1000, 0, 0};
+    for (const std::size_t mark : {std::size_t{0}, std::size_t{2}}) {
+        INFO("mark " << mark);
+        VirtualNetwork net(kNetwork, kCosts, 0, mark);
+        const int a = net.addNode("a"), b = net.addNode("b"), c = net.addNode("c");
+        net.enter(a);
+        std::vector<std::size_t> sizes;
+        SimTime cHeard = -1;
+        std::thread other([&] {
+            net.enter(c);
+            if (net.receive(c, 1'000'000)) cHeard = net.now(c);
+            net.leave(c);
+        });
+        std::thread receiver([&] {
+            net.enter(b);
+            for (int i = 0; i < 5; ++i)
+                if (auto e = net.receive(b, 1'000'000)) {
+                    sizes.push_back(e->bytes.size());
+                    net.charge(b, tenMicroseconds);
+                }
+            net.leave(b);
+        });
+        for (std::size_t i = 1; i <= 5; ++i) CHECK(net.post(a, b, bytes(1000 + i), AtMark::Wait));
+        const SimTime posted = net.now(a);
+        CHECK(net.post(a, c, bytes(10), AtMark::Wait));
+        REQUIRE(net.awaitOthers(a));
+        receiver.join();
+        other.join();
+        CHECK(sizes == std::vector<std::size_t>{1001, 1002, 1003, 1004, 1005});
+        CHECK(net.stats(a).messagesOut == 6);
+        // c's message leaves once a's interface has sent the fifth (its 1005 bytes from 22001 ns with
+        // the mark; all 5015 bytes from 0 without), then takes 1000 ns of latency and 10 of bytes.
+        CHECK(cHeard == (mark == 0 ? 5015 : 22001 + 1005) + 1010);
+        if (mark == 0) {
+            CHECK(posted == 0);
+            CHECK(net.stats(a).hwmWaits == 0);
+        } else {
+            // First arrival at 1000 + 1001 ns; b then takes one every 10 us.
+            CHECK(posted == 2001 + 2 * 10'000);
+            CHECK(net.stats(a).hwmWaits == 3);
+            CHECK(net.stats(a).hwmWaitMs == Approx(posted / 1e6));
+        }
+        CHECK(net.stats(b).peerQueueMax == (mark == 0 ? 5 : 2));
+    }
+}
+
+TEST_CASE("a DEALER's send that may not wait gives up at the high-water mark; a ROUTER's never waits", "[simulation]") {
+    VirtualNetwork net(kNetwork, kCosts, 0, 2);
+    const int a = net.addNode("a"), b = net.addNode("b");
+    net.enter(a);
+    std::thread idle([&] {
+        net.enter(b);
+        net.leave(b);
+    });
+    CHECK(net.post(a, b, bytes(10), AtMark::GiveUp));
+    CHECK(net.post(a, b, bytes(10), AtMark::GiveUp));
+    CHECK_FALSE(net.post(a, b, bytes(10), AtMark::GiveUp));
+    CHECK(net.post(a, b, bytes(10)));  // unbounded, as from a ROUTER
+    CHECK(net.stats(a).messagesOut == 3);
+    CHECK(net.stats(a).hwmWaits == 0);
+    REQUIRE(net.awaitOthers(a));
+    idle.join();
+}
