@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <malloc.h>
 #include <sys/prctl.h>
 
 #include <algorithm>
@@ -106,6 +107,12 @@ void Service::endSession(const char* why) {
     sessionId_.clear();
     foreignLaunchers_.clear();
     onSessionEnd();
+    // What a session freed stays with the allocator otherwise: the peaks of its frames and of the
+    // connections of launchers that waited meanwhile, spread over the main arena and the ZeroMQ I/O
+    // thread's, in pieces that later sessions do not fill, so a long-lived service's RSS crept up
+    // session by session. After 4 launchers at once this hands back 570 to 590 KiB of a compositor's
+    // 8.5 MiB (bench/results/2026-12-18/shared-cluster-load).
+    malloc_trim(0);
 }
 
 int Service::dealerTo(const std::string& endpoint) {
