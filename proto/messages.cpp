@@ -24,6 +24,8 @@ constexpr std::size_t kMaxStringBytes = std::size_t(16) << 20;
 constexpr std::size_t kTrafficEntryBytes = sizeof(std::uint16_t) + 2 * sizeof(std::uint64_t);
 constexpr std::size_t kCellBoxBytes = 6 * sizeof(std::int32_t);
 constexpr std::size_t kOccupiedBlockBytes = sizeof(std::uint32_t) + kCellBoxBytes;
+// A batched tile's id, rect and pixel count, before its pixels.
+constexpr std::size_t kBatchTileBytes = sizeof(std::uint32_t) + 4 * sizeof(std::int32_t) + sizeof(std::uint32_t);
 // Images never come close; bounding coordinates keeps rect areas and pixel counts far from overflow.
 constexpr int kMaxCoordinate = 65536;
 constexpr int kRgbaChannels = 4;
@@ -105,6 +107,15 @@ public:
         for (const OccupiedBlock& o : blocks) {
             u32(o.block);
             cellBox(o.cells);
+        }
+    }
+
+    void batchTiles(std::string_view field, const std::vector<TileBatch::Tile>& tiles) {
+        count(field, tiles.size(), kBatchTileBytes);
+        for (const TileBatch::Tile& t : tiles) {
+            u32(t.tileId);
+            rect(t.rect);
+            floats(field, t.pixels);
         }
     }
 
@@ -237,6 +248,16 @@ public:
             o.cells = cellBox(field);
         }
         return blocks;
+    }
+
+    std::vector<TileBatch::Tile> batchTiles(std::string_view field) {
+        std::vector<TileBatch::Tile> tiles(count(field, kBatchTileBytes));
+        for (TileBatch::Tile& t : tiles) {
+            t.tileId = u32(field);
+            t.rect = rect(field);
+            t.pixels = floats(field);
+        }
+        return tiles;
     }
 
     std::vector<TrafficEntry> traffic(std::string_view field) {
@@ -468,11 +489,19 @@ void check(const TileResult& m) {
     checkPixelCount("tile_result", "pixels", m.pixels, m.rect, kRgbaChannels);
 }
 
+void check(const TileBatch& m) {
+    if (m.tiles.empty()) fail("tile_batch", "tiles", "no tile");
+    for (const TileBatch::Tile& t : m.tiles) {
+        checkRect("tile_batch", t.rect);
+        checkPixelCount("tile_batch", "pixels", t.pixels, t.rect, kRgbaChannels);
+    }
+}
+
 // Statistics, free text and the bare shutdown have no rules beyond their field types.
 void checkTraffic(std::string_view type, const std::vector<TrafficEntry>& traffic) {
     for (const TrafficEntry& e : traffic)
         if (static_cast<std::uint16_t>(e.type) < static_cast<std::uint16_t>(MessageType::Setup) ||
-            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::Restyle))
+            static_cast<std::uint16_t>(e.type) > static_cast<std::uint16_t>(MessageType::TileBatch))
             fail(type, "traffic", "unknown message type " + std::to_string(static_cast<std::uint16_t>(e.type)));
 }
 void check(const RendererFinish& m) {
@@ -774,6 +803,16 @@ void read(Reader& r, TileResult& m) {
     m.pixels = r.floats("pixels");
 }
 
+void write(Writer& w, const TileBatch& m) {
+    w.u32(m.frameId);
+    w.batchTiles("tiles", m.tiles);
+}
+
+void read(Reader& r, TileBatch& m) {
+    m.frameId = r.u32("frameId");
+    m.tiles = r.batchTiles("tiles");
+}
+
 void write(Writer& w, const CompositorFinish& m) {
     w.u32(m.frameId);
     w.u32(m.rank);
@@ -863,6 +902,7 @@ Message readBody(MessageType type, Reader& r) {
         case MessageType::Release: return readAs<Release>(r);
         case MessageType::Occupancy: return readAs<Occupancy>(r);
         case MessageType::Restyle: return readAs<Restyle>(r);
+        case MessageType::TileBatch: return readAs<TileBatch>(r);
     }
     throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
 }
@@ -870,7 +910,7 @@ Message readBody(MessageType type, Reader& r) {
 // typeOf maps the variant index to the enum; these keep the two lists in the same order.
 template <MessageType type, typename T>
 constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::Restyle));
+static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::TileBatch));
 static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
               kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
               kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
@@ -879,7 +919,7 @@ static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &
               kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece> &&
               kAt<MessageType::BlockData, BlockData> && kAt<MessageType::Heartbeat, Heartbeat> &&
               kAt<MessageType::Release, Release> && kAt<MessageType::Occupancy, Occupancy> &&
-              kAt<MessageType::Restyle, Restyle>);
+              kAt<MessageType::Restyle, Restyle> && kAt<MessageType::TileBatch, TileBatch>);
 
 }  // namespace
 
@@ -936,6 +976,7 @@ std::string_view typeName(MessageType type) {
         case MessageType::Release: return "release";
         case MessageType::Occupancy: return "occupancy";
         case MessageType::Restyle: return "restyle";
+        case MessageType::TileBatch: return "tile_batch";
     }
     return "unknown";
 }

@@ -23,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 6;
+inline constexpr std::uint16_t kVersion = 7;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -44,7 +44,8 @@ enum class MessageType : std::uint16_t {
     Heartbeat,
     Release,
     Occupancy,
-    Restyle
+    Restyle,
+    TileBatch
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
 // Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
@@ -175,12 +176,28 @@ struct RendererFinish {
     double idleMs = 0;
 };
 
-// CP -> launcher: 4 floats per pixel (r, g, b, T), row by row.
+// SRC and SRCLB RP -> launcher, its final binary-swap piece: 4 floats per pixel (r, g, b, T), row by row.
 struct TileResult {
     std::uint32_t frameId = 0, tileId = 0;
     PixelRect rect;
     std::vector<float> pixels;
 };
+
+// CP -> launcher: finished tiles, as many as fit kTileBatchPixelBytes of pixels (at least one), each
+// as a TileResult's rect and pixels. One message for hundreds of small tiles, where a message each
+// cost about 11 us.
+struct TileBatch {
+    struct Tile {
+        std::uint32_t tileId = 0;
+        PixelRect rect;
+        std::vector<float> pixels;
+    };
+    std::uint32_t frameId = 0;
+    std::vector<Tile> tiles;
+};
+// A batch's pixel bytes at most, unless its one tile is larger: bounds the copy each message costs
+// the sender and the receiver.
+inline constexpr std::size_t kTileBatchPixelBytes = std::size_t(1) << 20;
 
 // CP -> launcher.
 struct CompositorFinish {
@@ -258,7 +275,7 @@ struct Restyle {
 
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
                              RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData,
-                             Heartbeat, Release, Occupancy, Restyle>;
+                             Heartbeat, Release, Occupancy, Restyle, TileBatch>;
 
 class ProtocolError : public std::runtime_error {
 public:

@@ -187,8 +187,21 @@ void CompositorService::finishFrame() {
         composited += t.composited();
         early += t.bufferedEarly();
     }
-    for (const auto& [id, t] : tiles_)
-        sendToLauncher(proto::TileResult{*frame_, static_cast<std::uint32_t>(id), t.rect(), t.pixels()});
+    // Tiles go in batches of up to kTileBatchPixelBytes: at 128x128 tiles on 512x512 one message per
+    // tile was 16,384 messages a frame from one compositor.
+    proto::TileBatch batch{*frame_, {}};
+    std::size_t batchBytes = 0;
+    for (const auto& [id, t] : tiles_) {
+        const std::size_t bytes = t.pixels().size() * sizeof(float);
+        if (!batch.tiles.empty() && batchBytes + bytes > proto::kTileBatchPixelBytes) {
+            sendToLauncher(batch);
+            batch.tiles.clear();
+            batchBytes = 0;
+        }
+        batch.tiles.push_back({static_cast<std::uint32_t>(id), t.rect(), t.pixels()});
+        batchBytes += bytes;
+    }
+    if (!batch.tiles.empty()) sendToLauncher(batch);
     const TrafficByType received = transport_.received().since(receivedBefore_);
     proto::CompositorFinish finish{*frame_, session_->setup.rank, composited, early, requestsServed_,
                                    received.total().messages, received.total().bytes, peakRssBytes(),

@@ -600,23 +600,28 @@ DistributedFrame DistributedRenderer::renderOnce(const ViewSpec& view) {
     std::size_t tilesReceived = 0, renderersDone = 0, compositorsDone = 0;
     nlohmann::json perRenderer = nlohmann::json::array(), perCompositor = nlohmann::json::array();
     RenderCounters total;
+    const auto place = [&](const PixelRect& r, const std::vector<float>& pixels) {
+        for (int y = r.y0; y < r.y1; ++y)
+            for (int x = r.x0; x < r.x1; ++x) {
+                const float* p = &pixels[4 * (static_cast<std::size_t>(y - r.y0) * r.width() + (x - r.x0))];
+                float* q = frame.image.at(x, y);
+                q[0] = p[0];
+                q[1] = p[1];
+                q[2] = p[2];
+                q[3] = 1.0f - p[3];
+            }
+        ++tilesReceived;
+    };
     while (tilesReceived < tiles || renderersDone < renderers_.size() || compositorsDone < compositors_.size()) {
         service::Incoming in = receiveOrThrow("frame " + std::to_string(frameId) + " (" + std::to_string(tilesReceived) +
                                               "/" + std::to_string(tiles) + " tiles, " + std::to_string(renderersDone) +
                                               " renderers finished)");
-        if (const auto* t = std::get_if<proto::TileResult>(&in.message)) {
+        if (const auto* b = std::get_if<proto::TileBatch>(&in.message)) {
+            if (b->frameId != frameId) continue;
+            for (const proto::TileBatch::Tile& t : b->tiles) place(t.rect, t.pixels);
+        } else if (const auto* t = std::get_if<proto::TileResult>(&in.message)) {
             if (t->frameId != frameId) continue;
-            const PixelRect& r = t->rect;
-            for (int y = r.y0; y < r.y1; ++y)
-                for (int x = r.x0; x < r.x1; ++x) {
-                    const float* p = &t->pixels[4 * (static_cast<std::size_t>(y - r.y0) * r.width() + (x - r.x0))];
-                    float* q = frame.image.at(x, y);
-                    q[0] = p[0];
-                    q[1] = p[1];
-                    q[2] = p[2];
-                    q[3] = 1.0f - p[3];
-                }
-            ++tilesReceived;
+            place(t->rect, t->pixels);
         } else if (const auto* f = std::get_if<proto::RendererFinish>(&in.message)) {
             if (f->frameId != frameId) continue;  // from a frame abandoned in a recovery
             total += f->counters;

@@ -3,7 +3,7 @@
 namespace ertvr::service {
 
 void TrafficByType::add(proto::MessageType type, std::size_t bytes) {
-    Traffic& t = byType[static_cast<std::size_t>(type) % byType.size()];
+    Traffic& t = byType.at(static_cast<std::size_t>(type));
     ++t.messages;
     t.bytes += bytes;
 }

@@ -30,7 +30,8 @@ struct Traffic {
 
 // Messages and bytes per message type, one direction.
 struct TrafficByType {
-    std::array<Traffic, 16> byType{};
+    // By type value (1 to the last type; 0 unused).
+    std::array<Traffic, std::variant_size_v<proto::Message> + 1> byType{};
     void add(proto::MessageType type, std::size_t bytes);
     Traffic total() const;
     // What was counted since `before` (an earlier copy of this counter).

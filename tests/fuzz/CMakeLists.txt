@@ -16,7 +16,7 @@ endfunction()
 ertvr_add_fuzzer(proto_message fuzz_message.cpp ertvr_proto)
 set(ERTVR_FUZZ_MESSAGES setup ready frame_start transparency_request transparency_reply subimage
     renderer_finish tile_result compositor_finish error shutdown swap_piece block_data heartbeat release occupancy
-    restyle)
+    restyle tile_batch)
 foreach(type IN LISTS ERTVR_FUZZ_MESSAGES)
   add_custom_command(TARGET fuzz_proto_message POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E create_symlink fuzz_proto_message $<TARGET_FILE_DIR:fuzz_proto_message>/fuzz_proto_${type})

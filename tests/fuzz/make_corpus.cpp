@@ -128,6 +128,7 @@ std::vector<Message> samples() {
     out.push_back(Release{"5e1f0a2c@render-host"});
     out.push_back(Occupancy{{{{0, 0, 0}, {4, 4, 2}}, {{4, 0, 0}, {4, 0, 0}}, {{0, 4, 2}, {3, 8, 4}}}});
     out.push_back(Restyle{R"({"transfer_function": {"points": [{"value": 1, "color": [1, 0, 0], "opacity": 0.1}]}})", 32, 16});
+    out.push_back(TileBatch{7, {{1, rect, ramp(24)}, {2, PixelRect{}, {}}}});
     return out;
 }
 

@@ -100,6 +100,13 @@ bool same(const TileResult& a, const TileResult& b) {
     return std::tie(a.frameId, a.tileId) == std::tie(b.frameId, b.tileId) && same(a.rect, b.rect) &&
            same(a.pixels, b.pixels);
 }
+bool same(const TileBatch& a, const TileBatch& b) {
+    bool tiles = a.frameId == b.frameId && a.tiles.size() == b.tiles.size();
+    for (std::size_t i = 0; tiles && i < a.tiles.size(); ++i)
+        tiles = a.tiles[i].tileId == b.tiles[i].tileId && same(a.tiles[i].rect, b.tiles[i].rect) &&
+                same(a.tiles[i].pixels, b.tiles[i].pixels);
+    return tiles;
+}
 bool same(const CompositorFinish& a, const CompositorFinish& b) {
     const auto fields = [](const CompositorFinish& m) {
         return std::tie(m.frameId, m.rank, m.subimagesComposited, m.subimagesBufferedEarly,
@@ -333,6 +340,24 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         for (int i = 0; i < 12; ++i) t.pixels.push_back(static_cast<float>(i) * 1e-3f);
         CHECK(same(t, roundTrip(t)));
     }
+    SECTION("tile_batch") {
+        TileBatch t{11, {{12, {0, 0, 3, 1}, {}}, {13, {3, 0, 4, 2}, {}}, {14, {4, 4, 4, 4}, {}}}};
+        for (int i = 0; i < 12; ++i) t.tiles[0].pixels.push_back(static_cast<float>(i) * 1e-3f);
+        for (int i = 0; i < 8; ++i) t.tiles[1].pixels.push_back(static_cast<float>(-i));
+        CHECK(same(t, roundTrip(t)));
+    }
+    SECTION("tile_batch: at least one tile, each with its rect's pixels") {
+        CHECK_THROWS_WITH(encode(TileBatch{1, {}}), Contains("tile_batch: tiles: no tile"));
+        CHECK_THROWS_WITH(encode(TileBatch{1, {{2, {0, 0, 1, 1}, {1, 1, 1}}}}), Contains("tile_batch: pixels"));
+        CHECK_THROWS_WITH(encode(TileBatch{1, {{2, {1, 0, 0, 1}, {}}}}), Contains("tile_batch"));
+        Bytes none = encode(TileBatch{1, {{2, {0, 0, 0, 0}, {}}}});
+        none.resize(8 + 4 + 4);  // header, frameId, a tile count of 0 and no tile
+        putU32(none, 12, 0);
+        CHECK_THROWS_WITH(decodeBytes(none), Contains("tile_batch: tiles: no tile"));
+        Bytes forged = encode(TileBatch{1, {{2, {0, 0, 0, 0}, {}}}});
+        putU32(forged, 12, 0xffffffffu);
+        CHECK_THROWS_WITH(decodeBytes(forged), Contains("tile_batch: tiles: count 4294967295"));
+    }
     SECTION("compositor_finish") {
         const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8, {{MessageType::RendererFinish, 3, 300}}, 4.25, 10.5, 9.25, 11, 12};
         CHECK(same(c, roundTrip(c)));
@@ -435,9 +460,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x06, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x07, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x06, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x07, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
@@ -452,6 +477,8 @@ TEST_CASE("typeOf and typeName", "[proto]") {
     CHECK(typeName(MessageType::FrameStart) == "frame_start");
     CHECK(typeName(MessageType::TransparencyRequest) == "transparency_request");
     CHECK(typeName(MessageType::CompositorFinish) == "compositor_finish");
+    CHECK(typeOf(TileBatch{}) == MessageType::TileBatch);
+    CHECK(typeName(MessageType::TileBatch) == "tile_batch");
     CHECK(typeName(static_cast<MessageType>(99)) == "unknown");
 }
 

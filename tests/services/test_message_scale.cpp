@@ -111,7 +111,11 @@ TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as
     CHECK(messageCounts(rc.at("received")) == messageCounts(sc.at("received")));
     CHECK(rc.at("transparency_requests_served") == sc.at("transparency_requests_served"));
     CHECK(rc.at("subimages_composited") == sc.at("subimages_composited"));
-    // The longest queue between one pair, in the simulation, is past the high-water mark too.
-    CHECK(sim.at("simulation").at("peer_queue_max").get<int>() > service::kDealerHighWaterMark);
+    // Over 20 times the mark in the frame, but never the mark at once: on the paper schedule a renderer
+    // waits for a block's replies before it renders the block, so no DEALER's send waits there (the
+    // wait itself: test_simulate_cli), and since the compositor batches its tiles no queue between one
+    // pair reaches it either (16,385 tile results to the launcher did before).
+    CHECK(sim.at("simulation").at("hwm_waits").get<int>() == 0);
+    CHECK(sim.at("simulation").at("peer_queue_max").get<int>() < service::kDealerHighWaterMark);
     fs::remove_all(dir);
 }

@@ -184,7 +184,7 @@ TEST_CASE("a DEALER's send waits at the high-water mark until its peer takes a m
     }
 }
 
-TEST_CASE("a DEALER's send that may not wait gives up at the high-water mark; a ROUTER's never waits", "[simulation]") {
+TEST_CASE("a DEALER's send that may not wait gives up at the high-water mark, and a ROUTER's never waits", "[simulation]") {
     VirtualNetwork net(kNetwork, kCosts, 0, 2);
     const int a = net.addNode("a"), b = net.addNode("b");
     net.enter(a);
