@@ -62,6 +62,8 @@ public:
     const PixelRect& rect() const { return rect_; }
     // (r, g, b, T) per pixel of the tile, row by row.
     const std::vector<float>& pixels() const { return pixels_; }
+    // Hands the finished tile's pixels to whoever sends them, without a copy; pixels() is empty after.
+    std::vector<float> takePixels() { return std::move(pixels_); }
     // How many blocks of M are composited.
     std::size_t composited() const { return composited_; }
     std::uint64_t bufferedEarly() const { return bufferedEarly_; }

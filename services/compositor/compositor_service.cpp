@@ -188,17 +188,19 @@ void CompositorService::finishFrame() {
         early += t.bufferedEarly();
     }
     // Tiles go in batches of up to kTileBatchPixelBytes: at 128x128 tiles on 512x512 one message per
-    // tile was 16,384 messages a frame from one compositor.
+    // tile was 16,384 messages a frame from one compositor. The pixels move into the batch rather
+    // than being copied: the frame is done with them, and a copy of every tile was a frame's largest
+    // transient allocation.
     proto::TileBatch batch{*frame_, {}};
     std::size_t batchBytes = 0;
-    for (const auto& [id, t] : tiles_) {
+    for (auto& [id, t] : tiles_) {
         const std::size_t bytes = t.pixels().size() * sizeof(float);
         if (!batch.tiles.empty() && batchBytes + bytes > proto::kTileBatchPixelBytes) {
             sendToLauncher(batch);
             batch.tiles.clear();
             batchBytes = 0;
         }
-        batch.tiles.push_back({static_cast<std::uint32_t>(id), t.rect(), t.pixels()});
+        batch.tiles.push_back({static_cast<std::uint32_t>(id), t.rect(), t.takePixels()});
         batchBytes += bytes;
     }
     if (!batch.tiles.empty()) sendToLauncher(batch);
