@@ -59,7 +59,7 @@ struct KernelContext {
     // gradient's neighbours included, has a positive coordinate and int() is floor()); VoxelAccess
     // finds a position's voxel in the brick.
     std::ptrdiff_t strideY, strideZ, originIndex;
-    CellBox region;
+    CellBox region;  // the occupied cells of the region render() was given: where rays walk
     PixelRect rect;
     const float* transparencyIn;
     SubImage* out;
@@ -71,8 +71,10 @@ struct KernelContext {
     // What is the same for every ray of the call, computed once rather than per pixel: the planes
     // of the whole volume's box and of the region (voxel coordinates, [axis][lo, hi]) and, for an
     // orthographic camera, the rays' direction in voxel coordinates and its inverse.
-    double volumePlanes[3][2], regionPlanes[3][2];
+    double volumePlanes[3][2], regionPlanes[3][2], occupiedPlanes[3][2];
     double inverseSpacing[3], inverseCellSize;
+    std::ptrdiff_t cellStride[3];  // from a cell's index to its neighbours' along each axis
+    const double* planes[3];  // the grid's planes per axis, MacrocellGrid::plane(axis, c) at [c]: a load in the cell walk
     float gradientScale[3];  // 1 / (2 spacing): a central difference per world unit
     bool orthographic;
     double direction[3], inverse[3];
@@ -92,69 +94,206 @@ struct VoxelAccess {
     const V* at(int i, int j, int k) const { return data + (i + strideY * j + strideZ * k - origin); }
 };
 
-// SIMD inside one sample (Google Highway, 4-lane vectors): the 8 voxels of a trilinear sample as
-// two vectors of 4, interpolated along z, y and x in turn; a transfer-table node as one RGBA vector;
-// the colour accumulated as one vector. Half the instructions of the scalar code, and no gathers,
-// which on some cores (AMD Zen 2) cost more than the scalar loads they replace: a kernel that
-// batches samples across SIMD lanes with gathers measured 1.4x slower there.
+// SIMD across the samples of one ray (Google Highway): a packet of up to 8 consecutive samples
+// (8 lanes with AVX2, 4 with SSE4) has its positions, voxel fetches, trilinear weights and
+// transfer-table positions computed lane-parallel; the voxels come in by gathers, one 32-bit word
+// per pair of neighbours along x (two gathers of floats for float voxels). Only the compositing
+// stays a scalar chain, sample by sample in order, so that the ray stops at exactly the sample the
+// threshold is crossed at and counts exactly the samples it takes. Each lane's arithmetic depends on
+// its sample index alone, never on where the packet starts, so a sample has the same bits whichever
+// region or run takes it (docs/design-notes.md §1).
 namespace simd {
 namespace hn = hwy::HWY_NAMESPACE;
 using D4 = hn::FixedTag<float, 4>;
-using D2 = hn::FixedTag<float, 2>;
 using V4 = hn::Vec<D4>;
-using V2 = hn::Vec<D2>;
+using DF = hn::CappedTag<float, 8>;
+using DI = hn::RebindToSigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+constexpr std::size_t kMaxLanes = 8;
 
-// [p[0], p[1], p[row], p[row + 1]] as floats: two pairs of neighbours along x.
+// The values at byte offsets `offset` and at the next voxel along x, as floats. Voxels of type V
+// convert to float exactly, so a sample does not depend on the type a brick stores.
 template <class V>
-HWY_INLINE V4 twoPairs(const V* p, std::size_t row) {
-    const D4 d4;
+HWY_INLINE void pairAt(const V* base, VI offset, VF& v0, VF& v1) {
+    const DF df;
+    const DI di;
     if constexpr (std::is_same_v<V, float>) {
-        return hn::Combine(d4, hn::LoadU(D2(), p + row), hn::LoadU(D2(), p));
+        v0 = hn::GatherOffset(df, base, offset);
+        v1 = hn::GatherOffset(df, base + 1, offset);
     } else {
-        // The four values as one integer word (little-endian), widened to int32 lanes.
-        using Pair = std::conditional_t<sizeof(V) == 1, std::uint16_t, std::uint32_t>;
-        Pair first, second;
-        std::memcpy(&first, p, sizeof first);
-        std::memcpy(&second, p + row, sizeof second);
-        using Word = std::conditional_t<sizeof(V) == 1, std::uint32_t, std::uint64_t>;
-        const Word word = static_cast<Word>(first) | static_cast<Word>(second) << (8 * sizeof(Pair));
-        const hn::FixedTag<V, 4> dv;
-        const hn::FixedTag<Word, 1> dw;
-        const hn::FixedTag<std::int32_t, 4> di;
-        return hn::ConvertTo(d4, hn::PromoteTo(di, hn::BitCast(dv, hn::Set(dw, word))));
+        const VI word = hn::GatherOffset(di, reinterpret_cast<const std::int32_t*>(base), offset);  // little-endian
+        if constexpr (std::is_same_v<V, std::uint8_t>) {
+            v0 = hn::ConvertTo(df, hn::And(word, hn::Set(di, 0xFF)));
+            v1 = hn::ConvertTo(df, hn::And(hn::ShiftRight<8>(word), hn::Set(di, 0xFF)));
+        } else if constexpr (std::is_same_v<V, std::uint16_t>) {
+            v0 = hn::ConvertTo(df, hn::And(word, hn::Set(di, 0xFFFF)));
+            v1 = hn::ConvertTo(df, hn::And(hn::ShiftRight<16>(word), hn::Set(di, 0xFFFF)));
+        } else {
+            static_assert(std::is_same_v<V, std::int16_t>);
+            v0 = hn::ConvertTo(df, hn::ShiftRight<16>(hn::ShiftLeft<16>(word)));
+            v1 = hn::ConvertTo(df, hn::ShiftRight<16>(word));
+        }
     }
 }
 
-// The value at (x, y, z), offset global voxel coordinates: the nearest voxel, or trilinear
-// interpolation of the eight around it along z, y and x in turn. Voxels of type V convert to float
-// exactly, so the sample does not depend on the type a brick stores.
+// The value at byte offsets `offset` alone (one gather, where pairAt() takes two for floats).
+template <class V>
+HWY_INLINE VF valueAt(const V* base, VI offset) {
+    if constexpr (std::is_same_v<V, float>) {
+        return hn::GatherOffset(DF(), base, offset);
+    } else {
+        VF v0, v1;
+        pairAt(base, offset, v0, v1);  // the second value costs one shift, and no read
+        return v0;
+    }
+}
+
+// Where a packet's lanes read: the voxel each lane's position (offset global voxel coordinates)
+// falls in, as byte offsets from lane 0's voxel, so that they fit 32 bits in a brick of any size.
+template <class V>
+struct PacketVoxels {
+    const V* base;
+    VI offset, row, slice;  // each lane's voxel; one step along y and along z, in bytes
+    VI ix, iy, iz;          // each lane's voxel, global coordinates plus kPositionOffset
+
+    PacketVoxels(const VoxelAccess<V>& voxels, VF x, VF y, VF z) {
+        const DI di;
+        ix = hn::ConvertTo(di, x);
+        iy = hn::ConvertTo(di, y);
+        iz = hn::ConvertTo(di, z);
+        const int ix0 = hn::GetLane(ix), iy0 = hn::GetLane(iy), iz0 = hn::GetLane(iz);
+        base = voxels.at(ix0, iy0, iz0);
+        row = hn::Set(di, static_cast<int>(voxels.strideY * static_cast<std::ptrdiff_t>(sizeof(V))));
+        slice = hn::Set(di, static_cast<int>(voxels.strideZ * static_cast<std::ptrdiff_t>(sizeof(V))));
+        offset = (ix - hn::Set(di, ix0)) * hn::Set(di, static_cast<int>(sizeof(V))) + (iy - hn::Set(di, iy0)) * row +
+                 (iz - hn::Set(di, iz0)) * slice;
+    }
+    VI step() const { return hn::Set(DI(), static_cast<int>(sizeof(V))); }  // one voxel along x
+};
+
+// The nearest voxel to each lane's position; with shading, the central differences of the nearest
+// voxels one voxel either side along each axis.
+template <class V>
+struct NearestPacket {
+    const VoxelAccess<V>& voxels;
+    VF x, y, z, value;
+
+    static VF at(const VoxelAccess<V>& voxels, VF x, VF y, VF z) {
+        const DF df;
+        const PacketVoxels<V> voxel(voxels, x + hn::Set(df, 0.5f), y + hn::Set(df, 0.5f), z + hn::Set(df, 0.5f));
+        return valueAt(voxel.base, voxel.offset);
+    }
+    NearestPacket(const VoxelAccess<V>& voxels, VF x, VF y, VF z) : voxels(voxels), x(x), y(y), z(z), value(at(voxels, x, y, z)) {}
+
+    void gradient(VF& gx, VF& gy, VF& gz) const {
+        const VF one = hn::Set(DF(), 1.0f);
+        gx = at(voxels, x + one, y, z) - at(voxels, x - one, y, z);
+        gy = at(voxels, x, y + one, z) - at(voxels, x, y - one, z);
+        gz = at(voxels, x, y, z + one) - at(voxels, x, y, z - one);
+    }
+};
+
+// Trilinear interpolation at each lane's position, of the eight voxels around it along z, y and x
+// in turn; with shading, the gradient from the same voxels and sixteen more.
+template <class V>
+struct TrilinearPacket {
+    PacketVoxels<V> at;
+    VF fx, fy, fz;
+    VF a0, a1, b0, b1, c0, c1, d0, d1;  // pairs along x at (y, z), (y + 1, z), (y, z + 1), (y + 1, z + 1)
+    VF z00, z10, z01, z11;              // along z at (x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1)
+    VF y0, y1;                          // along z and y at x and x + 1
+    VF value;
+
+    TrilinearPacket(const VoxelAccess<V>& voxels, VF x, VF y, VF z) : at(voxels, x, y, z) {
+        const DF df;
+        fx = x - hn::ConvertTo(df, at.ix);
+        fy = y - hn::ConvertTo(df, at.iy);
+        fz = z - hn::ConvertTo(df, at.iz);
+        pairAt(at.base, at.offset, a0, a1);
+        pairAt(at.base, at.offset + at.row, b0, b1);
+        pairAt(at.base, at.offset + at.slice, c0, c1);
+        pairAt(at.base, at.offset + at.slice + at.row, d0, d1);
+        z00 = hn::MulAdd(fz, c0 - a0, a0);
+        z10 = hn::MulAdd(fz, c1 - a1, a1);
+        z01 = hn::MulAdd(fz, d0 - b0, b0);
+        z11 = hn::MulAdd(fz, d1 - b1, b1);
+        y0 = hn::MulAdd(fy, z01 - z00, z00);
+        y1 = hn::MulAdd(fy, z11 - z10, z10);
+        value = hn::MulAdd(fx, y1 - y0, y0);
+    }
+
+    // Central differences of the interpolated field one voxel either side along each axis, per unit
+    // of the voxel grid: the samples one voxel away share this sample's weights, and all but the
+    // outer layer of their voxels, so only the voxels one past the eight are read (ghost 2 holds
+    // them), and the shared interpolations are not redone.
+    void gradient(VF& gx, VF& gy, VF& gz) const {
+        const VI x1 = at.step(), y1r = at.row, z1s = at.slice;
+        // Along x: the columns at x - 1 and x + 2, interpolated along z and y like y0 and y1.
+        const auto column = [&](VI o) {
+            const VF v00 = valueAt(at.base, o), v10 = valueAt(at.base, o + y1r);
+            const VF v01 = valueAt(at.base, o + z1s), v11 = valueAt(at.base, o + z1s + y1r);
+            const VF lo = hn::MulAdd(fz, v01 - v00, v00), hi = hn::MulAdd(fz, v11 - v10, v10);
+            return hn::MulAdd(fy, hi - lo, lo);
+        };
+        const VF before = column(at.offset - x1), after = column(at.offset + x1 + x1);
+        gx = hn::MulAdd(fx, after - y1, y1) - hn::MulAdd(fx, y0 - before, before);
+        // Along y: the rows at y - 1 and y + 2, interpolated along z and x.
+        const auto rowAt = [&](VI o) {
+            VF p, q, r, s;
+            pairAt(at.base, o, p, q);
+            pairAt(at.base, o + z1s, r, s);
+            const VF lo = hn::MulAdd(fz, r - p, p), hi = hn::MulAdd(fz, s - q, q);
+            return hn::MulAdd(fx, hi - lo, lo);
+        };
+        const VF rowThis = hn::MulAdd(fx, z10 - z00, z00), rowNext = hn::MulAdd(fx, z11 - z01, z01);
+        const VF rowBefore = rowAt(at.offset - y1r), rowAfter = rowAt(at.offset + y1r + y1r);
+        gy = hn::MulAdd(fy, rowAfter - rowNext, rowNext) - hn::MulAdd(fy, rowThis - rowBefore, rowBefore);
+        // Along z: the slices at z - 1 and z + 2, interpolated along y and x.
+        const auto sliceOf = [&](VF v0, VF v1, VF w0, VF w1) {  // pairs at y and y + 1
+            const VF lo = hn::MulAdd(fy, w0 - v0, v0), hi = hn::MulAdd(fy, w1 - v1, v1);
+            return hn::MulAdd(fx, hi - lo, lo);
+        };
+        const auto sliceAt = [&](VI o) {
+            VF p, q, r, s;
+            pairAt(at.base, o, p, q);
+            pairAt(at.base, o + y1r, r, s);
+            return sliceOf(p, q, r, s);
+        };
+        const VF sliceThis = sliceOf(a0, a1, b0, b1), sliceNext = sliceOf(c0, c1, d0, d1);
+        const VF sliceBefore = sliceAt(at.offset - z1s), sliceAfter = sliceAt(at.offset + z1s + z1s);
+        gz = hn::MulAdd(fz, sliceAfter - sliceNext, sliceNext) - hn::MulAdd(fz, sliceThis - sliceBefore, sliceBefore);
+    }
+};
+
+// A packet's samples (and, with shading, their gradients) with the scene's interpolation.
 template <class V, Interpolation kInterp>
-HWY_INLINE float sample(const VoxelAccess<V>& voxels, float x, float y, float z) {
-    if constexpr (kInterp == Interpolation::Nearest) {
-        return static_cast<float>(*voxels.at(static_cast<int>(x + 0.5f), static_cast<int>(y + 0.5f), static_cast<int>(z + 0.5f)));
-    } else {
-        const int ix = static_cast<int>(x), iy = static_cast<int>(y), iz = static_cast<int>(z);
-        const float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy), fz = z - static_cast<float>(iz);
-        const V* p = voxels.at(ix, iy, iz);
-        const std::size_t row = static_cast<std::size_t>(voxels.strideY);
-        const V4 front = twoPairs(p, row), back = twoPairs(p + voxels.strideZ, row);
-        const V4 alongZ = hn::MulAdd(hn::Set(D4(), fz), back - front, front);  // [x0y0, x1y0, x0y1, x1y1]
-        const V2 low = hn::LowerHalf(alongZ), high = hn::UpperHalf(D2(), alongZ);
-        const V2 alongY = hn::MulAdd(hn::Set(D2(), fy), high - low, low);  // [x0, x1]
-        const V2 alongX = hn::MulAdd(hn::Set(D2(), fx), hn::Reverse2(D2(), alongY) - alongY, alongY);
-        return hn::GetLane(alongX);
-    }
+using SamplePacket = std::conditional_t<kInterp == Interpolation::Nearest, NearestPacket<V>, TrilinearPacket<V>>;
+
+// TransferTable::NodeMapping::position() for every lane.
+HWY_INLINE VF nodePosition(const TransferTable::NodeMapping& mapping, VF value) {
+    const DF df;
+    const VF x = (value - hn::Set(df, mapping.offset)) * hn::Set(df, mapping.scale);
+    return hn::Min(hn::Max(x, hn::Zero(df)), hn::Set(df, mapping.maxIndex));
 }
 
-// The transfer table's premultiplied RGBA at `value`, as TransferTable::lookup() computes it
-// (`rgba` and `mapping` are the table's).
-HWY_INLINE V4 lookup(const float* rgba, const TransferTable::NodeMapping& mapping, float value) {
-    const float x = mapping.position(value);
-    const int i = static_cast<int>(x);
-    const float f = x - static_cast<float>(i);
+// The transfer table's premultiplied RGBA at node position x (node i and the fraction f toward
+// node i + 1), as TransferTable::lookup() computes it.
+HWY_INLINE V4 lookup(const float* rgba, int i, float f) {
     const float* node = rgba + 4 * i;
     const V4 p = hn::LoadU(D4(), node), q = hn::LoadU(D4(), node + 4);
     return hn::MulAdd(hn::Set(D4(), f), q - p, p);
+}
+
+// x^power for a whole number power >= 0, by repeated squaring: a few multiplies where std::pow is a
+// call into libm.
+HWY_INLINE VF wholePower(VF x, int power) {
+    VF result = hn::Set(DF(), 1.0f);
+    for (; power > 0; power >>= 1) {
+        if (power & 1) result = result * x;
+        x = x * x;
+    }
+    return result;
 }
 
 }  // namespace simd
@@ -166,7 +305,7 @@ struct GridRay {
     double o[3], d[3], inv[3];
 
     double tAt(double plane, int axis) const { return (plane - o[axis]) * inv[axis]; }
-    double tAt(const MacrocellGrid& g, int axis, int c) const { return tAt(g.plane(axis, c), axis); }
+    double tAt(const KernelContext& c, int axis, int cell) const { return tAt(c.planes[axis][cell], axis); }
 
     // Clips the ray to the box between `planes` ([axis][lo, hi], half-open); false when it misses.
     bool clip(const double (&planes)[3][2], double& tIn, double& tOut) const {
@@ -197,7 +336,7 @@ template <class V, bool kShaded, Interpolation kInterp, class Accum, bool kSkipp
 class RayMarch {
 public:
     // False when the ray takes no sample in the region (nothing to write).
-    bool begin(const KernelContext& c, int px, int py, float tInFront) {
+    bool begin(const KernelContext& c, int px, int py, float tInFront, RenderCounters& n) {
         const Ray ray = c.camera->ray(px + 0.5, py + 0.5);
         for (int a = 0; a < 3; ++a) {
             r_.o[a] = ray.origin[a] * c.inverseSpacing[a];
@@ -215,6 +354,19 @@ public:
         ta = std::max(ta, t0_);
         if (ta >= tb_) return false;
         invDt_ = c.invDt;
+        // Only the region's occupied cells are walked: the region's samples before and after them
+        // fall in empty cells, and are counted so.
+        double tOccupiedIn, tOccupiedOut;
+        const bool crossesOccupied = r_.clip(c.occupiedPlanes, tOccupiedIn, tOccupiedOut);
+        const double tc = crossesOccupied ? std::max(ta, tOccupiedIn) : tb_;
+        const double td = crossesOccupied ? std::min(tb_, tOccupiedOut) : tb_;
+        if (tc >= td) {
+            n.samplesSkippedEmpty += static_cast<std::uint64_t>(sampleIndex(tb_) - sampleIndex(ta));
+            return false;
+        }
+        n.samplesSkippedEmpty += static_cast<std::uint64_t>(sampleIndex(tc) - sampleIndex(ta) + sampleIndex(tb_) - sampleIndex(td));
+        ta = tc;
+        tb_ = td;
         // Sample k sits at first + k * step (offset global coordinates), a function of k alone: the
         // same position, to the bit, whichever region or run of cells it is taken in, so a
         // decomposition into blocks samples exactly what the sequential renderer samples. (Float
@@ -276,43 +428,48 @@ private:
     // (rounding may put it one cell off); the loops then settle on the cell that definition gives,
     // comparing t exactly as the walk does.
     void locate(const KernelContext& c, double t) {
-        const MacrocellGrid& g = *c.grid;
         for (int a = 0; a < 3; ++a) {
             const int lo = c.region.lo[a], hi = c.region.hi[a];
             const double guess = std::floor((r_.o[a] + t * r_.d[a] + 0.5) * c.inverseCellSize);
             int ci = guess < lo ? lo : guess > hi - 1 ? hi - 1 : static_cast<int>(guess);
             if (stepDir_[a] > 0) {
-                while (ci + 1 < hi && r_.tAt(g, a, ci + 1) <= t) ++ci;
-                while (ci > lo && r_.tAt(g, a, ci) > t) --ci;
-                tNext_[a] = r_.tAt(g, a, ci + 1);
+                while (ci + 1 < hi && r_.tAt(c, a, ci + 1) <= t) ++ci;
+                while (ci > lo && r_.tAt(c, a, ci) > t) --ci;
+                tNext_[a] = r_.tAt(c, a, ci + 1);
             } else if (stepDir_[a] < 0) {
-                while (ci + 1 < hi && r_.tAt(g, a, ci + 1) > t) ++ci;
-                while (ci > lo && r_.tAt(g, a, ci) <= t) --ci;
-                tNext_[a] = r_.tAt(g, a, ci);
+                while (ci + 1 < hi && r_.tAt(c, a, ci + 1) > t) ++ci;
+                while (ci > lo && r_.tAt(c, a, ci) <= t) --ci;
+                tNext_[a] = r_.tAt(c, a, ci);
             } else {
-                while (ci + 1 < hi && g.plane(a, ci + 1) <= r_.o[a]) ++ci;
-                while (ci > lo && g.plane(a, ci) > r_.o[a]) --ci;
+                while (ci + 1 < hi && c.planes[a][ci + 1] <= r_.o[a]) ++ci;
+                while (ci > lo && c.planes[a][ci] > r_.o[a]) --ci;
                 tNext_[a] = kInfinity;
             }
             cell_[a] = ci;
         }
+        cellIndex_ = static_cast<std::ptrdiff_t>(c.grid->cellIndex(cell_[0], cell_[1], cell_[2]));
     }
 
-    // Walks the cells to the next one with samples in non-empty space and makes its samples the
-    // current run; false when the ray leaves the region first (its skipped samples counted).
+    // Walks the cells to the next one with samples in non-empty space and makes the samples of it
+    // and of the non-empty cells right behind it the current run (one run, so that the packets of
+    // march() stay full across cell faces); false when the ray leaves the region first (its skipped
+    // samples counted). The walk stops at the first empty cell after the run, where the next call
+    // resumes.
     bool nextRun(const KernelContext& c, RenderCounters& n) {
         const MacrocellGrid& g = *c.grid;
         const std::uint8_t* reach = g.emptyReach();
+        bool found = false;
         for (;;) {
-            const int d = reach[g.cellIndex(cell_[0], cell_[1], cell_[2])];
+            const int d = reach[cellIndex_];
+            if (d >= 1 && found) return true;
             if (d >= 2) {
                 // Every cell within d - 1 of this one is empty: leap to where the ray leaves that
                 // cube (clipped to the region). Its exit is on a cell plane, at the t the walk would
                 // reach it with, so what follows is what the walk would do.
                 double tExit = tb_;
                 for (int a = 0; a < 3; ++a) {
-                    if (stepDir_[a] > 0) tExit = std::min(tExit, r_.tAt(g, a, std::min(cell_[a] + d, c.region.hi[a])));
-                    else if (stepDir_[a] < 0) tExit = std::min(tExit, r_.tAt(g, a, std::max(cell_[a] - d + 1, c.region.lo[a])));
+                    if (stepDir_[a] > 0) tExit = std::min(tExit, r_.tAt(c, a, std::min(cell_[a] + d, c.region.hi[a])));
+                    else if (stepDir_[a] < 0) tExit = std::min(tExit, r_.tAt(c, a, std::max(cell_[a] - d + 1, c.region.lo[a])));
                 }
                 if (tExit >= tb_) return leave(n);
                 locate(c, tExit);
@@ -320,14 +477,15 @@ private:
                 continue;
             }
             const double tCellEnd = std::min({tNext_[0], tNext_[1], tNext_[2], tb_});
-            bool found = false;
             if (d == 0) {
                 const long long kBegin = sampleIndex(tEnter_), kEnd = sampleIndex(tCellEnd);
                 if (kEnd > kBegin) {
-                    n.samplesSkippedEmpty += static_cast<std::uint64_t>(kBegin - kDone_);
-                    kRun_ = kBegin;
-                    kRunEnd_ = kDone_ = kEnd;
-                    found = true;
+                    if (!found) {
+                        n.samplesSkippedEmpty += static_cast<std::uint64_t>(kBegin - kDone_);
+                        kRun_ = kBegin;
+                        found = true;
+                    }
+                    kRunEnd_ = kDone_ = kEnd;  // a cell's first sample is the one after the previous cell's last
                 }
             }
             if (tCellEnd >= tb_) {
@@ -339,15 +497,15 @@ private:
             for (int a = 0; a < 3; ++a) {
                 if (tNext_[a] != tCellEnd) continue;
                 cell_[a] += stepDir_[a];
+                cellIndex_ += stepDir_[a] * c.cellStride[a];
                 if (cell_[a] < c.region.lo[a] || cell_[a] >= c.region.hi[a]) left = true;
-                else tNext_[a] = r_.tAt(g, a, stepDir_[a] > 0 ? cell_[a] + 1 : cell_[a]);
+                else tNext_[a] = r_.tAt(c, a, stepDir_[a] > 0 ? cell_[a] + 1 : cell_[a]);
             }
             tEnter_ = tCellEnd;
             if (left) {
                 walkDone_ = true;
                 return found || leave(n);
             }
-            if (found) return true;
         }
     }
 
@@ -358,65 +516,123 @@ private:
         return false;
     }
 
-    // Samples kBegin..kEnd-1 of a run through non-empty space; sets terminated_ at the threshold.
-    // With float accumulation the colour is one vector (lane 3 unused); with double, scalars.
+    // Samples kBegin..kEnd-1 of a run through non-empty space, a packet of consecutive samples at a
+    // time; sets terminated_ at the threshold. With float accumulation the colour is one vector
+    // (lane 3 unused); with double, scalars.
     void march(const KernelContext& c, long long kBegin, long long kEnd) {
-        simd::V4 colour = colour_;
+        using namespace simd;
+        const DF df;
+        const std::size_t lanes = hn::Lanes(df);
+        V4 colour = colour_;
         Accum T = T_;
         // Everything the loop reads but never changes, in locals the compiler can keep in registers
         // (reached through `c`, it reloaded them from memory every sample).
         const VoxelAccess<V> voxels{static_cast<const V*>(c.voxels), c.strideY, c.strideZ, c.originIndex};
         const TransferTable::NodeMapping mapping = c.table->mapping();
         const float* nodes = c.table->rgba();
-        const float firstX = first_[0], firstY = first_[1], firstZ = first_[2];
-        const float stepX = step_[0], stepY = step_[1], stepZ = step_[2];
+        const VF firstX = hn::Set(df, first_[0]), firstY = hn::Set(df, first_[1]), firstZ = hn::Set(df, first_[2]);
+        const VF stepX = hn::Set(df, step_[0]), stepY = hn::Set(df, step_[1]), stepZ = hn::Set(df, step_[2]);
+        const VF lastSample = hn::Set(df, static_cast<float>(kEnd - 1));
         const Accum stopBelow = stopBelow_;
-        const long long count = kEnd - kBegin;
-        long long k = 0;
-        for (; k < count; ++k) {
-            const float fk = static_cast<float>(kBegin + k);
-            const float x = firstX + fk * stepX, y = firstY + fk * stepY, z = firstZ + fk * stepZ;
-            simd::V4 s = simd::lookup(nodes, mapping, simd::sample<V, kInterp>(voxels, x, y, z));
-            const float alpha = hn::ExtractLane(s, 3);
+        HWY_ALIGN int nodeIndex[kMaxLanes];
+        HWY_ALIGN float nodeFraction[kMaxLanes];
+        // Shading: each lane's looked-up RGBA and alpha (zero past the run), shade and highlight.
+        HWY_ALIGN float looked[4 * kMaxLanes], alphas[kMaxLanes] = {}, shade[kMaxLanes], highlight[kMaxLanes];
+        long long k = kBegin;
+        while (k < kEnd) {
+            // Lanes past the run's last sample repeat it, so that every read stays in the brick;
+            // they are never composited.
+            const VF fk = hn::Min(hn::Iota(df, static_cast<float>(k)), lastSample);
+            const VF x = hn::MulAdd(fk, stepX, firstX), y = hn::MulAdd(fk, stepY, firstY), z = hn::MulAdd(fk, stepZ, firstZ);
+            const SamplePacket<V, kInterp> samples(voxels, x, y, z);
+            const VF position = nodePosition(mapping, samples.value);
+            const VI node = hn::ConvertTo(DI(), position);
+            hn::Store(node, DI(), nodeIndex);
+            hn::Store(position - hn::ConvertTo(df, node), df, nodeFraction);
+            const std::size_t taken = static_cast<std::size_t>(std::min<long long>(kEnd - k, static_cast<long long>(lanes)));
             if constexpr (kShaded) {
-                if (alpha > 0.0f) {
-                    const float gx = (simd::sample<V, kInterp>(voxels, x + 1, y, z) - simd::sample<V, kInterp>(voxels, x - 1, y, z)) * c.gradientScale[0];
-                    const float gy = (simd::sample<V, kInterp>(voxels, x, y + 1, z) - simd::sample<V, kInterp>(voxels, x, y - 1, z)) * c.gradientScale[1];
-                    const float gz = (simd::sample<V, kInterp>(voxels, x, y, z + 1) - simd::sample<V, kInterp>(voxels, x, y, z - 1)) * c.gradientScale[2];
-                    ++gradients_;
-                    const float g2 = gx * gx + gy * gy + gz * gz;
-                    // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
-                    if (g2 > 1e-20f) {
-                        const float ndotl = std::abs(gx * light_[0] + gy * light_[1] + gz * light_[2]) / std::sqrt(g2);
-                        const float shade = c.shading.ambient + c.shading.diffuse * ndotl;
-                        // x^shininess: an integer exponent (the usual case) by repeated squaring,
-                        // a few multiplies where std::pow is a call into libm.
-                        const float power = c.shininessPower >= 0 ? __builtin_powi(ndotl, c.shininessPower)
-                                                                  : std::pow(ndotl, c.shading.shininess);
-                        const float highlight = c.shading.specular * power * alpha;
-                        s = hn::MulAdd(s, hn::Set(simd::D4(), shade), hn::Set(simd::D4(), highlight));
-                    }
+                for (std::size_t i = 0; i < taken; ++i) {
+                    const V4 s = lookup(nodes, nodeIndex[i], nodeFraction[i]);
+                    hn::Store(s, D4(), looked + 4 * i);
+                    alphas[i] = hn::ExtractLane(s, 3);
+                }
+                for (std::size_t i = taken; i < lanes; ++i) alphas[i] = 0.0f;
+                shadePacket(c, samples, alphas, shade, highlight);
+            }
+            std::size_t i = 0;
+            for (; i < taken; ++i) {
+                V4 s;
+                float alpha;
+                if constexpr (kShaded) {
+                    s = hn::Load(D4(), looked + 4 * i);
+                    alpha = alphas[i];
+                    gradients_ += alpha > 0.0f;
+                    s = hn::MulAdd(s, hn::Set(D4(), shade[i]), hn::Set(D4(), highlight[i] * alpha));
+                } else {
+                    s = lookup(nodes, nodeIndex[i], nodeFraction[i]);
+                    alpha = hn::ExtractLane(s, 3);
+                }
+                if constexpr (std::is_same_v<Accum, float>) {
+                    colour = hn::MulAdd(hn::Set(D4(), T), s, colour);
+                } else {
+                    HWY_ALIGN float rgba[4];
+                    hn::Store(s, D4(), rgba);
+                    cr_ += T * static_cast<Accum>(rgba[0]);
+                    cg_ += T * static_cast<Accum>(rgba[1]);
+                    cb_ += T * static_cast<Accum>(rgba[2]);
+                }
+                T *= Accum(1) - static_cast<Accum>(alpha);
+                if (T < stopBelow) {
+                    terminated_ = true;
+                    ++i;
+                    break;
                 }
             }
-            if constexpr (std::is_same_v<Accum, float>) {
-                colour = hn::MulAdd(hn::Set(simd::D4(), T), s, colour);
-            } else {
-                HWY_ALIGN float rgba[4];
-                hn::Store(s, simd::D4(), rgba);
-                cr_ += T * static_cast<Accum>(rgba[0]);
-                cg_ += T * static_cast<Accum>(rgba[1]);
-                cb_ += T * static_cast<Accum>(rgba[2]);
-            }
-            T *= Accum(1) - static_cast<Accum>(alpha);
-            if (T < stopBelow) {
-                terminated_ = true;
-                ++k;
-                break;
-            }
+            k += static_cast<long long>(i);
+            if (terminated_) break;
         }
         colour_ = colour;
         T_ = T;
-        samples_ += static_cast<std::uint64_t>(k);
+        samples_ += static_cast<std::uint64_t>(k - kBegin);
+    }
+
+    // Blinn-Phong with the headlight for a packet: each lane's colour becomes colour * shade +
+    // highlight * alpha (shade 1 and highlight 0 where the sample is transparent or its neighbourhood
+    // flat). The gradient, central differences one voxel either side, is evaluated only for a packet
+    // with a sample of non-zero alpha.
+    void shadePacket(const KernelContext& c, const simd::SamplePacket<V, kInterp>& samples, const float* alphas, float* shade,
+                     float* highlight) const {
+        using namespace simd;
+        const DF df;
+        const VF one = hn::Set(df, 1.0f);
+        const auto opaque = hn::Gt(hn::Load(df, alphas), hn::Zero(df));
+        if (hn::AllFalse(df, opaque)) {
+            hn::Store(one, df, shade);
+            hn::Store(hn::Zero(df), df, highlight);
+            return;
+        }
+        VF gx, gy, gz;
+        samples.gradient(gx, gy, gz);
+        gx = gx * hn::Set(df, c.gradientScale[0]);
+        gy = gy * hn::Set(df, c.gradientScale[1]);
+        gz = gz * hn::Set(df, c.gradientScale[2]);
+        const VF g2 = hn::MulAdd(gx, gx, hn::MulAdd(gy, gy, gz * gz));
+        // Where g2 is too small to light, any finite divisor will do: the lane is left unlit.
+        const VF ndotl = hn::Abs(hn::MulAdd(gx, hn::Set(df, light_[0]), hn::MulAdd(gy, hn::Set(df, light_[1]), gz * hn::Set(df, light_[2])))) /
+                         hn::Sqrt(hn::Max(g2, hn::Set(df, 1e-30f)));
+        VF power;
+        if (c.shininessPower >= 0) {
+            power = wholePower(ndotl, c.shininessPower);
+        } else {
+            HWY_ALIGN float lanes[kMaxLanes];
+            hn::Store(ndotl, df, lanes);
+            for (std::size_t i = 0; i < hn::Lanes(df); ++i) lanes[i] = std::pow(lanes[i], c.shading.shininess);
+            power = hn::Load(df, lanes);
+        }
+        // A flat neighbourhood has no normal: leave the sample unlit rather than dark.
+        const auto lit = hn::And(opaque, hn::Gt(g2, hn::Set(df, 1e-20f)));
+        hn::Store(hn::IfThenElse(lit, hn::MulAdd(ndotl, hn::Set(df, c.shading.diffuse), hn::Set(df, c.shading.ambient)), one), df, shade);
+        hn::Store(hn::IfThenElseZero(lit, hn::Set(df, c.shading.specular) * power), df, highlight);
     }
 
     GridRay r_;
@@ -430,6 +646,7 @@ private:
     // The cell walk (kSkipping): the current cell, the t of each axis's next plane, where the ray
     // entered the cell, and the sample index up to which samples are rendered or counted skipped.
     int cell_[3] = {0, 0, 0}, stepDir_[3] = {0, 0, 0};
+    std::ptrdiff_t cellIndex_ = 0;  // cell_'s index in the grid
     double tNext_[3] = {0, 0, 0}, tEnter_ = 0;
     long long kDone_ = 0;
 };
@@ -446,7 +663,7 @@ void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounter
                 continue;
             }
             RayMarch<V, kShaded, kInterp, Accum, kSkipping> ray;
-            if (!ray.begin(c, x, y, tIn)) continue;
+            if (!ray.begin(c, x, y, tIn, n)) continue;
             ray.run(c, n);
             ray.end(c.out->pixels.data() + 4 * at, n);
         }
@@ -514,7 +731,7 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     c.strideZ = static_cast<std::ptrdiff_t>(brick.dims()[0]) * brick.dims()[1];
     const auto shift = [&](int a) { return static_cast<std::ptrdiff_t>(brick.origin()[a]) + static_cast<std::ptrdiff_t>(kPositionOffset); };
     c.originIndex = shift(0) + c.strideY * shift(1) + c.strideZ * shift(2);
-    c.region = region;
+    c.region = grid_.occupiedBox(region);
     c.rect = rect;
     c.transparencyIn = transparencyIn;
     c.out = &out;
@@ -531,7 +748,18 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
         c.volumePlanes[a][1] = grid_.plane(a, all.hi[a]);
         c.regionPlanes[a][0] = grid_.plane(a, region.lo[a]);
         c.regionPlanes[a][1] = grid_.plane(a, region.hi[a]);
+        c.occupiedPlanes[a][0] = grid_.plane(a, c.region.lo[a]);
+        c.occupiedPlanes[a][1] = grid_.plane(a, c.region.hi[a]);
     }
+    std::vector<double> planes[3];
+    for (int a = 0; a < 3; ++a) {
+        planes[a].resize(static_cast<std::size_t>(all.hi[a]) + 1);
+        for (int p = 0; p <= all.hi[a]; ++p) planes[a][static_cast<std::size_t>(p)] = grid_.plane(a, p);
+        c.planes[a] = planes[a].data();
+    }
+    c.cellStride[0] = 1;
+    c.cellStride[1] = all.hi[0];
+    c.cellStride[2] = static_cast<std::ptrdiff_t>(all.hi[0]) * all.hi[1];
     for (int a = 0; a < 3; ++a) {
         c.inverseSpacing[a] = 1.0 / spacing_[a];
         c.gradientScale[a] = static_cast<float>(0.5 / spacing_[a]);

@@ -23,7 +23,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 7;
+inline constexpr std::uint16_t kVersion = 8;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -45,6 +45,7 @@ enum class MessageType : std::uint16_t {
     Release,
     Occupancy,
     Restyle,
+    SetupProgress,
     TileBatch
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
@@ -234,11 +235,14 @@ struct SwapPiece {
 // The alternatives are in MessageType order (typeOf relies on it).
 // Launcher -> renderer after a setup with shipBlocks: the voxels of the box [lo, hi) (x fastest), a
 // z-slab of the renderer's holding number `holding` (in the order both sides compute); the scene's
-// value mapping is already applied.
+// value mapping is already applied. The values go as the launcher read them, in the file's type
+// unless the mapping made fractions (a uint8 share ships its own size, not 4 bytes a voxel), with the
+// file's type, so the renderer's brick is the one it would have built from the file.
 struct BlockData {
     std::uint32_t holding = 0;
     std::array<std::int32_t, 3> lo{}, hi{};
-    std::vector<float> values;
+    VoxelType sourceType = VoxelType::Float32;
+    VoxelRegion::Values values;
 };
 
 // Launcher -> every service, every second from a thread of its own while a run lasts: a service
@@ -273,9 +277,18 @@ struct Restyle {
     std::int32_t imageWidth = 0, imageHeight = 0;
 };
 
+// Renderer -> launcher during a setup, after each block it read (or was shipped) has become a brick,
+// before its Ready: how many of the blocksTotal it loads for this setup are ready. The launcher shows
+// the setup's progress from them and, with shipBlocks, ships a renderer more blocks only as it reports
+// the earlier ones done, so neither side queues more than a few blocks.
+struct SetupProgress {
+    std::uint32_t rank = 0;
+    std::uint32_t blocksReady = 0, blocksTotal = 0;
+};
+
 using Message = std::variant<Setup, Ready, FrameStart, TransparencyRequest, TransparencyReply, Subimage,
                              RendererFinish, TileResult, CompositorFinish, Error, Shutdown, SwapPiece, BlockData,
-                             Heartbeat, Release, Occupancy, Restyle, TileBatch>;
+                             Heartbeat, Release, Occupancy, Restyle, SetupProgress, TileBatch>;
 
 class ProtocolError : public std::runtime_error {
 public:

@@ -123,11 +123,13 @@ std::vector<Message> samples() {
     out.push_back(Shutdown{});
     out.push_back(SwapPiece{7, 0, rect, ramp(24)});
     out.push_back(SwapPiece{7, -1, PixelRect{}, {}});
-    out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, ramp(12)});
+    out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, VoxelType::Float32, ramp(12)});
+    out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, VoxelType::UInt8, std::vector<std::uint8_t>(12, 7)});
     out.push_back(Heartbeat{"5e1f0a2c@render-host"});
     out.push_back(Release{"5e1f0a2c@render-host"});
     out.push_back(Occupancy{{{{0, 0, 0}, {4, 4, 2}}, {{4, 0, 0}, {4, 0, 0}}, {{0, 4, 2}, {3, 8, 4}}}});
     out.push_back(Restyle{R"({"transfer_function": {"points": [{"value": 1, "color": [1, 0, 0], "opacity": 0.1}]}})", 32, 16});
+    out.push_back(SetupProgress{1, 3, 8});
     out.push_back(TileBatch{7, {{1, rect, ramp(24)}, {2, PixelRect{}, {}}}});
     return out;
 }
