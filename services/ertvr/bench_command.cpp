@@ -3,6 +3,7 @@
 // a ring of viewpoints, interleaved view by view so that machine noise hits all methods alike, and
 // writes every frame (frames.csv), every process's peak memory (processes.csv) and what was run
 // (meta.json); bench/report.py turns them into table1.md, table2.md and plots.
+#include "strategy_names.hpp"
 #include "cli_checks.hpp"
 #include "commands.hpp"
 
@@ -37,7 +38,7 @@ struct BenchOptions {
     int marginVoxels = 16;
     std::string outDir;
     std::string tiles = "16x16";
-    std::vector<std::string> schedules{"paper", "ready"};  // of the block-cyclic method with global ERT
+    std::vector<std::string> schedules = proto::allNames<proto::Schedule>();  // of the block-cyclic method with global ERT
     int readyWaitMs = 20;
     bool simulate = false;
     std::string parameters = "paper";
@@ -131,7 +132,7 @@ void run(const BenchOptions& o) {
                 meta["parameters"].push_back({{"dataset", name}, {"p", p}, {"method", method}, {"renderers", pipe.renderers},
                                               {"compositors", pipe.compositors}, {"blocks", pipe.blocks},
                                               {"tiles", pipe.tiles}, {"margin_voxels", m == proto::Method::Srclb ? o.marginVoxels : 0},
-                                              {"schedule", schedule == proto::Schedule::Ready ? "ready" : "paper"},
+                                              {"schedule", proto::nameOf(schedule)},
                                               {"ready_wait_ms", o.readyWaitMs}});
                 pipelines.push_back(std::move(pipe));
             };
@@ -139,9 +140,11 @@ void run(const BenchOptions& o) {
             add("srclb", proto::Method::Srclb, proto::ErtMode::Local);
             add("cyclic-local", proto::Method::Cyclic, proto::ErtMode::Local);
             // One pipeline per schedule: cyclic-global is the paper's, cyclic-ready the ready schedule.
-            for (const std::string& schedule : o.schedules)
-                add(schedule == "ready" ? "cyclic-ready" : "cyclic-global", proto::Method::Cyclic, proto::ErtMode::Global,
-                    schedule == "ready" ? proto::Schedule::Ready : proto::Schedule::Paper);
+            for (const std::string& scheduleName : o.schedules) {
+                const proto::Schedule schedule = proto::parseName<proto::Schedule>(scheduleName).value();  // CLI11 checked the names
+                add(schedule == proto::Schedule::Ready ? "cyclic-ready" : "cyclic-global", proto::Method::Cyclic,
+                    proto::ErtMode::Global, schedule);
+            }
             std::map<std::pair<std::string, std::string>, std::uint64_t> peak;  // (method, role#rank) -> bytes
 
             for (int view = 0; view < views; ++view) {
@@ -220,7 +223,7 @@ void addBenchCommand(CLI::App& app) {
                     "Schedules of the block-cyclic method with global ERT, each run as its own pipeline: paper "
                     "(method cyclic-global, the paper's) and/or ready (cyclic-ready) (default both)")
         ->delimiter(',')
-        ->check(CLI::IsMember({"paper", "ready"}));
+        ->check(CLI::IsMember(proto::allNames<proto::Schedule>()));
     cmd->add_option("--ready-wait", options->readyWaitMs, "Schedule ready: the bounded wait in ms (default 20)")
         ->check(CLI::Range(0, 600000));
     cmd->add_option("--out-dir", options->outDir, "Where to write (default bench/results/<date>)");

@@ -9,6 +9,7 @@
 // bricks (ghost 1 and 2) shared between them so that all fit in memory at once; their frames are
 // measured round-robin, one frame of each combination per round, so that a change in the machine's
 // load falls on all of them alike.
+#include "strategy_names.hpp"
 #include "cli_checks.hpp"
 #include "bench_statistics.hpp"
 #include "commands.hpp"
@@ -227,7 +228,7 @@ std::vector<Holding> measureHoldings(const Scene& scene, const BenchEffectsOptio
     for (proto::Method method : {proto::Method::Cyclic, proto::Method::Src})
         for (int rank = 0; rank < o.renderers; ++rank) {
             Holding h;
-            h.method = method == proto::Method::Cyclic ? "cyclic" : "src";
+            h.method = proto::nameOf(method);
             h.rank = rank;
             for (bool shading : {false, true}) {
                 const service::Session session(rendererSetup(withShading(scene, shading), header, method, o, rank));

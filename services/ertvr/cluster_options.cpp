@@ -1,3 +1,4 @@
+#include "strategy_names.hpp"
 #include "cluster_options.hpp"
 
 #include "cli_checks.hpp"
@@ -23,23 +24,17 @@ void checkEveryRendererHasABlock(const std::array<int, 3>& blocks, std::size_t r
 
 }  // namespace
 
-proto::ErtMode parseErt(const std::string& text) {
-    if (text == "global") return proto::ErtMode::Global;
-    if (text == "local") return proto::ErtMode::Local;
-    return proto::ErtMode::None;
-}
-
 DistributedSession startDistributed(const ClusterOptions& o, const Scene& scene) {
     const proto::Method method = o.method;
     DistributedSession session;
     DistributedOptions d;
     d.blocks = parseDims(o.blocks, "--blocks");
     d.tiles = parseDimsPair(o.tiles, "--tiles");
-    d.ert = parseErt(o.ert);
+    d.ert = proto::parseName<proto::ErtMode>(o.ert).value();  // CLI11 checked the names
     d.serviceThreads = o.threads > 0 ? o.threads : 1;
     d.timeout = std::chrono::seconds(o.timeout);
     d.prefetch = o.prefetch;
-    d.schedule = o.schedule == "ready" ? proto::Schedule::Ready : proto::Schedule::Paper;
+    d.schedule = proto::parseName<proto::Schedule>(o.schedule).value();
     d.readyWaitMs = o.readyWaitMs;
     d.shipBlocks = o.shipBlocks;
     d.subimageEncoding = proto::parsePixelEncoding(o.subimagePrecision);
@@ -123,7 +118,7 @@ void addClusterOptions(CLI::App& cmd, ClusterOptions& o) {
     cmd.add_option("--ert", o.ert,
                    "Early ray termination: global (transparency shared through the compositors, the default), local "
                    "(each block starts at T = 1) or none")
-        ->check(CLI::IsMember({"global", "local", "none"}));
+        ->check(CLI::IsMember(proto::allNames<proto::ErtMode>()));
     cmd.add_flag("--local", o.local, "Start the renderers and compositors here as child processes (the default)");
     cmd.add_option("--cluster", o.cluster,
                    "Use services already running at the endpoints of this file (deploy/cluster.example.json)");
@@ -143,7 +138,7 @@ void addClusterOptions(CLI::App& cmd, ClusterOptions& o) {
                    "transparency fetched at its turn as it stands; ready: every block's transparency asked for at "
                    "once, held by the compositors until exact, and the first block whose transparency is all in "
                    "rendered first (default ready)")
-        ->check(CLI::IsMember({"paper", "ready"}));
+        ->check(CLI::IsMember(proto::allNames<proto::Schedule>()));
     cmd.add_option("--ready-wait", o.readyWaitMs,
                    "Schedule ready: milliseconds a renderer waits for exact transparency before it renders its "
                    "front-most block with the transparency as it stands (default 20)")

@@ -46,8 +46,6 @@ struct ClusterOptions {
 // Registers every option of ClusterOptions on `cmd` except --method, --margin and --threads.
 void addClusterOptions(CLI::App& cmd, ClusterOptions& options);
 
-proto::ErtMode parseErt(const std::string& text);
-
 // The services of a run and the launcher's connection to them, destroyed in this order: the
 // renderer ends the session (Shutdown or Release), then the local services are reaped.
 struct DistributedSession {

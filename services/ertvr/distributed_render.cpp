@@ -1,3 +1,4 @@
+#include "strategy_names.hpp"
 #include "distributed_render.hpp"
 
 #include "block_assignment.hpp"
@@ -307,14 +308,14 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     }
     const bool cyclic = !tree_;
     if (cyclic) sendOccupancy();
-    setupStats_["method"] = cyclic ? "cyclic" : (options_.method == proto::Method::Src ? "src" : "srclb");
+    setupStats_["method"] = proto::nameOf(options_.method);
     setupStats_["renderers"] = r;
     setupStats_["compositors"] = c;
     setupStats_["blocks"] = options_.blocks;
     setupStats_["tiles"] = options_.tiles;
     setupStats_["margin_cells"] = marginCells_;
     setupStats_["prefetch"] = options_.prefetch;
-    setupStats_["schedule"] = options_.schedule == proto::Schedule::Ready ? "ready" : "paper";
+    setupStats_["schedule"] = proto::nameOf(options_.schedule);
     setupStats_["ready_wait_ms"] = options_.readyWaitMs;
     setupStats_["subimage_encoding"] = proto::pixelEncodingName(options_.subimageEncoding);
     setupStats_["block_owner"] = setup.blockOwner;

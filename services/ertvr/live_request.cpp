@@ -1,3 +1,4 @@
+#include "strategy_names.hpp"
 #include "live_request.hpp"
 
 #include <string>
@@ -42,16 +43,13 @@ LiveRequest parseLiveRequest(const LiveBase& base, const nlohmann::json& overrid
             if (!value.is_number_integer() || value.get<long long>() < 0) fail("view", "expected an integer >= 0, got " + value.dump());
             view = static_cast<int>(std::min<long long>(value.get<long long>(), 1 << 30));
         } else if (key == "ert") {
-            const std::string mode = value.is_string() ? value.get<std::string>() : "";
-            if (mode == "global") request.ert = proto::ErtMode::Global;
-            else if (mode == "local") request.ert = proto::ErtMode::Local;
-            else if (mode == "none") request.ert = proto::ErtMode::None;
-            else fail("ert", "expected \"global\", \"local\" or \"none\", got " + value.dump());
+            const auto mode = proto::parseName<proto::ErtMode>(value.is_string() ? value.get<std::string>() : "");
+            if (!mode) fail("ert", "expected " + proto::quotedNames<proto::ErtMode>() + ", got " + value.dump());
+            request.ert = *mode;
         } else if (key == "schedule") {
-            const std::string schedule = value.is_string() ? value.get<std::string>() : "";
-            if (schedule == "ready") request.schedule = proto::Schedule::Ready;
-            else if (schedule == "paper") request.schedule = proto::Schedule::Paper;
-            else fail("schedule", "expected \"ready\" or \"paper\", got " + value.dump());
+            const auto schedule = proto::parseName<proto::Schedule>(value.is_string() ? value.get<std::string>() : "");
+            if (!schedule) fail("schedule", "expected " + proto::quotedNames<proto::Schedule>() + ", got " + value.dump());
+            request.schedule = *schedule;
         } else if (key == "volume") {
             fail("volume", "cannot change in a live session (its blocks are loaded); start a new one");
         } else {

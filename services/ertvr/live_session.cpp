@@ -1,3 +1,4 @@
+#include "strategy_names.hpp"
 #include "live_session.hpp"
 
 #include "image_file.hpp"
@@ -11,9 +12,6 @@ namespace ertvr::cli {
 namespace {
 using Ms = std::chrono::duration<double, std::milli>;
 
-const char* ertName(proto::ErtMode ert) {
-    return ert == proto::ErtMode::Global ? "global" : ert == proto::ErtMode::Local ? "local" : "none";
-}
 }  // namespace
 
 LiveSession::LiveSession(DistributedRenderer& renderer, LiveBase base, std::unique_ptr<SequentialReference> reference)
@@ -141,8 +139,8 @@ LiveFrame LiveSession::renderJob(const LiveRequest& request) {
                   {"restyled", restyled},
                   {"new_setup", newSetup},
                   {"blocks_loaded", blocksLoaded},
-                  {"ert", ertName(renderer_.ert())},
-                  {"schedule", renderer_.schedule() == proto::Schedule::Ready ? "ready" : "paper"},
+                  {"ert", proto::nameOf(renderer_.ert())},
+                  {"schedule", proto::nameOf(renderer_.schedule())},
                   {"width", request.scene.image.width},
                   {"height", request.scene.image.height},
                   {"renderers", renderers}};

@@ -1,5 +1,6 @@
 // `ertvr render`: renders a scene and writes the image(s) and the stats file, with the distributed
 // pipeline (renderers and compositors over ZeroMQ, the default) or the sequential renderer.
+#include "strategy_names.hpp"
 #include "commands.hpp"
 
 #include "cli_checks.hpp"
@@ -69,10 +70,8 @@ void run(const RenderOptions& o) {
     const PngEncoding encoding = o.pngEncoding == "linear" ? PngEncoding::Linear : PngEncoding::Srgb;
     const int threads = o.cluster.threads > 0 ? o.cluster.threads : defaultThreads();
     const bool distributed = !o.sequential && o.method != "sequential";
-    const proto::Method method = o.method == "src" ? proto::Method::Src
-                                 : o.method == "srclb" ? proto::Method::Srclb
-                                                       : proto::Method::Cyclic;
-    const proto::ErtMode ert = parseErt(o.cluster.ert);
+    const proto::Method method = distributed ? proto::parseName<proto::Method>(o.method).value() : proto::Method::Cyclic;
+    const proto::ErtMode ert = proto::parseName<proto::ErtMode>(o.cluster.ert).value();  // CLI11 checked the names
 
     nlohmann::json stats;
     stats["ertvr_stats_version"] = kStatsVersion;
@@ -190,7 +189,11 @@ void addRenderCommand(CLI::App& app) {
                     "cyclic (the paper: block-cyclic decomposition, compositors, global ERT; the default), src "
                     "(block-block decomposition, local ERT, binary-swap compositing), srclb (src with marginal "
                     "regions that move per viewpoint to balance the render times), sequential")
-        ->check(CLI::IsMember({"cyclic", "src", "srclb", "sequential"}));
+        ->check(CLI::IsMember([] {
+            std::vector<std::string> methods = proto::allNames<proto::Method>();
+            methods.push_back("sequential");  // not a protocol method: no services at all
+            return methods;
+        }()));
     cmd->add_option("--margin", options->cluster.marginVoxels, "srclb: the marginal region in voxels (default 16)")
         ->check(service::integerAtLeast(0));
     cmd->add_option("--png-encoding", options->pngEncoding,

@@ -3,6 +3,7 @@
 // the real ones; time is charged by a cost model fitted here (or given with --cost) and a network
 // model (--network). Writes the image, and a stats file with the real run's fields plus the
 // simulation's: predicted frame time, per-process busy and idle time, compositor queues, traffic.
+#include "strategy_names.hpp"
 #include "cli_checks.hpp"
 #include "commands.hpp"
 
@@ -38,10 +39,10 @@ void run(const SimulateOptions& o) {
     if (o.processes == 0 && o.renderers == 0) throw std::invalid_argument("--processes or --renderers: how many processes to simulate");
     const Scene scene = loadScene(o.scene);
     SimulationConfig config;
-    config.method = o.method == "src" ? proto::Method::Src : o.method == "srclb" ? proto::Method::Srclb : proto::Method::Cyclic;
-    config.ert = o.ert == "local" ? proto::ErtMode::Local : o.ert == "none" ? proto::ErtMode::None : proto::ErtMode::Global;
+    config.method = proto::parseName<proto::Method>(o.method).value();  // CLI11 checked the names
+    config.ert = proto::parseName<proto::ErtMode>(o.ert).value();
     if (config.method != proto::Method::Cyclic) config.ert = proto::ErtMode::Local;  // SRC's own ERT is local
-    config.schedule = o.schedule == "paper" ? proto::Schedule::Paper : proto::Schedule::Ready;
+    config.schedule = proto::parseName<proto::Schedule>(o.schedule).value();
     config.readyWaitMs = o.readyWaitMs;
     config.network = sim::NetworkModel::parse(o.network, "--network");
     config.cores = o.cores;
@@ -170,13 +171,13 @@ void addSimulateCommand(CLI::App& app) {
     cmd->add_option("--network", options->network,
                     "LATENCY_US,BANDWIDTH_GBPS of every link (default 10,2: the paper's Myrinet class; 2,12.5 is 100 Gb/s)");
     cmd->add_option("--schedule", options->schedule, "Global ERT: ready (default) or paper")
-        ->check(CLI::IsMember({"ready", "paper"}));
+        ->check(CLI::IsMember(proto::allNames<proto::Schedule>()));
     cmd->add_option("--ready-wait", options->readyWaitMs, "Schedule ready: the bounded wait, in virtual ms (default 20)")
         ->check(CLI::Range(0, 600000));
     cmd->add_option("--method", options->method, "cyclic (default, the paper's), src or srclb")
-        ->check(CLI::IsMember({"cyclic", "src", "srclb"}));
+        ->check(CLI::IsMember(proto::allNames<proto::Method>()));
     cmd->add_option("--ert", options->ert, "cyclic: global (default), local or none")
-        ->check(CLI::IsMember({"global", "local", "none"}));
+        ->check(CLI::IsMember(proto::allNames<proto::ErtMode>()));
     cmd->add_option("--margin", options->marginVoxels, "srclb: the marginal region in voxels (default 16)");
     cmd->add_option("--views", options->views, "Simulate the first K views (default 1)")->check(service::integerAtLeast(1));
     cmd->add_option("--cost", options->cost,
