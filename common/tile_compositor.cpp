@@ -3,6 +3,7 @@
 #include "compositing.hpp"
 #include "tile_grid.hpp"
 
+#include <algorithm>
 #include <string>
 
 namespace ertvr {
@@ -13,26 +14,49 @@ bool overlap(const PixelRect& a, const PixelRect& b) {
 }
 }  // namespace
 
-TileCompositor::TileCompositor(int tileId, const PixelRect& rect, std::vector<int> order, std::vector<PixelRect> pieces)
-    : tileId_(tileId), rect_(rect), order_(std::move(order)), received_(order_.size(), false),
-      done_(order_.size(), false), ready_(order_.size(), false) {
-    if (!pieces.empty() && pieces.size() != order_.size())
-        throw std::invalid_argument("tile " + std::to_string(tileId) + ": " + std::to_string(pieces.size()) +
-                                    " pieces for " + std::to_string(order_.size()) + " blocks");
-    for (std::size_t i = 0; i < order_.size(); ++i) {
-        position_[order_[i]] = i;
+TileCompositor::TileCompositor(int tileId, const PixelRect& rect, const std::vector<int>& order,
+                               const std::vector<PixelRect>& pieces)
+    : tileId_(tileId), rect_(rect) {
+    reset(order, pieces);
+}
+
+void TileCompositor::reset(const std::vector<int>& order, const std::vector<PixelRect>& pieces) {
+    if (!pieces.empty() && pieces.size() != order.size())
+        throw std::invalid_argument("tile " + std::to_string(tileId_) + ": " + std::to_string(pieces.size()) +
+                                    " pieces for " + std::to_string(order.size()) + " blocks");
+    const std::size_t n = order.size();
+    order_.assign(order.begin(), order.end());
+    received_.assign(n, false);
+    done_.assign(n, false);
+    ready_.assign(n, false);
+    composited_ = 0;
+    bufferedEarly_ = 0;
+    staleness_ = {};
+    position_.assign(n == 0 ? 0 : static_cast<std::size_t>(*std::max_element(order_.begin(), order_.end())) + 1, npos);
+    pieces_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+        position_[static_cast<std::size_t>(order_[i])] = i;
         pieces_.push_back(pieces.empty() ? rect_ : TileGrid::intersect(pieces[i], rect_));
     }
+    if (behind_.size() < n) behind_.resize(n);
+    if (pending_.size() < n) pending_.resize(n);
+    if (served_.size() < n) served_.resize(n);
     // Two blocks are ordered here only if their pieces share pixels; an empty piece (a block that
     // touches the tile only at its edge) then waits for nothing and holds nothing up.
-    behind_.resize(order_.size());
-    for (std::size_t i = 0; i < order_.size(); ++i)
-        for (std::size_t j = i + 1; j < order_.size(); ++j)
+    for (std::size_t i = 0; i < n; ++i) {
+        behind_[i].clear();
+        pending_[i].held = false;
+        served_[i].clear();
+        for (std::size_t j = i + 1; j < n; ++j)
             if (overlap(pieces_[i], pieces_[j])) behind_[i].push_back(j);
-    for (std::size_t i = 0; i < order_.size(); ++i) ready_[i] = inFrontDone(i);
-    SubImage blank;
-    blank.reset(rect);
-    pixels_ = std::move(blank.pixels);
+    }
+    for (std::size_t i = 0; i < n; ++i) ready_[i] = inFrontDone(i);
+    image_.reset(rect_);
+}
+
+std::size_t TileCompositor::indexOf(int blockId) const {
+    return blockId >= 0 && static_cast<std::size_t>(blockId) < position_.size() ? position_[static_cast<std::size_t>(blockId)]
+                                                                                : npos;
 }
 
 bool TileCompositor::inside(const PixelRect& r, const PixelRect& outer) const {
@@ -46,18 +70,21 @@ bool TileCompositor::inFrontDone(std::size_t index) const {
 }
 
 void TileCompositor::accept(int blockId, const PixelRect& rect, const float* pixels) {
-    const auto found = position_.find(blockId);
-    const std::string where = "tile " + std::to_string(tileId_) + ": block " + std::to_string(blockId);
-    if (found == position_.end()) throw std::invalid_argument(where + " does not overlap this tile");
-    const std::size_t index = found->second;
-    if (received_[index]) throw std::invalid_argument(where + " sent a second subimage");
-    if (!inside(rect, rect_)) throw std::invalid_argument(where + ": subimage rectangle outside the tile");
-    if (!inside(rect, pieces_[index])) throw std::invalid_argument(where + ": subimage rectangle outside its footprint");
+    const std::size_t index = indexOf(blockId);
+    // Built only to throw: a string each subimage was an allocation per message.
+    const auto where = [&] { return "tile " + std::to_string(tileId_) + ": block " + std::to_string(blockId); };
+    if (index == npos) throw std::invalid_argument(where() + " does not overlap this tile");
+    if (received_[index]) throw std::invalid_argument(where() + " sent a second subimage");
+    if (!inside(rect, rect_)) throw std::invalid_argument(where() + ": subimage rectangle outside the tile");
+    if (!inside(rect, pieces_[index])) throw std::invalid_argument(where() + ": subimage rectangle outside its footprint");
     received_[index] = true;
 
     if (!ready_[index]) {
         const std::size_t n = 4 * static_cast<std::size_t>(rect.isEmpty() ? 0 : rect.area());
-        pending_[index] = {rect, std::vector<float>(pixels, pixels + n)};
+        Pending& p = pending_[index];
+        p.held = true;
+        p.rect = rect;
+        p.pixels.assign(pixels, pixels + n);
         ++bufferedEarly_;
         return;
     }
@@ -67,7 +94,7 @@ void TileCompositor::accept(int blockId, const PixelRect& rect, const float* pix
 void TileCompositor::composite(std::size_t index, const PixelRect& rect, const float* pixels) {
     if (!rect.isEmpty())
         for (int y = rect.y0; y < rect.y1; ++y) {
-            float* acc = &pixels_[4 * (static_cast<std::size_t>(y - rect_.y0) * rect_.width() + (rect.x0 - rect_.x0))];
+            float* acc = image_.at(rect.x0, y);
             const float* in = pixels + 4 * static_cast<std::size_t>(y - rect.y0) * rect.width();
             compositeUnder(acc, in, static_cast<std::size_t>(rect.width()));
         }
@@ -79,35 +106,33 @@ void TileCompositor::composite(std::size_t index, const PixelRect& rect, const f
         if (ready_[j] || !inFrontDone(j)) continue;
         ready_[j] = true;
         becameReady(j);
-        const auto it = pending_.find(j);
-        if (it == pending_.end()) continue;
-        const Pending buffered = std::move(it->second);
-        pending_.erase(it);
+        Pending& buffered = pending_[j];
+        if (!buffered.held) continue;
+        buffered.held = false;
         composite(j, buffered.rect, buffered.pixels.data());
     }
 }
 
 void TileCompositor::becameReady(std::size_t index) {
-    const auto [first, last] = served_.equal_range(index);
-    for (auto it = first; it != last; ++it) {
-        staleness_.servedSum += it->second.meanT;
-        staleness_.exactSum += meanTransparency(it->second.rect);
+    for (const Served& s : served_[index]) {
+        staleness_.servedSum += s.meanT;
+        staleness_.exactSum += meanTransparency(s.rect);
         ++staleness_.count;
     }
-    served_.erase(first, last);
+    served_[index].clear();
     if (listener_) listener_(order_[index]);
 }
 
 bool TileCompositor::ready(int blockId) const {
-    const auto found = position_.find(blockId);
-    return found != position_.end() && ready_[found->second];
+    const std::size_t index = indexOf(blockId);
+    return index != npos && ready_[index];
 }
 
 bool TileCompositor::serve(int blockId, const PixelRect& rect, float* out) {
     transparency(rect, out);
-    const auto found = position_.find(blockId);
-    if (found == position_.end()) return false;
-    const bool exact = ready_[found->second];
+    const std::size_t index = indexOf(blockId);
+    if (index == npos) return false;
+    const bool exact = ready_[index];
     if (rect.isEmpty()) return exact;
     double sum = 0;
     for (std::size_t i = 0, n = static_cast<std::size_t>(rect.area()); i < n; ++i) sum += out[i];
@@ -118,7 +143,7 @@ bool TileCompositor::serve(int blockId, const PixelRect& rect, float* out) {
         staleness_.exactSum += mean;
         ++staleness_.count;
     } else {
-        served_.insert({found->second, {rect, mean}});
+        served_[index].push_back({rect, mean});
     }
     return exact;
 }
@@ -127,14 +152,14 @@ double TileCompositor::meanTransparency(const PixelRect& rect) const {
     double sum = 0;
     for (int y = rect.y0; y < rect.y1; ++y)
         for (int x = rect.x0; x < rect.x1; ++x)
-            sum += pixels_[4 * (static_cast<std::size_t>(y - rect_.y0) * rect_.width() + (x - rect_.x0)) + 3];
+            sum += image_.at(x, y)[3];
     return sum / static_cast<double>(rect.area());
 }
 
 void TileCompositor::transparency(const PixelRect& rect, float* out) const {
     for (int y = rect.y0; y < rect.y1; ++y)
         for (int x = rect.x0; x < rect.x1; ++x)
-            *out++ = pixels_[4 * (static_cast<std::size_t>(y - rect_.y0) * rect_.width() + (x - rect_.x0)) + 3];
+            *out++ = image_.at(x, y)[3];
 }
 
 }  // namespace ertvr

@@ -17,7 +17,6 @@
 
 #include <cstdint>
 #include <functional>
-#include <map>
 #include <stdexcept>
 #include <vector>
 
@@ -28,7 +27,12 @@ public:
     // `order` is list M: the ids of every block whose footprint overlaps the tile, front to back;
     // `pieces` their footprints (clipped to the tile or not), in the same order. Without pieces every
     // block covers the whole tile: then blocks are composited strictly in M order.
-    TileCompositor(int tileId, const PixelRect& rect, std::vector<int> order, std::vector<PixelRect> pieces = {});
+    TileCompositor(int tileId, const PixelRect& rect, const std::vector<int>& order, const std::vector<PixelRect>& pieces = {});
+
+    // Starts the tile afresh with a new list M and its pieces (as the constructor), keeping the
+    // memory of every buffer: a compositor owns the same tiles frame after frame, and once the
+    // buffers have grown to a session's lists a frame allocates nothing here.
+    void reset(const std::vector<int>& order, const std::vector<PixelRect>& pieces = {});
 
     // Takes block `blockId`'s subimage for this tile: `pixels` holds (r, g, b, T) for every pixel of
     // `rect` (premultiplied colour; rect may be empty: nothing rendered there). Throws
@@ -61,15 +65,17 @@ public:
     int tileId() const { return tileId_; }
     const PixelRect& rect() const { return rect_; }
     // (r, g, b, T) per pixel of the tile, row by row.
-    const std::vector<float>& pixels() const { return pixels_; }
-    // Hands the finished tile's pixels to whoever sends them, without a copy; pixels() is empty after.
-    std::vector<float> takePixels() { return std::move(pixels_); }
+    const std::vector<float>& pixels() const { return image_.pixels; }
+    // Hands the finished tile's pixels to whoever sends them, without a copy, in exchange for the
+    // sender's buffer (of the same size from the last frame), which reset() blanks for the next one.
+    void swapPixels(std::vector<float>& other) { image_.pixels.swap(other); }
     // How many blocks of M are composited.
     std::size_t composited() const { return composited_; }
     std::uint64_t bufferedEarly() const { return bufferedEarly_; }
 
 private:
     struct Pending {
+        bool held = false;
         PixelRect rect;
         std::vector<float> pixels;
     };
@@ -84,19 +90,24 @@ private:
     double meanTransparency(const PixelRect& rect) const;
     // Block `index` became ready: measure what was served for it and tell the listener.
     void becameReady(std::size_t index);
+    // Block `blockId`'s index in M, or npos.
+    std::size_t indexOf(int blockId) const;
+    static constexpr std::size_t npos = static_cast<std::size_t>(-1);
 
     int tileId_;
     PixelRect rect_;
     std::vector<int> order_;
     std::vector<PixelRect> pieces_;         // by index in M, clipped to the tile
-    std::vector<std::vector<std::size_t>> behind_;  // by index in M: the later blocks whose pieces overlap it
-    std::map<int, std::size_t> position_;   // block id -> index in M
+    // The vectors of vectors below are by index in M and only ever grow, so that the inner ones keep
+    // their memory from frame to frame; past order_.size() they are unused.
+    std::vector<std::vector<std::size_t>> behind_;  // the later blocks whose pieces overlap it
+    std::vector<std::size_t> position_;     // block id -> index in M, or npos
     std::vector<bool> received_, done_, ready_;
     std::size_t composited_ = 0;
-    std::map<std::size_t, Pending> pending_;  // by index in M
-    std::vector<float> pixels_;
+    std::vector<Pending> pending_;          // the subimages buffered early (held)
+    SubImage image_;                        // the tile composited so far
     std::uint64_t bufferedEarly_ = 0;
-    std::multimap<std::size_t, Served> served_;  // by index in M, until the block is ready
+    std::vector<std::vector<Served>> served_;  // what was served for each block until it is ready
     Staleness staleness_;
     std::function<void(int)> listener_;
 };

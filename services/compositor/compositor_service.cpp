@@ -2,6 +2,8 @@
 
 #include "process_stats.hpp"
 
+#include <algorithm>
+
 namespace ertvr::service {
 
 bool CompositorService::handle(Incoming& in) {
@@ -20,6 +22,7 @@ bool CompositorService::handle(Incoming& in) {
 void CompositorService::onSessionEnd() {
     frame_.reset();
     tiles_.clear();
+    batches_.clear();
     held_.clear();
     answeredHeld_.clear();
     disconnected_.clear();
@@ -37,10 +40,10 @@ void CompositorService::onSetup(const proto::Setup& setup) {
         abandoned_ = *frame_;
     }
     frame_.reset();
-    tiles_.clear();
     held_.clear();
     answeredHeld_.clear();
     session_ = std::make_unique<Session>(setup);
+    buildTiles();
     log_.info("setup: %d tiles, %d blocks, %u renderers", session_->tiles.count(), session_->blocks.count(), setup.renderers);
     sendToLauncher(proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes(), 0, {}});
 }
@@ -58,26 +61,42 @@ void CompositorService::onRestyle(const proto::Restyle& restyle) {
     setup.imageHeight = restyle.imageHeight;
     session_ = std::make_unique<Session>(setup);
     frame_.reset();
-    tiles_.clear();
+    buildTiles();
     sendToLauncher(proto::Ready{proto::Role::Compositor, setup.rank, peakRssBytes(), 0, {}});
+}
+
+void CompositorService::buildTiles() {
+    tiles_.clear();
+    batches_.clear();
+    std::size_t batchBytes = 0;
+    for (int t = 0; t < session_->tiles.count(); ++t) {
+        if (session_->tileOwner(t) != static_cast<int>(session_->setup.rank)) continue;
+        const PixelRect rect = session_->tiles.rect(t);
+        tiles_.emplace(t, TileCompositor(t, rect, {})).first->second.onReady([this, t](int block) { answerHeld(t, block); });
+        // Tiles go in batches of up to kTileBatchPixelBytes: at 128x128 tiles on 512x512 one message
+        // per tile was 16,384 messages a frame from one compositor.
+        const std::size_t bytes = 4 * sizeof(float) * static_cast<std::size_t>(std::max<long long>(rect.area(), 0));
+        if (batches_.empty() || (batchBytes > 0 && batchBytes + bytes > proto::kTileBatchPixelBytes)) {
+            batches_.emplace_back(proto::TileBatch{});
+            batchBytes = 0;
+        }
+        std::get<proto::TileBatch>(batches_.back()).tiles.push_back({static_cast<std::uint32_t>(t), rect, {}});
+        batchBytes += bytes;
+    }
 }
 
 void CompositorService::onFrameStart(const proto::FrameStart& start) {
     if (!session_) throw std::runtime_error("frame start before setup");
     const FramePlan plan = session_->plan(start.view);
-    tiles_.clear();
     held_.clear();
     answeredHeld_.clear();
     disconnected_.clear();
-    for (int t = 0; t < session_->tiles.count(); ++t)
-        if (session_->tileOwner(t) == static_cast<int>(session_->setup.rank)) {
-            std::vector<int> order = plan.blocksOverlapping(session_->tiles, t);
-            std::vector<PixelRect> pieces;
-            for (int block : order) pieces.push_back(plan.footprints[static_cast<std::size_t>(block)]);
-            auto& tile =
-                tiles_.emplace(t, TileCompositor(t, session_->tiles.rect(t), std::move(order), std::move(pieces))).first->second;
-            tile.onReady([this, t](int block) { answerHeld(t, block); });
-        }
+    for (auto& [t, tile] : tiles_) {
+        const std::vector<int> order = plan.blocksOverlapping(session_->tiles, t);
+        pieces_.clear();
+        for (int block : order) pieces_.push_back(plan.footprints[static_cast<std::size_t>(block)]);
+        tile.reset(order, pieces_);
+    }
     frame_ = start.frameId;
     renderersFinished_ = 0;
     requestsServed_ = 0;
@@ -132,13 +151,17 @@ void CompositorService::onTransparencyRequest(const std::string& peer, const pro
 }
 
 void CompositorService::reply(const std::string& peer, TileCompositor& t, const proto::TransparencyRequest& request) {
-    proto::TransparencyReply reply{request.frameId, request.blockId, request.tileId, request.rect, {}};
+    auto& reply = std::get<proto::TransparencyReply>(reply_);
+    reply.frameId = request.frameId;
+    reply.blockId = request.blockId;
+    reply.tileId = request.tileId;
+    reply.rect = request.rect;
     reply.transparency.resize(static_cast<std::size_t>(request.rect.area()));
     reply.exact = t.serve(static_cast<int>(request.blockId), request.rect, reply.transparency.data());
     ++requestsServed_;
     // A renderer that has gone is the launcher's to notice (its connection watch), which deals its
     // blocks to the others and starts the frame again; the reply itself is worth nothing then.
-    if (!transport_.sendTo(router_, peer, reply) && disconnected_.insert(peer).second)
+    if (!transport_.sendTo(router_, peer, reply_) && disconnected_.insert(peer).second)
         log_.warn("frame %u: a renderer has disconnected; its transparency replies (block %u tile %u and any later) "
                   "are not delivered",
                   request.frameId, request.blockId, request.tileId);
@@ -187,23 +210,14 @@ void CompositorService::finishFrame() {
         composited += t.composited();
         early += t.bufferedEarly();
     }
-    // Tiles go in batches of up to kTileBatchPixelBytes: at 128x128 tiles on 512x512 one message per
-    // tile was 16,384 messages a frame from one compositor. The pixels move into the batch rather
-    // than being copied: the frame is done with them, and a copy of every tile was a frame's largest
-    // transient allocation.
-    proto::TileBatch batch{*frame_, {}};
-    std::size_t batchBytes = 0;
-    for (auto& [id, t] : tiles_) {
-        const std::size_t bytes = t.pixels().size() * sizeof(float);
-        if (!batch.tiles.empty() && batchBytes + bytes > proto::kTileBatchPixelBytes) {
-            sendToLauncher(batch);
-            batch.tiles.clear();
-            batchBytes = 0;
-        }
-        batch.tiles.push_back({static_cast<std::uint32_t>(id), t.rect(), t.takePixels()});
-        batchBytes += bytes;
+    // The pixels are swapped into the batches, not copied: the frame is done with them, and a copy
+    // of every tile was a frame's largest transient allocation.
+    for (proto::Message& message : batches_) {
+        auto& batch = std::get<proto::TileBatch>(message);
+        batch.frameId = *frame_;
+        for (auto& entry : batch.tiles) tiles_.at(static_cast<int>(entry.tileId)).swapPixels(entry.pixels);
+        sendToLauncher(message);
     }
-    if (!batch.tiles.empty()) sendToLauncher(batch);
     const TrafficByType received = transport_.received().since(receivedBefore_);
     proto::CompositorFinish finish{*frame_, session_->setup.rank, composited, early, requestsServed_,
                                    received.total().messages, received.total().bytes, peakRssBytes(),

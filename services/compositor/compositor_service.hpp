@@ -20,6 +20,7 @@
 #include <set>
 #include <string>
 #include <tuple>
+#include <vector>
 
 namespace ertvr::service {
 
@@ -42,6 +43,9 @@ private:
     void onSubimage(const proto::Subimage& sub);
     void onRendererFinish(const proto::RendererFinish& finish);
     void finishFrame();
+    // The session's tiles and batches, built once per session (setup, restyle) and reused by every
+    // frame: built anew each frame, they (with the reply) were a third of a frame's allocations.
+    void buildTiles();
     TileCompositor* tile(std::uint32_t frameId, std::uint32_t tileId, const char* what);
     void reply(const std::string& peer, TileCompositor& t, const proto::TransparencyRequest& request);
     // The prefix of `tileId` reached `blockId`: the requests held for it are answered, now exact.
@@ -49,7 +53,15 @@ private:
 
     std::unique_ptr<Session> session_;
     std::optional<std::uint32_t> frame_;
-    std::map<int, TileCompositor> tiles_;  // this compositor's tiles in the current frame
+    std::map<int, TileCompositor> tiles_;  // this compositor's tiles, reset at each frame's start
+    std::vector<PixelRect> pieces_;        // a tile's pieces, while its frame starts
+    // The frame's TileBatch messages, each with its tiles' ids, rects and pixel buffers; the pixels
+    // are swapped with the tiles' at the frame's end. Kept as messages: sending a TileBatch made a
+    // proto::Message of it, a copy of every pixel.
+    std::vector<proto::Message> batches_;
+    // The transparency reply being sent, its buffer kept for the next: as a TransparencyReply, each
+    // was allocated and then copied into a proto::Message.
+    proto::Message reply_ = proto::TransparencyReply{};
     std::uint32_t renderersFinished_ = 0;
     std::uint64_t requestsServed_ = 0, requestsHeld_ = 0;
     // (tile, block, peer) -> the request held until the block is ready for the tile; and those held

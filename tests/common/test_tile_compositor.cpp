@@ -172,3 +172,46 @@ TEST_CASE("a subimage outside its block's footprint is refused", "[tile_composit
     CHECK_THROWS_WITH(t.accept(1, {4, 0, 6, 2}, px.data()), Catch::Contains("outside its footprint"));
     CHECK_THROWS_AS(TileCompositor(0, {0, 0, 10, 10}, {1, 2}, {{0, 0, 5, 10}}), std::invalid_argument);
 }
+
+TEST_CASE("a tile reset for the next frame composites as a fresh one, whatever the last frame left", "[tile_compositor]") {
+    // The compositor keeps its tiles for a session and resets them each frame: nothing of a frame
+    // (buffered subimages, served means, readiness, pixels swapped out to be sent) may reach the next.
+    std::mt19937 rng(5);
+    const PixelRect tile{8, 4, 32, 20};
+    TileCompositor reused(2, tile, {});
+    const std::vector<std::vector<int>> frames{{3, 1, 4, 0, 6, 2}, {7, 5}, {9, 0, 8, 2, 1, 6, 3, 5}, {}, {4, 2, 0}};
+    for (const std::vector<int>& order : frames) {
+        const std::vector<Piece> pieces = randomPieces(tile, order, rng);
+        std::vector<PixelRect> footprints;
+        for (const Piece& p : pieces) footprints.push_back(p.rect);
+        std::vector<std::size_t> arrival(pieces.size());
+        std::iota(arrival.begin(), arrival.end(), 0);
+        std::shuffle(arrival.begin(), arrival.end(), rng);
+
+        reused.reset(order, footprints);
+        TileCompositor fresh(2, tile, order, footprints);
+        std::vector<int> heardReused, heardFresh;
+        reused.onReady([&](int block) { heardReused.push_back(block); });
+        fresh.onReady([&](int block) { heardFresh.push_back(block); });
+        std::vector<float> servedReused(static_cast<std::size_t>(tile.area())), servedFresh(servedReused.size());
+        for (std::size_t i : arrival) {
+            const Piece& p = pieces[i];
+            CHECK(reused.serve(p.block, tile, servedReused.data()) == fresh.serve(p.block, tile, servedFresh.data()));
+            CHECK(servedReused == servedFresh);
+            reused.accept(p.block, p.rect, p.pixels.data());
+            fresh.accept(p.block, p.rect, p.pixels.data());
+        }
+        REQUIRE(reused.complete());
+        CHECK(reused.composited() == order.size());
+        CHECK(reused.pixels() == fresh.pixels());  // bit for bit
+        CHECK(reused.bufferedEarly() == fresh.bufferedEarly());
+        CHECK(reused.staleness().count == fresh.staleness().count);
+        CHECK(reused.staleness().servedSum == fresh.staleness().servedSum);
+        CHECK(reused.staleness().exactSum == fresh.staleness().exactSum);
+        CHECK(heardReused == heardFresh);
+        // As the compositor sends it: the pixels go out, a used buffer of the last frame comes back.
+        std::vector<float> sent(fresh.pixels().size(), -7.0f);
+        reused.swapPixels(sent);
+        CHECK(sent == fresh.pixels());
+    }
+}
