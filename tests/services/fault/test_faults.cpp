@@ -170,7 +170,9 @@ TEST_CASE("fault: a renderer killed and restarted on its endpoint takes its bloc
     nlohmann::json scene = sceneJson(kScene, 0.99);
     scene["camera"].erase("orbit");
     scene["camera"]["ring"] = {{"count", 40}};
-    scene["image"] = {{"width", 192}, {"height", 160}};  // frames long enough to see the restart in a few
+    // Frames long enough (about 40 ms here) that a restart shows within a few: at 192x160 the packet
+    // kernel renders one in 10 ms, less than a restarted process takes to be found again.
+    scene["image"] = {{"width", 384}, {"height", 320}};
     std::ofstream(dir / "ring.json") << scene.dump();
     const std::string launch = kErtvr + " render " + (dir / "ring.json").string() + " --cluster " +
                                (dir / "cluster.json").string() + " --blocks 3x3x3 --tiles 4x4 --peer-timeout 2" +
