@@ -15,6 +15,10 @@ MacrocellGrid::MacrocellGrid(std::array<int, 3> volumeDims, int cellSize) : Cell
     min_.assign(n, std::numeric_limits<float>::max());
     max_.assign(n, std::numeric_limits<float>::lowest());
     reach_.assign(n, 0);
+    for (int a = 0; a < 3; ++a) {
+        planes_[a].resize(static_cast<std::size_t>(cells()[a]) + 1);
+        for (int c = 0; c <= cells()[a]; ++c) planes_[a][static_cast<std::size_t>(c)] = plane(a, c);
+    }
 }
 
 void MacrocellGrid::computeRanges(const Brick& brick, const CellBox& region) {

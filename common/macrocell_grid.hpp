@@ -93,6 +93,8 @@ public:
     // reach smaller, never wrong.
     static constexpr int kMaxReach = 16;
     const std::uint8_t* emptyReach() const { return reach_.data(); }
+    // plane(axis, c) at [c] for c in 0..cells: a load where the ray caster's cell walk needs them.
+    const double* planes(int axis) const { return planes_[axis].data(); }
     bool empty(std::size_t cell) const { return reach_[cell] != 0; }
     long long emptyCellCount() const;
     // The smallest box of cells that holds every non-empty cell of `region`: a ray takes samples in
@@ -102,6 +104,7 @@ public:
 private:
     std::vector<float> min_, max_;
     std::vector<std::uint8_t> reach_;
+    std::array<std::vector<double>, 3> planes_;
 };
 
 }  // namespace ertvr

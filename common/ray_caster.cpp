@@ -74,7 +74,7 @@ struct KernelContext {
     double volumePlanes[3][2], regionPlanes[3][2], occupiedPlanes[3][2];
     double inverseSpacing[3], inverseCellSize;
     std::ptrdiff_t cellStride[3];  // from a cell's index to its neighbours' along each axis
-    const double* planes[3];  // the grid's planes per axis, MacrocellGrid::plane(axis, c) at [c]: a load in the cell walk
+    const double* planes[3];  // MacrocellGrid::planes(axis): a load, not a computation, in the cell walk
     float gradientScale[3];  // 1 / (2 spacing): a central difference per world unit
     bool orthographic;
     double direction[3], inverse[3];
@@ -759,12 +759,7 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
         c.occupiedPlanes[a][0] = grid_.plane(a, c.region.lo[a]);
         c.occupiedPlanes[a][1] = grid_.plane(a, c.region.hi[a]);
     }
-    std::vector<double> planes[3];
-    for (int a = 0; a < 3; ++a) {
-        planes[a].resize(static_cast<std::size_t>(all.hi[a]) + 1);
-        for (int p = 0; p <= all.hi[a]; ++p) planes[a][static_cast<std::size_t>(p)] = grid_.plane(a, p);
-        c.planes[a] = planes[a].data();
-    }
+    for (int a = 0; a < 3; ++a) c.planes[a] = grid_.planes(a);
     c.cellStride[0] = 1;
     c.cellStride[1] = all.hi[0];
     c.cellStride[2] = static_cast<std::ptrdiff_t>(all.hi[0]) * all.hi[1];
