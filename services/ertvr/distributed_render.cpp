@@ -501,7 +501,7 @@ void DistributedRenderer::sendSlabs(int socket, std::uint32_t holding, const Vox
                 piece.values = std::decay_t<decltype(values)>(first, first + static_cast<std::ptrdiff_t>(slice * (piece.hi[2] - z)));
             },
             region.values);
-        transport_.send(socket, piece);
+        transport_.send(socket, std::move(piece));  // as an lvalue, the slab would be copied into the message
     }
 }
 

@@ -529,7 +529,8 @@ void RendererService::sendPieces(std::uint32_t frameId, int block, const PixelRe
                     piece.pixels.insert(piece.pixels.end(), sub->at(box.x0, y), sub->at(box.x0, y) + 4 * box.width());
             }
         }
-        transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))], piece);
+        // Moved into the message: passed as an lvalue it would be copied, pixels and all.
+        transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))], std::move(piece));
     }
 }
 
