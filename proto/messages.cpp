@@ -1,16 +1,21 @@
 // Encoding and decoding of the wire protocol (README.md has the byte layout).
 //
-// Writer and Reader put every field in one line and own the byte order and the bounds checks; the
-// check() overloads hold the rules that relate fields to each other and run on both sides, so
+// The fields of every message are listed once, in message_fields.hpp. Writer and Reader walk those
+// lists, take each field's wire form from its C++ type and own the byte order and the bounds checks;
+// the check() overloads hold the rules that relate fields to each other and run on both sides, so
 // encode refuses exactly what decode would refuse.
 #include "messages.hpp"
 
+#include "message_fields.hpp"
+
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <type_traits>
 #include <utility>
 
@@ -21,11 +26,6 @@ namespace {
 constexpr std::size_t kHeaderBytes = 8;
 // Scene JSON and paths are tiny; the limit keeps a forged length from reserving a large buffer.
 constexpr std::size_t kMaxStringBytes = std::size_t(16) << 20;
-constexpr std::size_t kTrafficEntryBytes = sizeof(std::uint16_t) + 2 * sizeof(std::uint64_t);
-constexpr std::size_t kCellBoxBytes = 6 * sizeof(std::int32_t);
-constexpr std::size_t kOccupiedBlockBytes = sizeof(std::uint32_t) + kCellBoxBytes;
-// A batched tile's id, rect and pixel count, before its pixels.
-constexpr std::size_t kBatchTileBytes = sizeof(std::uint32_t) + 4 * sizeof(std::int32_t) + sizeof(std::uint32_t);
 // Images never come close; bounding coordinates keeps rect areas and pixel counts far from overflow.
 constexpr int kMaxCoordinate = 65536;
 constexpr int kRgbaChannels = 4;
@@ -49,6 +49,49 @@ U loadLittle(const std::uint8_t* bytes) {
     return value;
 }
 
+template <class T>
+struct IsVector : std::false_type {};
+template <class T>
+struct IsVector<std::vector<T>> : std::true_type {};
+template <class T>
+struct IsArray : std::false_type {};
+template <class T, std::size_t N>
+struct IsArray<std::array<T, N>> : std::true_type {};
+
+// An enum is one byte on the wire, except a message type (in traffic entries), which is a u16.
+template <class E>
+using EnumWire = std::conditional_t<std::is_same_v<E, MessageType>, std::uint16_t, std::uint8_t>;
+
+// The fewest bytes a field of type T takes: what a vector's count must leave room for per element.
+class MinBytes {
+public:
+    template <class T>
+    void operator()(std::string_view, const T& value) {
+        if constexpr (std::is_enum_v<T>) bytes += sizeof(EnumWire<T>);
+        else if constexpr (std::is_arithmetic_v<T>) bytes += sizeof(T);  // bool is one byte
+        else if constexpr (std::is_same_v<T, std::optional<double>>) bytes += 1 + sizeof(double);
+        else if constexpr (std::is_same_v<T, PixelRect>) bytes += 4 * sizeof(std::int32_t);
+        else if constexpr (std::is_same_v<T, Vec3>) bytes += 3 * sizeof(double);
+        else if constexpr (std::is_same_v<T, VoxelRegion::Values>) bytes += 1 + sizeof(std::uint32_t);
+        else if constexpr (std::is_same_v<T, std::string> || IsVector<T>::value) bytes += sizeof(std::uint32_t);
+        else if constexpr (IsArray<T>::value) for (const auto& e : value) (*this)("", e);
+        else fields(*this, value);
+    }
+    void encoded(std::string_view, const std::vector<float>&, PixelEncoding) { bytes += sizeof(std::uint32_t); }
+
+    std::size_t bytes = 0;
+};
+
+template <class T>
+std::size_t minWireBytes() {
+    static const std::size_t bytes = [] {
+        MinBytes sizer;
+        sizer("", T{});
+        return sizer.bytes;
+    }();
+    return bytes;
+}
+
 // Appends the fields of one message, little-endian.
 class Writer {
 public:
@@ -58,21 +101,61 @@ public:
         u16(static_cast<std::uint16_t>(type));
     }
 
-    void u8(std::uint8_t value) { out_.push_back(value); }
+    template <class T>
+    void operator()(std::string_view field, const T& value) {
+        if constexpr (std::is_same_v<T, bool>) {
+            out_.push_back(value ? 1 : 0);
+        } else if constexpr (std::is_enum_v<T>) {
+            little(static_cast<EnumWire<T>>(value));
+        } else if constexpr (std::is_same_v<T, float>) {
+            little(std::bit_cast<std::uint32_t>(value));
+        } else if constexpr (std::is_same_v<T, double>) {
+            little(std::bit_cast<std::uint64_t>(value));
+        } else if constexpr (std::is_integral_v<T>) {
+            little(static_cast<std::make_unsigned_t<T>>(value));
+        } else if constexpr (std::is_same_v<T, std::optional<double>>) {
+            (*this)(field, value.has_value());
+            (*this)(field, value.value_or(0.0));
+        } else if constexpr (std::is_same_v<T, PixelRect>) {
+            for (std::int32_t c : {value.x0, value.y0, value.x1, value.y1}) (*this)(field, c);
+        } else if constexpr (std::is_same_v<T, Vec3>) {
+            for (int i = 0; i < 3; ++i) (*this)(field, value[i]);
+        } else if constexpr (std::is_same_v<T, std::string>) {
+            str(field, value);
+        } else if constexpr (std::is_same_v<T, VoxelRegion::Values>) {
+            voxels(field, value);
+        } else if constexpr (std::is_same_v<T, std::vector<float>>) {
+            floats(field, value);
+        } else if constexpr (IsVector<T>::value) {
+            count(field, value.size(), minWireBytes<typename T::value_type>());
+            for (const auto& element : value) (*this)(field, element);
+        } else if constexpr (IsArray<T>::value) {
+            for (const auto& element : value) (*this)(field, element);
+        } else {
+            fields(*this, value);
+        }
+    }
+
+    // Pixels in a narrower encoding: u32 count, then each value rounded to the encoding.
+    void encoded(std::string_view field, const std::vector<float>& values, PixelEncoding encoding) {
+        if (encoding == PixelEncoding::Float32) return floats(field, values);
+        count(field, values.size(), bytesPerChannel(encoding));
+        if (encoding == PixelEncoding::Half)
+            for (float value : values) little(floatToHalf(value));
+        else
+            for (float value : values) out_.push_back(floatToUnorm8(value));
+    }
+
+    std::vector<std::uint8_t> take() {
+        if (out_.size() > kMaxMessageBytes)
+            throw ProtocolError(std::string(type_) + ": message of " + std::to_string(out_.size()) +
+                                " bytes exceeds the limit of " + std::to_string(kMaxMessageBytes));
+        return std::move(out_);
+    }
+
+private:
     void u16(std::uint16_t value) { little(value); }
     void u32(std::uint32_t value) { little(value); }
-    void u64(std::uint64_t value) { little(value); }
-    void i32(std::int32_t value) { little(static_cast<std::uint32_t>(value)); }
-    void f32(float value) { little(std::bit_cast<std::uint32_t>(value)); }
-    void f64(double value) { little(std::bit_cast<std::uint64_t>(value)); }
-    void boolean(bool value) { u8(value ? 1 : 0); }
-
-    void rect(const PixelRect& r) {
-        i32(r.x0);
-        i32(r.y0);
-        i32(r.x1);
-        i32(r.y1);
-    }
 
     void str(std::string_view field, std::string_view text) {
         if (text.size() > kMaxStringBytes)
@@ -82,52 +165,6 @@ public:
         out_.insert(out_.end(), text.begin(), text.end());
     }
 
-    void strs(std::string_view field, const std::vector<std::string>& texts) {
-        count(field, texts.size(), sizeof(std::uint32_t));
-        for (const std::string& text : texts) str(field, text);
-    }
-
-    void i32s(std::string_view field, const std::vector<std::int32_t>& values) {
-        count(field, values.size(), sizeof(std::int32_t));
-        for (std::int32_t value : values) i32(value);
-    }
-
-    void cellBox(const CellBox& box) {
-        for (int v : box.lo) i32(v);
-        for (int v : box.hi) i32(v);
-    }
-
-    void cellBoxes(std::string_view field, const std::vector<CellBox>& boxes) {
-        count(field, boxes.size(), kCellBoxBytes);
-        for (const CellBox& box : boxes) cellBox(box);
-    }
-
-    void occupiedBlocks(std::string_view field, const std::vector<OccupiedBlock>& blocks) {
-        count(field, blocks.size(), kOccupiedBlockBytes);
-        for (const OccupiedBlock& o : blocks) {
-            u32(o.block);
-            cellBox(o.cells);
-        }
-    }
-
-    void batchTiles(std::string_view field, const std::vector<TileBatch::Tile>& tiles) {
-        count(field, tiles.size(), kBatchTileBytes);
-        for (const TileBatch::Tile& t : tiles) {
-            u32(t.tileId);
-            rect(t.rect);
-            floats(field, t.pixels);
-        }
-    }
-
-    void traffic(std::string_view field, const std::vector<TrafficEntry>& entries) {
-        count(field, entries.size(), kTrafficEntryBytes);
-        for (const TrafficEntry& e : entries) {
-            u16(static_cast<std::uint16_t>(e.type));
-            u64(e.messages);
-            u64(e.bytes);
-        }
-    }
-
     // The pixel vectors are the bulk of the traffic: one copy on little-endian hosts.
     void floats(std::string_view field, const std::vector<float>& values) {
         count(field, values.size(), sizeof(float));
@@ -135,13 +172,13 @@ public:
             const auto* bytes = reinterpret_cast<const std::uint8_t*>(values.data());
             out_.insert(out_.end(), bytes, bytes + values.size() * sizeof(float));
         } else {
-            for (float value : values) f32(value);
+            for (float value : values) (*this)(field, value);
         }
     }
 
     // Voxels: their type (u8, VoxelType), u32 count, then each value little-endian in that type.
     void voxels(std::string_view field, const VoxelRegion::Values& values) {
-        u8(static_cast<std::uint8_t>(values.index()));
+        out_.push_back(static_cast<std::uint8_t>(values.index()));
         std::visit(
             [&](const auto& v) {
                 using T = typename std::decay_t<decltype(v)>::value_type;
@@ -157,24 +194,6 @@ public:
             values);
     }
 
-    // Pixels in a narrower encoding: u32 count, then each value rounded to the encoding.
-    void encodedFloats(std::string_view field, const std::vector<float>& values, PixelEncoding encoding) {
-        if (encoding == PixelEncoding::Float32) return floats(field, values);
-        count(field, values.size(), bytesPerChannel(encoding));
-        if (encoding == PixelEncoding::Half)
-            for (float value : values) u16(floatToHalf(value));
-        else
-            for (float value : values) u8(floatToUnorm8(value));
-    }
-
-    std::vector<std::uint8_t> take() {
-        if (out_.size() > kMaxMessageBytes)
-            throw ProtocolError(std::string(type_) + ": message of " + std::to_string(out_.size()) +
-                                " bytes exceeds the limit of " + std::to_string(kMaxMessageBytes));
-        return std::move(out_);
-    }
-
-private:
     // Refuses a vector that cannot be counted in a u32 or would push the message past the limit,
     // before its elements are copied.
     void count(std::string_view field, std::size_t n, std::size_t elementBytes) {
@@ -201,28 +220,72 @@ public:
     Reader(std::string_view type, const std::uint8_t* data, std::size_t size, std::size_t offset)
         : type_(type), data_(data), size_(size), pos_(offset) {}
 
-    std::uint8_t u8(std::string_view field) { return *take(field, 1); }
-    std::uint16_t u16(std::string_view field) { return little<std::uint16_t>(field); }
-    std::uint32_t u32(std::string_view field) { return little<std::uint32_t>(field); }
-    std::uint64_t u64(std::string_view field) { return little<std::uint64_t>(field); }
-    std::int32_t i32(std::string_view field) { return static_cast<std::int32_t>(u32(field)); }
-    double f64(std::string_view field) { return std::bit_cast<double>(u64(field)); }
-
-    bool boolean(std::string_view field) {
-        const std::uint8_t value = u8(field);
-        if (value > 1) fail(type_, field, "invalid bool byte " + std::to_string(value));
-        return value == 1;
+    template <class T>
+    void operator()(std::string_view field, T& value) {
+        if constexpr (std::is_same_v<T, bool>) {
+            const std::uint8_t byte = *take(field, 1);
+            if (byte > 1) fail(type_, field, "invalid bool byte " + std::to_string(byte));
+            value = byte == 1;
+        } else if constexpr (std::is_enum_v<T>) {
+            value = static_cast<T>(little<EnumWire<T>>(field));  // check() tells a value out of range
+        } else if constexpr (std::is_same_v<T, float>) {
+            value = std::bit_cast<float>(little<std::uint32_t>(field));
+        } else if constexpr (std::is_same_v<T, double>) {
+            value = std::bit_cast<double>(little<std::uint64_t>(field));
+        } else if constexpr (std::is_integral_v<T>) {
+            value = static_cast<T>(little<std::make_unsigned_t<T>>(field));
+        } else if constexpr (std::is_same_v<T, std::optional<double>>) {
+            bool present = false;
+            double number = 0;
+            (*this)(field, present);
+            (*this)(field, number);  // on the wire either way
+            value = present ? std::optional<double>(number) : std::nullopt;
+        } else if constexpr (std::is_same_v<T, PixelRect>) {
+            for (int* c : {&value.x0, &value.y0, &value.x1, &value.y1}) (*this)(field, *c);
+        } else if constexpr (std::is_same_v<T, Vec3>) {
+            for (int i = 0; i < 3; ++i) (*this)(field, value[i]);
+        } else if constexpr (std::is_same_v<T, std::string>) {
+            value = str(field);
+        } else if constexpr (std::is_same_v<T, VoxelRegion::Values>) {
+            value = voxels(field);
+        } else if constexpr (std::is_same_v<T, std::vector<float>>) {
+            value = floats(field);
+        } else if constexpr (IsVector<T>::value) {
+            value.resize(count(field, minWireBytes<typename T::value_type>()));
+            for (auto& element : value) (*this)(field, element);
+        } else if constexpr (IsArray<T>::value) {
+            for (auto& element : value) (*this)(field, element);
+        } else {
+            fields(*this, value);
+        }
     }
 
-    PixelRect rect(std::string_view field) {
-        PixelRect r;
-        r.x0 = i32(field);
-        r.y0 = i32(field);
-        r.x1 = i32(field);
-        r.y1 = i32(field);
-        return r;
+    // The encoding is read before the pixels and decides their width: it is checked here.
+    void encoded(std::string_view field, std::vector<float>& values, PixelEncoding encoding) {
+        if (static_cast<std::uint8_t>(encoding) > static_cast<std::uint8_t>(PixelEncoding::Unorm8))
+            fail(type_, "encoding",
+                 "value " + std::to_string(static_cast<unsigned>(encoding)) + " out of range [0, " +
+                     std::to_string(static_cast<unsigned>(PixelEncoding::Unorm8)) + "]");
+        if (encoding == PixelEncoding::Float32) {
+            values = floats(field);
+            return;
+        }
+        const std::size_t width = bytesPerChannel(encoding);
+        const std::size_t n = count(field, width);
+        const std::uint8_t* bytes = take(field, n * width);
+        values.resize(n);
+        for (std::size_t i = 0; i < n; ++i)
+            values[i] = encoding == PixelEncoding::Half ? halfToFloat(loadLittle<std::uint16_t>(bytes + 2 * i))
+                                                        : unorm8ToFloat(bytes[i]);
     }
 
+    void finish() const {
+        if (pos_ != size_)
+            throw ProtocolError(std::string(type_) + ": " + std::to_string(size_ - pos_) +
+                                " trailing bytes after the last field");
+    }
+
+private:
     std::string str(std::string_view field) {
         const std::size_t n = count(field, 1);
         if (n > kMaxStringBytes)
@@ -230,62 +293,6 @@ public:
                                    std::to_string(kMaxStringBytes));
         const std::uint8_t* bytes = take(field, n);
         return std::string(reinterpret_cast<const char*>(bytes), n);
-    }
-
-    std::vector<std::string> strs(std::string_view field) {
-        const std::size_t n = count(field, sizeof(std::uint32_t));
-        std::vector<std::string> texts;
-        texts.reserve(n);
-        for (std::size_t i = 0; i < n; ++i) texts.push_back(str(field));
-        return texts;
-    }
-
-    std::vector<std::int32_t> i32s(std::string_view field) {
-        std::vector<std::int32_t> values(count(field, sizeof(std::int32_t)));
-        for (std::int32_t& value : values) value = i32(field);
-        return values;
-    }
-
-    CellBox cellBox(std::string_view field) {
-        CellBox box;
-        for (int& v : box.lo) v = i32(field);
-        for (int& v : box.hi) v = i32(field);
-        return box;
-    }
-
-    std::vector<CellBox> cellBoxes(std::string_view field) {
-        std::vector<CellBox> boxes(count(field, kCellBoxBytes));
-        for (CellBox& box : boxes) box = cellBox(field);
-        return boxes;
-    }
-
-    std::vector<OccupiedBlock> occupiedBlocks(std::string_view field) {
-        std::vector<OccupiedBlock> blocks(count(field, kOccupiedBlockBytes));
-        for (OccupiedBlock& o : blocks) {
-            o.block = u32(field);
-            o.cells = cellBox(field);
-        }
-        return blocks;
-    }
-
-    std::vector<TileBatch::Tile> batchTiles(std::string_view field) {
-        std::vector<TileBatch::Tile> tiles(count(field, kBatchTileBytes));
-        for (TileBatch::Tile& t : tiles) {
-            t.tileId = u32(field);
-            t.rect = rect(field);
-            t.pixels = floats(field);
-        }
-        return tiles;
-    }
-
-    std::vector<TrafficEntry> traffic(std::string_view field) {
-        std::vector<TrafficEntry> entries(count(field, kTrafficEntryBytes));
-        for (TrafficEntry& e : entries) {
-            e.type = static_cast<MessageType>(u16(field));
-            e.messages = u64(field);
-            e.bytes = u64(field);
-        }
-        return entries;
     }
 
     // The pixel vectors are the bulk of the traffic: one copy on little-endian hosts.
@@ -303,7 +310,7 @@ public:
     }
 
     VoxelRegion::Values voxels(std::string_view field) {
-        const std::uint8_t type = u8(field);
+        const std::uint8_t type = *take(field, 1);
         if (type > static_cast<std::uint8_t>(VoxelType::Float32))
             fail(type_, field, "voxel type " + std::to_string(type) + ", expected 0-3");
         VoxelRegion::Values values;
@@ -323,29 +330,10 @@ public:
         return values;
     }
 
-    std::vector<float> encodedFloats(std::string_view field, PixelEncoding encoding) {
-        if (encoding == PixelEncoding::Float32) return floats(field);
-        const std::size_t width = bytesPerChannel(encoding);
-        const std::size_t n = count(field, width);
-        const std::uint8_t* bytes = take(field, n * width);
-        std::vector<float> values(n);
-        for (std::size_t i = 0; i < n; ++i)
-            values[i] = encoding == PixelEncoding::Half ? halfToFloat(loadLittle<std::uint16_t>(bytes + 2 * i))
-                                                        : unorm8ToFloat(bytes[i]);
-        return values;
-    }
-
-    void finish() const {
-        if (pos_ != size_)
-            throw ProtocolError(std::string(type_) + ": " + std::to_string(size_ - pos_) +
-                                " trailing bytes after the last field");
-    }
-
-private:
     // Rejects a count the remaining bytes could not hold, so a forged count fails here instead of
     // allocating.
     std::size_t count(std::string_view field, std::size_t minElementBytes) {
-        const std::uint32_t n = u32(field);
+        const std::uint32_t n = little<std::uint32_t>(field);
         const std::uint64_t needed = std::uint64_t(n) * minElementBytes;
         if (needed > size_ - pos_)
             fail(type_, field, "count " + std::to_string(n) + " needs at least " + std::to_string(needed) +
@@ -570,6 +558,8 @@ void check(const SetupProgress& m) {
              "expected at most blocksTotal (" + std::to_string(m.blocksTotal) + "), got " + std::to_string(m.blocksReady));
 }
 void check(const BlockData& m) {
+    if (static_cast<unsigned>(m.sourceType) > static_cast<unsigned>(VoxelType::Float32))
+        fail("block_data", "sourceType", "voxel type " + std::to_string(static_cast<unsigned>(m.sourceType)) + ", expected 0-3");
     std::uint64_t voxels = 1;
     for (int a = 0; a < 3; ++a) {
         if (m.lo[a] < 0 || m.hi[a] <= m.lo[a])
@@ -587,409 +577,128 @@ void check(const SwapPiece& m) {
     checkPixelCount("swap_piece", "pixels", m.pixels, m.rect, kRgbaChannels);
 }
 
-// ---- Field order on the wire: write and read list the same fields in struct order.
 
-void writeView(Writer& w, const ViewSpec& v) {
-    w.u8(static_cast<std::uint8_t>(v.kind));
-    w.f64(v.azimuthDeg);
-    w.f64(v.elevationDeg);
-    w.boolean(v.distance.has_value());
-    w.f64(v.distance.value_or(0.0));
-    for (int i = 0; i < 3; ++i) w.f64(v.eye[i]);
-    for (int i = 0; i < 3; ++i) w.f64(v.center[i]);
-}
+// ---- The message types, each from its struct's kType and kName.
 
-ViewSpec readView(Reader& r) {
-    ViewSpec v;
-    v.kind = static_cast<ViewSpec::Kind>(r.u8("view.kind"));
-    v.azimuthDeg = r.f64("view.azimuthDeg");
-    v.elevationDeg = r.f64("view.elevationDeg");
-    const bool hasDistance = r.boolean("view.distance");
-    const double distance = r.f64("view.distance");  // present on the wire either way
-    if (hasDistance) v.distance = distance;
-    for (int i = 0; i < 3; ++i) v.eye[i] = r.f64("view.eye");
-    for (int i = 0; i < 3; ++i) v.center[i] = r.f64("view.center");
-    return v;
+template <std::size_t... I>
+constexpr bool typesInVariantOrder(std::index_sequence<I...>) {
+    return ((static_cast<std::size_t>(std::variant_alternative_t<I, Message>::kType) == I + 1) && ...);
 }
+constexpr auto kMessageIndices = std::make_index_sequence<std::variant_size_v<Message>>();
+// typeOf maps the variant index to the enum, and the tables below are indexed by it.
+static_assert(typesInVariantOrder(kMessageIndices));
 
-void writeCounters(Writer& w, const RenderCounters& c) {
-    for (std::uint64_t value : {c.samples, c.samplesSkippedEmpty, c.raysCast, c.raysTerminatedEarly,
-                                c.pixelsSkippedOpaque, c.gradientEvaluations})
-        w.u64(value);
+template <std::size_t... I>
+constexpr std::array<std::string_view, sizeof...(I)> messageNames(std::index_sequence<I...>) {
+    return {std::variant_alternative_t<I, Message>::kName...};
 }
-
-RenderCounters readCounters(Reader& r) {
-    RenderCounters c;
-    for (std::uint64_t* value : {&c.samples, &c.samplesSkippedEmpty, &c.raysCast, &c.raysTerminatedEarly,
-                                 &c.pixelsSkippedOpaque, &c.gradientEvaluations})
-        *value = r.u64("counters");
-    return c;
-}
-
-void write(Writer& w, const Setup& s) {
-    w.u8(static_cast<std::uint8_t>(s.role));
-    w.u32(s.rank);
-    w.str("sceneJson", s.sceneJson);
-    w.str("sceneDir", s.sceneDir);
-    for (std::int32_t d : s.volumeDims) w.i32(d);
-    for (double d : s.spacing) w.f64(d);
-    w.i32(s.cellSize);
-    for (std::int32_t c : s.blockCounts) w.i32(c);
-    for (std::int32_t c : s.tileCounts) w.i32(c);
-    w.i32(s.imageWidth);
-    w.i32(s.imageHeight);
-    w.u32(s.renderers);
-    w.u32(s.compositors);
-    w.i32s("blockOwner", s.blockOwner);
-    w.i32s("tileOwner", s.tileOwner);
-    w.strs("compositorEndpoints", s.compositorEndpoints);
-    w.u8(static_cast<std::uint8_t>(s.ert));
-    w.u32(s.threads);
-    w.boolean(s.prefetch);
-    w.u8(static_cast<std::uint8_t>(s.method));
-    w.strs("peerEndpoints", s.peerEndpoints);
-    w.i32(s.marginCells);
-    w.boolean(s.shipBlocks);
-    w.u8(static_cast<std::uint8_t>(s.subimageEncoding));
-    w.u8(static_cast<std::uint8_t>(s.schedule));
-    w.u32(s.readyWaitMs);
-    w.str("session", s.session);
-}
-
-void read(Reader& r, Setup& s) {
-    s.role = static_cast<Role>(r.u8("role"));
-    s.rank = r.u32("rank");
-    s.sceneJson = r.str("sceneJson");
-    s.sceneDir = r.str("sceneDir");
-    for (std::int32_t& d : s.volumeDims) d = r.i32("volumeDims");
-    for (double& d : s.spacing) d = r.f64("spacing");
-    s.cellSize = r.i32("cellSize");
-    for (std::int32_t& c : s.blockCounts) c = r.i32("blockCounts");
-    for (std::int32_t& c : s.tileCounts) c = r.i32("tileCounts");
-    s.imageWidth = r.i32("imageWidth");
-    s.imageHeight = r.i32("imageHeight");
-    s.renderers = r.u32("renderers");
-    s.compositors = r.u32("compositors");
-    s.blockOwner = r.i32s("blockOwner");
-    s.tileOwner = r.i32s("tileOwner");
-    s.compositorEndpoints = r.strs("compositorEndpoints");
-    s.ert = static_cast<ErtMode>(r.u8("ert"));
-    s.threads = r.u32("threads");
-    s.prefetch = r.boolean("prefetch");
-    s.method = static_cast<Method>(r.u8("method"));
-    s.peerEndpoints = r.strs("peerEndpoints");
-    s.marginCells = r.i32("marginCells");
-    s.shipBlocks = r.boolean("shipBlocks");
-    s.subimageEncoding = static_cast<PixelEncoding>(r.u8("subimageEncoding"));
-    s.schedule = static_cast<Schedule>(r.u8("schedule"));
-    s.readyWaitMs = r.u32("readyWaitMs");
-    s.session = r.str("session");
-}
-
-void write(Writer& w, const Ready& m) {
-    w.u8(static_cast<std::uint8_t>(m.role));
-    w.u32(m.rank);
-    w.u64(m.peakRssBytes);
-    w.u32(m.blocksLoaded);
-    w.occupiedBlocks("occupied", m.occupied);
-}
-
-void read(Reader& r, Ready& m) {
-    m.role = static_cast<Role>(r.u8("role"));
-    m.rank = r.u32("rank");
-    m.peakRssBytes = r.u64("peakRssBytes");
-    m.blocksLoaded = r.u32("blocksLoaded");
-    m.occupied = r.occupiedBlocks("occupied");
-}
-
-void write(Writer& w, const FrameStart& m) {
-    w.u32(m.frameId);
-    writeView(w, m.view);
-    w.i32s("splits", m.splits);
-}
-
-void read(Reader& r, FrameStart& m) {
-    m.frameId = r.u32("frameId");
-    m.view = readView(r);
-    m.splits = r.i32s("splits");
-}
-
-void write(Writer& w, const BlockData& m) {
-    w.u32(m.holding);
-    for (std::int32_t v : m.lo) w.i32(v);
-    for (std::int32_t v : m.hi) w.i32(v);
-    w.u8(static_cast<std::uint8_t>(m.sourceType));
-    w.voxels("values", m.values);
-}
-
-void read(Reader& r, BlockData& m) {
-    m.holding = r.u32("holding");
-    for (std::int32_t& v : m.lo) v = r.i32("lo");
-    for (std::int32_t& v : m.hi) v = r.i32("hi");
-    const std::uint8_t source = r.u8("sourceType");
-    if (source > static_cast<std::uint8_t>(VoxelType::Float32))
-        fail("block_data", "sourceType", "voxel type " + std::to_string(source) + ", expected 0-3");
-    m.sourceType = static_cast<VoxelType>(source);
-    m.values = r.voxels("values");
-}
-
-void write(Writer& w, const SwapPiece& m) {
-    w.u32(m.frameId);
-    w.i32(m.round);
-    w.rect(m.rect);
-    w.floats("pixels", m.pixels);
-}
-
-void read(Reader& r, SwapPiece& m) {
-    m.frameId = r.u32("frameId");
-    m.round = r.i32("round");
-    m.rect = r.rect("rect");
-    m.pixels = r.floats("pixels");
-}
-
-void write(Writer& w, const TransparencyRequest& m) {
-    w.u32(m.frameId);
-    w.u32(m.blockId);
-    w.u32(m.tileId);
-    w.rect(m.rect);
-    w.boolean(m.holdUntilReady);
-}
-
-void read(Reader& r, TransparencyRequest& m) {
-    m.frameId = r.u32("frameId");
-    m.blockId = r.u32("blockId");
-    m.tileId = r.u32("tileId");
-    m.rect = r.rect("rect");
-    m.holdUntilReady = r.boolean("holdUntilReady");
-}
-
-void write(Writer& w, const TransparencyReply& m) {
-    w.u32(m.frameId);
-    w.u32(m.blockId);
-    w.u32(m.tileId);
-    w.rect(m.rect);
-    w.floats("transparency", m.transparency);
-    w.boolean(m.exact);
-}
-
-void read(Reader& r, TransparencyReply& m) {
-    m.frameId = r.u32("frameId");
-    m.blockId = r.u32("blockId");
-    m.tileId = r.u32("tileId");
-    m.rect = r.rect("rect");
-    m.transparency = r.floats("transparency");
-    m.exact = r.boolean("exact");
-}
-
-void write(Writer& w, const Subimage& m) {
-    w.u32(m.frameId);
-    w.u32(m.blockId);
-    w.u32(m.tileId);
-    w.boolean(m.culled);
-    w.rect(m.rect);
-    w.u8(static_cast<std::uint8_t>(m.encoding));
-    w.encodedFloats("pixels", m.pixels, m.encoding);
-}
-
-void read(Reader& r, Subimage& m) {
-    m.frameId = r.u32("frameId");
-    m.blockId = r.u32("blockId");
-    m.tileId = r.u32("tileId");
-    m.culled = r.boolean("culled");
-    m.rect = r.rect("rect");
-    m.encoding = static_cast<PixelEncoding>(r.u8("encoding"));
-    checkEnum("subimage", "encoding", m.encoding, PixelEncoding::Unorm8);
-    m.pixels = r.encodedFloats("pixels", m.encoding);
-}
-
-void write(Writer& w, const RendererFinish& m) {
-    w.u32(m.frameId);
-    w.u32(m.rank);
-    writeCounters(w, m.counters);
-    w.f64(m.renderMs);
-    w.u32(m.blocksRendered);
-    w.u32(m.blocksCulled);
-    w.u64(m.transparencyRequests);
-    w.u64(m.messagesSent);
-    w.u64(m.bytesSent);
-    w.u64(m.peakRssBytes);
-    w.traffic("traffic", m.traffic);
-    w.f64(m.cpuMs);
-    w.u32(m.blocksExact);
-    w.u32(m.blocksStale);
-    w.f64(m.idleMs);
-}
-
-void read(Reader& r, RendererFinish& m) {
-    m.frameId = r.u32("frameId");
-    m.rank = r.u32("rank");
-    m.counters = readCounters(r);
-    m.renderMs = r.f64("renderMs");
-    m.blocksRendered = r.u32("blocksRendered");
-    m.blocksCulled = r.u32("blocksCulled");
-    m.transparencyRequests = r.u64("transparencyRequests");
-    m.messagesSent = r.u64("messagesSent");
-    m.bytesSent = r.u64("bytesSent");
-    m.peakRssBytes = r.u64("peakRssBytes");
-    m.traffic = r.traffic("traffic");
-    m.cpuMs = r.f64("cpuMs");
-    m.blocksExact = r.u32("blocksExact");
-    m.blocksStale = r.u32("blocksStale");
-    m.idleMs = r.f64("idleMs");
-}
-
-void write(Writer& w, const TileResult& m) {
-    w.u32(m.frameId);
-    w.u32(m.tileId);
-    w.rect(m.rect);
-    w.floats("pixels", m.pixels);
-}
-
-void read(Reader& r, TileResult& m) {
-    m.frameId = r.u32("frameId");
-    m.tileId = r.u32("tileId");
-    m.rect = r.rect("rect");
-    m.pixels = r.floats("pixels");
-}
-
-void write(Writer& w, const TileBatch& m) {
-    w.u32(m.frameId);
-    w.batchTiles("tiles", m.tiles);
-}
-
-void read(Reader& r, TileBatch& m) {
-    m.frameId = r.u32("frameId");
-    m.tiles = r.batchTiles("tiles");
-}
-
-void write(Writer& w, const CompositorFinish& m) {
-    w.u32(m.frameId);
-    w.u32(m.rank);
-    w.u64(m.subimagesComposited);
-    w.u64(m.subimagesBufferedEarly);
-    w.u64(m.transparencyRequestsServed);
-    w.u64(m.messagesReceived);
-    w.u64(m.bytesReceived);
-    w.u64(m.peakRssBytes);
-    w.traffic("traffic", m.traffic);
-    w.f64(m.cpuMs);
-    w.f64(m.stalenessServedSum);
-    w.f64(m.stalenessExactSum);
-    w.u64(m.stalenessCount);
-    w.u64(m.requestsHeld);
-}
-
-void read(Reader& r, CompositorFinish& m) {
-    m.frameId = r.u32("frameId");
-    m.rank = r.u32("rank");
-    m.subimagesComposited = r.u64("subimagesComposited");
-    m.subimagesBufferedEarly = r.u64("subimagesBufferedEarly");
-    m.transparencyRequestsServed = r.u64("transparencyRequestsServed");
-    m.messagesReceived = r.u64("messagesReceived");
-    m.bytesReceived = r.u64("bytesReceived");
-    m.peakRssBytes = r.u64("peakRssBytes");
-    m.traffic = r.traffic("traffic");
-    m.cpuMs = r.f64("cpuMs");
-    m.stalenessServedSum = r.f64("stalenessServedSum");
-    m.stalenessExactSum = r.f64("stalenessExactSum");
-    m.stalenessCount = r.u64("stalenessCount");
-    m.requestsHeld = r.u64("requestsHeld");
-}
-
-void write(Writer& w, const Error& m) {
-    w.u32(m.code);
-    w.str("text", m.text);
-}
-
-void read(Reader& r, Error& m) {
-    m.code = r.u32("code");
-    m.text = r.str("text");
-}
-
-void write(Writer&, const Shutdown&) {}
-void read(Reader&, Shutdown&) {}
-void write(Writer& w, const Heartbeat& m) { w.str("session", m.session); }
-void read(Reader& r, Heartbeat& m) { m.session = r.str("session"); }
-void write(Writer& w, const Release& m) { w.str("session", m.session); }
-void read(Reader& r, Release& m) { m.session = r.str("session"); }
-void write(Writer& w, const Occupancy& m) { w.cellBoxes("cells", m.cells); }
-void read(Reader& r, Occupancy& m) { m.cells = r.cellBoxes("cells"); }
-void write(Writer& w, const Restyle& m) {
-    w.str("sceneJson", m.sceneJson);
-    w.i32(m.imageWidth);
-    w.i32(m.imageHeight);
-}
-void read(Reader& r, Restyle& m) {
-    m.sceneJson = r.str("sceneJson");
-    m.imageWidth = r.i32("imageWidth");
-    m.imageHeight = r.i32("imageHeight");
-}
-void write(Writer& w, const SetupProgress& m) {
-    w.u32(m.rank);
-    w.u32(m.blocksReady);
-    w.u32(m.blocksTotal);
-}
-void read(Reader& r, SetupProgress& m) {
-    m.rank = r.u32("rank");
-    m.blocksReady = r.u32("blocksReady");
-    m.blocksTotal = r.u32("blocksTotal");
-}
+constexpr auto kMessageNames = messageNames(kMessageIndices);
 
 template <typename T>
 Message readAs(Reader& r) {
     T message;
-    read(r, message);
+    fields(r, message);
     return message;
 }
 
-Message readBody(MessageType type, Reader& r) {
-    switch (type) {
-        case MessageType::Setup: return readAs<Setup>(r);
-        case MessageType::Ready: return readAs<Ready>(r);
-        case MessageType::FrameStart: return readAs<FrameStart>(r);
-        case MessageType::TransparencyRequest: return readAs<TransparencyRequest>(r);
-        case MessageType::TransparencyReply: return readAs<TransparencyReply>(r);
-        case MessageType::Subimage: return readAs<Subimage>(r);
-        case MessageType::RendererFinish: return readAs<RendererFinish>(r);
-        case MessageType::TileResult: return readAs<TileResult>(r);
-        case MessageType::CompositorFinish: return readAs<CompositorFinish>(r);
-        case MessageType::Error: return readAs<Error>(r);
-        case MessageType::Shutdown: return readAs<Shutdown>(r);
-        case MessageType::SwapPiece: return readAs<SwapPiece>(r);
-        case MessageType::BlockData: return readAs<BlockData>(r);
-        case MessageType::Heartbeat: return readAs<Heartbeat>(r);
-        case MessageType::Release: return readAs<Release>(r);
-        case MessageType::Occupancy: return readAs<Occupancy>(r);
-        case MessageType::Restyle: return readAs<Restyle>(r);
-        case MessageType::SetupProgress: return readAs<SetupProgress>(r);
-        case MessageType::TileBatch: return readAs<TileBatch>(r);
-    }
-    throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
+template <typename T>
+Message defaultOf() {
+    return T{};
 }
 
-// typeOf maps the variant index to the enum; these keep the two lists in the same order.
-template <MessageType type, typename T>
-constexpr bool kAt = std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(type) - 1, Message>, T>;
-static_assert(std::variant_size_v<Message> == static_cast<std::size_t>(MessageType::TileBatch));
-static_assert(kAt<MessageType::Setup, Setup> && kAt<MessageType::Ready, Ready> &&
-              kAt<MessageType::FrameStart, FrameStart> && kAt<MessageType::TransparencyRequest, TransparencyRequest> &&
-              kAt<MessageType::TransparencyReply, TransparencyReply> && kAt<MessageType::Subimage, Subimage> &&
-              kAt<MessageType::RendererFinish, RendererFinish> && kAt<MessageType::TileResult, TileResult> &&
-              kAt<MessageType::CompositorFinish, CompositorFinish> && kAt<MessageType::Error, Error> &&
-              kAt<MessageType::Shutdown, Shutdown> && kAt<MessageType::SwapPiece, SwapPiece> &&
-              kAt<MessageType::BlockData, BlockData> && kAt<MessageType::Heartbeat, Heartbeat> &&
-              kAt<MessageType::Release, Release> && kAt<MessageType::Occupancy, Occupancy> &&
-              kAt<MessageType::Restyle, Restyle> && kAt<MessageType::SetupProgress, SetupProgress> &&
-              kAt<MessageType::TileBatch, TileBatch>);
+template <std::size_t... I>
+constexpr std::array<Message (*)(Reader&), sizeof...(I)> messageReaders(std::index_sequence<I...>) {
+    return {&readAs<std::variant_alternative_t<I, Message>>...};
+}
+constexpr auto kMessageReaders = messageReaders(kMessageIndices);
+
+template <std::size_t... I>
+constexpr std::array<Message (*)(), sizeof...(I)> messageDefaults(std::index_sequence<I...>) {
+    return {&defaultOf<std::variant_alternative_t<I, Message>>...};
+}
+constexpr auto kMessageDefaults = messageDefaults(kMessageIndices);
+
+// The index of a valid type in the tables above, or none.
+std::optional<std::size_t> indexOf(MessageType type) {
+    const auto raw = static_cast<std::size_t>(type);
+    if (raw < 1 || raw > kMessageNames.size()) return std::nullopt;
+    return raw - 1;
+}
+
+// Writes each field's name and wire form, as proto/README.md's table lists them.
+class FieldDescriber {
+public:
+    template <class T>
+    void operator()(std::string_view field, const T& value) {
+        next();
+        text += field;
+        text += ' ';
+        form(value);
+    }
+    void encoded(std::string_view field, const std::vector<float>&, PixelEncoding) {
+        next();
+        text += field;
+        text += " vec<f32, f16 or u8 by encoding>";
+    }
+
+    std::string text;
+
+private:
+    void next() {
+        if (!text.empty() && text.back() != '{') text += ", ";
+    }
+
+    template <class T>
+    void form(const T& value) {
+        if constexpr (std::is_same_v<T, bool>) text += "bool";
+        else if constexpr (std::is_enum_v<T>) text += sizeof(EnumWire<T>) == 1 ? "u8" : "u16";
+        else if constexpr (std::is_same_v<T, float>) text += "f32";
+        else if constexpr (std::is_same_v<T, double>) text += "f64";
+        else if constexpr (std::is_integral_v<T>) text += (std::is_signed_v<T> ? "i" : "u") + std::to_string(8 * sizeof(T));
+        else if constexpr (std::is_same_v<T, std::optional<double>>) text += "bool + f64";
+        else if constexpr (std::is_same_v<T, PixelRect>) text += "rect";
+        else if constexpr (std::is_same_v<T, Vec3>) text += "3 × f64";
+        else if constexpr (std::is_same_v<T, std::string>) text += "string";
+        else if constexpr (std::is_same_v<T, VoxelRegion::Values>) text += "voxels";
+        else if constexpr (IsVector<T>::value) {
+            text += "vec<";
+            form(typename T::value_type{});
+            text += ">";
+        } else if constexpr (IsArray<T>::value) {
+            text += std::to_string(value.size()) + " × ";
+            form(value[0]);
+        } else {
+            text += "{";
+            fields(*this, value);
+            text += "}";
+        }
+    }
+};
 
 }  // namespace
+
+std::string describeFields(MessageType type) {
+    const auto index = indexOf(type);
+    if (!index) return "";
+    FieldDescriber describer;
+    std::visit([&](const auto& m) { fields(describer, m); }, kMessageDefaults[*index]());
+    return describer.text;
+}
+
+std::size_t minBodyBytes(MessageType type) {
+    const auto index = indexOf(type);
+    if (!index) return 0;
+    MinBytes sizer;
+    std::visit([&](const auto& m) { fields(sizer, m); }, kMessageDefaults[*index]());
+    return sizer.bytes;
+}
 
 std::vector<std::uint8_t> encode(const Message& message) {
     return std::visit(
         [&](const auto& m) {
             check(m);
             Writer w(typeOf(message));
-            write(w, m);
+            fields(w, m);
             return w.take();
         },
         message);
@@ -1009,8 +718,10 @@ Message decode(const std::uint8_t* data, std::size_t size) {
         throw ProtocolError("protocol version " + std::to_string(version) + ", this build speaks " +
                             std::to_string(kVersion));
     const auto type = static_cast<MessageType>(loadLittle<std::uint16_t>(data + 6));
-    Reader reader(typeName(type), data, size, kHeaderBytes);
-    Message message = readBody(type, reader);
+    const auto index = indexOf(type);
+    if (!index) throw ProtocolError("unknown message type " + std::to_string(static_cast<unsigned>(type)));
+    Reader reader(kMessageNames[*index], data, size, kHeaderBytes);
+    Message message = kMessageReaders[*index](reader);
     reader.finish();
     std::visit([](const auto& m) { check(m); }, message);
     return message;
@@ -1019,28 +730,8 @@ Message decode(const std::uint8_t* data, std::size_t size) {
 MessageType typeOf(const Message& message) { return static_cast<MessageType>(message.index() + 1); }
 
 std::string_view typeName(MessageType type) {
-    switch (type) {
-        case MessageType::Setup: return "setup";
-        case MessageType::Ready: return "ready";
-        case MessageType::FrameStart: return "frame_start";
-        case MessageType::TransparencyRequest: return "transparency_request";
-        case MessageType::TransparencyReply: return "transparency_reply";
-        case MessageType::Subimage: return "subimage";
-        case MessageType::RendererFinish: return "renderer_finish";
-        case MessageType::TileResult: return "tile_result";
-        case MessageType::CompositorFinish: return "compositor_finish";
-        case MessageType::Error: return "error";
-        case MessageType::Shutdown: return "shutdown";
-        case MessageType::SwapPiece: return "swap_piece";
-        case MessageType::BlockData: return "block_data";
-        case MessageType::Heartbeat: return "heartbeat";
-        case MessageType::Release: return "release";
-        case MessageType::Occupancy: return "occupancy";
-        case MessageType::Restyle: return "restyle";
-        case MessageType::SetupProgress: return "setup_progress";
-        case MessageType::TileBatch: return "tile_batch";
-    }
-    return "unknown";
+    const auto index = indexOf(type);
+    return index ? kMessageNames[*index] : "unknown";
 }
 
 }  // namespace ertvr::proto

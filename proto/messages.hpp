@@ -63,6 +63,8 @@ enum class Schedule : std::uint8_t { Paper = 0, Ready = 1 };
 
 // Launcher -> every RP and CP, once before the first frame.
 struct Setup {
+    static constexpr MessageType kType = MessageType::Setup;
+    static constexpr std::string_view kName = "setup";
     Role role = Role::Renderer;
     std::uint32_t rank = 0;
     std::string sceneJson;
@@ -106,6 +108,8 @@ struct OccupiedBlock {
 
 // Service -> launcher, after Setup.
 struct Ready {
+    static constexpr MessageType kType = MessageType::Ready;
+    static constexpr std::string_view kName = "ready";
     Role role = Role::Renderer;
     std::uint32_t rank = 0;
     std::uint64_t peakRssBytes = 0;
@@ -119,6 +123,8 @@ struct Ready {
 
 // Launcher -> all.
 struct FrameStart {
+    static constexpr MessageType kType = MessageType::FrameStart;
+    static constexpr std::string_view kName = "frame_start";
     std::uint32_t frameId = 0;
     ViewSpec view;
     // SRCLB: the split planes of the block-block decomposition for this frame (empty: nominal).
@@ -130,6 +136,8 @@ struct FrameStart {
 // front of it in list M composited), instead of at once; a later request for the same (block, tile)
 // without it replaces the held one, so each (block, tile) gets one reply per frame.
 struct TransparencyRequest {
+    static constexpr MessageType kType = MessageType::TransparencyRequest;
+    static constexpr std::string_view kName = "transparency_request";
     std::uint32_t frameId = 0, blockId = 0, tileId = 0;
     PixelRect rect;
     bool holdUntilReady = false;
@@ -138,6 +146,8 @@ struct TransparencyRequest {
 // CP -> RP: one float per pixel of rect, row by row. exact: every block in front of this one in the
 // tile's list M was composited when the reply was made (otherwise the values are an upper bound).
 struct TransparencyReply {
+    static constexpr MessageType kType = MessageType::TransparencyReply;
+    static constexpr std::string_view kName = "transparency_reply";
     std::uint32_t frameId = 0, blockId = 0, tileId = 0;
     PixelRect rect;
     std::vector<float> transparency;
@@ -148,6 +158,8 @@ struct TransparencyReply {
 // pixel (r, g, b premultiplied, T), row by row. In memory the pixels are floats; on the wire each
 // channel takes the precision of `encoding` (encode rounds, decode widens back to float).
 struct Subimage {
+    static constexpr MessageType kType = MessageType::Subimage;
+    static constexpr std::string_view kName = "subimage";
     std::uint32_t frameId = 0, blockId = 0, tileId = 0;
     bool culled = false;
     PixelRect rect;
@@ -164,6 +176,8 @@ struct TrafficEntry {
 };
 
 struct RendererFinish {
+    static constexpr MessageType kType = MessageType::RendererFinish;
+    static constexpr std::string_view kName = "renderer_finish";
     std::uint32_t frameId = 0, rank = 0;
     RenderCounters counters;
     double renderMs = 0;
@@ -179,6 +193,8 @@ struct RendererFinish {
 
 // SRC and SRCLB RP -> launcher, its final binary-swap piece: 4 floats per pixel (r, g, b, T), row by row.
 struct TileResult {
+    static constexpr MessageType kType = MessageType::TileResult;
+    static constexpr std::string_view kName = "tile_result";
     std::uint32_t frameId = 0, tileId = 0;
     PixelRect rect;
     std::vector<float> pixels;
@@ -188,6 +204,8 @@ struct TileResult {
 // as a TileResult's rect and pixels. One message for hundreds of small tiles, where a message each
 // cost about 11 us.
 struct TileBatch {
+    static constexpr MessageType kType = MessageType::TileBatch;
+    static constexpr std::string_view kName = "tile_batch";
     struct Tile {
         std::uint32_t tileId = 0;
         PixelRect rect;
@@ -202,6 +220,8 @@ inline constexpr std::size_t kTileBatchPixelBytes = std::size_t(1) << 20;
 
 // CP -> launcher.
 struct CompositorFinish {
+    static constexpr MessageType kType = MessageType::CompositorFinish;
+    static constexpr std::string_view kName = "compositor_finish";
     std::uint32_t frameId = 0, rank = 0;
     std::uint64_t subimagesComposited = 0, subimagesBufferedEarly = 0, transparencyRequestsServed = 0,
                   messagesReceived = 0, bytesReceived = 0, peakRssBytes = 0;
@@ -218,14 +238,21 @@ struct CompositorFinish {
 // Error codes: the service failed at what it was asked; or it serves another launcher's session.
 inline constexpr std::uint32_t kErrorFailed = 1, kErrorBusy = 2;
 struct Error {
+    static constexpr MessageType kType = MessageType::Error;
+    static constexpr std::string_view kName = "error";
     std::uint32_t code = 0;
     std::string text;
 };
 
-struct Shutdown {};
+struct Shutdown {
+    static constexpr MessageType kType = MessageType::Shutdown;
+    static constexpr std::string_view kName = "shutdown";
+};
 // SRC/SRCLB, renderer -> renderer during binary swap: the pixels (r, g, b, T) of `rect` for the
 // partner of exchange `round` (-1: the fold of an extra process into its partner).
 struct SwapPiece {
+    static constexpr MessageType kType = MessageType::SwapPiece;
+    static constexpr std::string_view kName = "swap_piece";
     std::uint32_t frameId = 0;
     std::int32_t round = 0;
     PixelRect rect;
@@ -239,6 +266,8 @@ struct SwapPiece {
 // unless the mapping made fractions (a uint8 share ships its own size, not 4 bytes a voxel), with the
 // file's type, so the renderer's brick is the one it would have built from the file.
 struct BlockData {
+    static constexpr MessageType kType = MessageType::BlockData;
+    static constexpr std::string_view kName = "block_data";
     std::uint32_t holding = 0;
     std::array<std::int32_t, 3> lo{}, hi{};
     VoxelType sourceType = VoxelType::Float32;
@@ -249,12 +278,16 @@ struct BlockData {
 // that hears none of its session's for its --launcher-timeout knows the launcher is gone and ends the
 // session (a service the launcher started, with --die-with-parent, is gone with it already).
 struct Heartbeat {
+    static constexpr MessageType kType = MessageType::Heartbeat;
+    static constexpr std::string_view kName = "heartbeat";
     std::string session;
 };
 
 // Launcher -> every service at the end of its run on a shared cluster: the session ends, the service
 // frees what it held for it and waits for the next launcher (Shutdown would end the service).
 struct Release {
+    static constexpr MessageType kType = MessageType::Release;
+    static constexpr std::string_view kName = "release";
     std::string session;
 };
 
@@ -262,6 +295,8 @@ struct Release {
 // every block's occupied cells, by block id. Every process cuts its frame plans' footprints to them
 // (FramePlan::make), so they all agree on which pieces a frame has.
 struct Occupancy {
+    static constexpr MessageType kType = MessageType::Occupancy;
+    static constexpr std::string_view kName = "occupancy";
     std::vector<CellBox> cells;
 };
 
@@ -273,6 +308,8 @@ struct Occupancy {
 // grid and camera and answers Ready. Until the Occupancy the launcher then sends, both plan with
 // whole blocks.
 struct Restyle {
+    static constexpr MessageType kType = MessageType::Restyle;
+    static constexpr std::string_view kName = "restyle";
     std::string sceneJson;
     std::int32_t imageWidth = 0, imageHeight = 0;
 };
@@ -282,6 +319,8 @@ struct Restyle {
 // the setup's progress from them and, with shipBlocks, ships a renderer more blocks only as it reports
 // the earlier ones done, so neither side queues more than a few blocks.
 struct SetupProgress {
+    static constexpr MessageType kType = MessageType::SetupProgress;
+    static constexpr std::string_view kName = "setup_progress";
     std::uint32_t rank = 0;
     std::uint32_t blocksReady = 0, blocksTotal = 0;
 };
