@@ -26,16 +26,6 @@ void SubImage::reset(const PixelRect& r) {
     }
 }
 
-RenderCounters& RenderCounters::operator+=(const RenderCounters& o) {
-    samples += o.samples;
-    samplesSkippedEmpty += o.samplesSkippedEmpty;
-    raysCast += o.raysCast;
-    raysTerminatedEarly += o.raysTerminatedEarly;
-    pixelsSkippedOpaque += o.pixelsSkippedOpaque;
-    gradientEvaluations += o.gradientEvaluations;
-    return *this;
-}
-
 RayCaster::RayCaster(const MacrocellGrid& grid, const TransferTable& table, const RenderSpec& spec,
                      std::array<double, 3> spacing)
     : grid_(grid), table_(table), spec_(spec), spacing_(spacing) {

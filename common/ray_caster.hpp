@@ -17,6 +17,7 @@
 #include "camera.hpp"
 #include "macrocell_grid.hpp"
 #include "pixel_rect.hpp"
+#include "render_counters.hpp"
 #include "scene.hpp"
 #include "transfer_function.hpp"
 
@@ -38,18 +39,6 @@ struct SubImage {
     const float* at(int x, int y) const {
         return &pixels[4 * (static_cast<std::size_t>(y - rect.y0) * rect.width() + (x - rect.x0))];
     }
-};
-
-// Work counted while rendering (docs/design-notes.md §4).
-struct RenderCounters {
-    std::uint64_t samples = 0;               // N: samples interpolated and accumulated
-    std::uint64_t samplesSkippedEmpty = 0;   // samples that fell in empty macrocells
-    std::uint64_t raysCast = 0;              // rays that crossed the region's occupied cells
-    std::uint64_t raysTerminatedEarly = 0;   // rays stopped by ERT inside the region
-    std::uint64_t pixelsSkippedOpaque = 0;   // pixels not cast because T_in was already below epsilon
-    std::uint64_t gradientEvaluations = 0;   // central-difference gradients (0 unless shading is on)
-
-    RenderCounters& operator+=(const RenderCounters& o);
 };
 
 class RayCaster {

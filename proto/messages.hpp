@@ -9,8 +9,11 @@
 #pragma once
 
 #include "pixel_encoding.hpp"
-#include "ray_caster.hpp"  // PixelRect, RenderCounters
-#include "scene.hpp"       // ViewSpec
+#include "macrocell_grid.hpp"   // CellBox
+#include "pixel_rect.hpp"
+#include "render_counters.hpp"
+#include "scene.hpp"            // ViewSpec
+#include "volume.hpp"           // VoxelRegion, VoxelType
 
 #include <array>
 #include <cstddef>
