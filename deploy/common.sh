@@ -6,7 +6,7 @@ ERTVR_BUILD=${ERTVR_BUILD:-$ERTVR_ROOT/build}
 
 # Debian 12 package names. libopencv-core-dev: OpenImageIO's CMake config names OpenCV's include folder.
 # libhdf5-dev: the HDF5 C library (serial), which reads volumes kept as HDF5 datasets.
-# libcivetweb-dev: HTTP and WebSocket for `ertvr serve` (README "Looking at the data" says why).
+# libcivetweb-dev: HTTP and WebSocket for `ertvr serve` (docs/serve.md, "Why civetweb", says why).
 ERTVR_PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libzmq3-dev cppzmq-dev

@@ -32,7 +32,7 @@ deploy=$root/deploy
 start_time=$SECONDS
 
 # The frame and the sequential render are both 8-bit sRGB PNGs of hydrogen.json, whose ERT threshold is
-# 0.99: the distributed frame is within epsilon = 0.01 of the sequential one (README.md, "ERT modes"; the
+# 0.99: the distributed frame is within epsilon = 0.01 of the sequential one (docs/design.md, "ERT modes"; the
 # bound tests/services/test_distributed.cpp uses). Measured here: one 8-bit step, 1/255 = 0.0039.
 max_error_bound=0.01
 

@@ -32,3 +32,9 @@ add_dependencies(test_soak_cli ertvr)
 add_dependencies(test_accuracy_cli ertvr)
 add_dependencies(test_simulate_cli ertvr)
 add_subdirectory(services)
+
+# The documentation: every relative link and image of the Markdown pages resolves, and
+# docs/bad-input.md has exactly the bad-input cases (tests/services/bad_input_cases.cmake), in order.
+add_test(NAME docs/links COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.py ${CMAKE_SOURCE_DIR})
+add_test(NAME docs/bad-input-table COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/services/bad_input_table.py
+         ${CMAKE_BINARY_DIR} --check ${CMAKE_SOURCE_DIR}/docs/bad-input.md)

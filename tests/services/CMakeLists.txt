@@ -70,7 +70,7 @@ set_tests_properties(services/serve-http PROPERTIES TIMEOUT 120 FIXTURES_REQUIRE
 add_test(NAME services/viewer-browser COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_viewer_browser.py ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(services/viewer-browser PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 FIXTURES_REQUIRED ertvr_services)
 
-# Bad input end to end (the README's "Bad input" table): one test per case.
+# Bad input end to end (the table in docs/bad-input.md): one test per case.
 include(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cases.cmake)
 
 # Faults with real processes (label fault): renderer, compositor and launcher killed mid-run.

@@ -1,6 +1,6 @@
 # Bad input cases; see tests/services/CMakeLists.txt for ertvr_bad_input().
 #
-# bad_input(NAME CASE REGEX COMMAND...): one row of the README's "Bad input" table. CASE says what is
+# bad_input(NAME CASE REGEX COMMAND...): one row of the table in docs/bad-input.md. CASE says what is
 # wrong (no semicolons); REGEX must match the message; expect_failure.sh also checks the exit code
 # and that nothing is left in @OUT@. tests/services/bad_input_table.py runs every test labelled
 # bad-input and prints the table with the messages they really get.

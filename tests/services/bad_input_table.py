@@ -1,7 +1,10 @@
 #!/usr/bin/env python3
 """bad_input_table.py BUILD_DIR: runs every ctest test labelled bad-input (tests/services/
-bad_input_cases.cmake) and prints the README's "Bad input" table: the case, the command, and the
-message it really gets. A test that fails is marked so in the table and makes the script exit 1."""
+bad_input_cases.cmake) and prints the table of docs/bad-input.md: the case, the command, and the
+message it really gets. A test that fails is marked so in the table and makes the script exit 1.
+
+bad_input_table.py BUILD_DIR --check PAGE: runs nothing; checks that PAGE's table has one row per
+case, with the case's text and command, in the cases' order (exit 1, naming the rows that differ)."""
 import concurrent.futures
 import json
 import os
@@ -67,8 +70,39 @@ def run(test):
     return name, case, command, result.returncode == 0, result.stdout + result.stderr
 
 
+def page_rows(page):
+    """The (case, command) of each row of the page's table, as the table prints them."""
+    rows = []
+    with open(page, encoding="utf-8") as f:
+        for line in f:
+            if not line.startswith("| ") or line.startswith(("| case |", "|---")):
+                continue
+            cells = re.split(r"(?<!\\)\|", line.strip())[1:-1]
+            rows.append((cells[0].strip(), cells[1].strip()))
+    return rows
+
+
+def check(build, page):
+    expected = [(case, "`" + shorten(command_text(command), build).replace("|", "\\|") + "`")
+                for _, case, command in tests(build)]
+    found = page_rows(page)
+    missing = [r for r in expected if r not in found]
+    extra = [r for r in found if r not in expected]
+    for case, command in missing:
+        print(f"not in {page}: | {case} | {command} |")
+    for case, command in extra:
+        print(f"in {page} but not a case: | {case} | {command} |")
+    in_order = not missing and not extra and found == expected
+    if not missing and not extra and not in_order:
+        print(f"{page}: the rows are not in the cases' order")
+    print(f"{len(expected)} cases, {len(found)} rows", file=sys.stderr)
+    sys.exit(0 if in_order and expected else 1)
+
+
 def main():
     build = os.path.realpath(sys.argv[1])
+    if len(sys.argv) == 4 and sys.argv[2] == "--check":
+        check(build, sys.argv[3])
     with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
         results = list(pool.map(run, tests(build)))
     print("| case | command | message it gets |")
