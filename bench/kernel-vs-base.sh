@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The kernel now beside the kernel of an earlier commit, in one run, interleaved: builds that
 # commit's `ertvr` once into build-base/<commit>/ (sources from git archive, nothing checked out),
-# with today's bench-kernel harness (services/ertvr/bench_kernel_command.cpp and the
-# bench_statistics.hpp it includes) in place of its own,
+# with today's bench-kernel harness (services/ertvr/lab/bench_kernel_command.cpp and the
+# bench_statistics.hpp it includes; an earlier tree has them in services/ertvr/) in place of its own,
 # so that both sides measure the same way (CPU time per frame) and only the kernel differs; then runs `ertvr bench-kernel` of the earlier and of the current build alternately, ROUNDS times,
 # and writes bench/results/<date>/kernel-vs-base/ (each run's kernel.{json,csv,md}, and
 # kernel-vs-base.{csv,md}: per scene and shading the median over rounds of each build's median
@@ -37,14 +37,18 @@ source "$root/deploy/common.sh"
 ertvr_install_packages
 ertvr_build ertvr
 src=$root/build-base/$commit/src
-harness=services/ertvr/bench_kernel_command.cpp
 if [ ! -f "$src/CMakeLists.txt" ]; then
   rm -rf "$src" && mkdir -p "$src"
   git -C "$root" archive "$commit" | tar -x -C "$src"
 fi
-for file in "$harness" services/ertvr/bench_statistics.hpp; do
-  cmp -s "$root/$file" "$src/$file" || cp "$root/$file" "$src/$file"
+# Where the earlier tree keeps the harness: services/ertvr/lab/ since ertvr-lab, services/ertvr/ before.
+old_lab=services/ertvr/lab
+[ -d "$src/$old_lab" ] || old_lab=services/ertvr
+for file in bench_kernel_command.cpp bench_statistics.hpp; do
+  cmp -s "$root/services/ertvr/lab/$file" "$src/$old_lab/$file" || cp "$root/services/ertvr/lab/$file" "$src/$old_lab/$file"
 done
+# Before ertvr-lab, the harnesses' declarations were in commands.hpp.
+[ -f "$src/$old_lab/lab_commands.hpp" ] || echo '#include "commands.hpp"' > "$src/$old_lab/lab_commands.hpp"
 cmake -S "$src" -B "$root/build-base/$commit/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF >/dev/null
 cmake --build "$root/build-base/$commit/build" --parallel "$(nproc)" --target ertvr
 old=$root/build-base/$commit/build/bin/ertvr new=$ERTVR_BUILD/bin/ertvr

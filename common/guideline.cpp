@@ -1,5 +1,6 @@
 #include "guideline.hpp"
 
+#include "macrocell_grid.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
 #include "tile_compositor.hpp"
@@ -152,6 +153,55 @@ GuidelineCosts measureCosts(const CostProbe& probe) {
     if (probe.volumeSize < 2 || probe.imageSize < 1 || probe.tileSize < 1 || probe.blocks < 1 || probe.repetitions < 1)
         throw std::invalid_argument("cost probe: expected volume >= 2 and image, tile, blocks, repetitions >= 1");
     return {measureSampleCost(probe), measurePixelCost(probe)};
+}
+
+std::array<int, 2> tilesForCompositors(std::array<int, 2> tiles, int compositors) {
+    while (tiles[0] * tiles[1] < compositors) tiles[tiles[0] <= tiles[1] ? 0 : 1] *= 2;
+    return tiles;
+}
+
+namespace {
+
+// Times candidates in order, stopping at the first that is not faster than the one before; returns
+// the chosen one (the stop rule over what was timed).
+template <class Grid>
+Grid searchFalling(const std::vector<Grid>& candidates, const std::function<double(int, const Grid&)>& time) {
+    std::vector<std::pair<int, double>> times;
+    for (std::size_t i = 0; i < candidates.size(); ++i) {
+        times.emplace_back(static_cast<int>(i), time(static_cast<int>(i), candidates[i]));
+        if (stopWhenNoLongerFalling(times, kGridSearchTolerance) != static_cast<int>(i)) break;
+    }
+    return candidates[static_cast<std::size_t>(stopWhenNoLongerFalling(times, kGridSearchTolerance))];
+}
+
+}  // namespace
+
+ProcessPlan planProcesses(const PlanInput& in, GridRule rule, const FrameTimer& time) {
+    ProcessPlan plan{{}, in.blocks, in.tiles};
+    if (!in.compositors) {
+        plan.split = {in.processes, 0, 0};
+        return plan;
+    }
+    const double voxels = 1.0 * in.volumeDims[0] * in.volumeDims[1] * in.volumeDims[2];
+    plan.split = splitProcesses(in.processes, in.costs, std::cbrt(voxels), std::sqrt(1.0 * in.image[0] * in.image[1]));
+    const ProcessSplit& split = plan.split;
+    const std::array<int, 3> cells = CellGeometry(in.volumeDims, in.cellSize).cells();
+    if (rule == GridRule::Cyclic) {
+        plan.blocks = cyclicBlockGrid(split.renderers, cells);
+        plan.tiles = tilesForCompositors(in.tiles, split.compositors);
+    } else if (rule == GridRule::Search) {
+        const auto vCandidates = blockCandidates(split.renderers, cells, kGridSearchCandidates);
+        const auto sCandidates = tileCandidates(split.compositors, in.image, kGridSearchCandidates);
+        const std::array<int, 2> searchTiles =
+            kGridSearchTiles[0] * kGridSearchTiles[1] >= split.compositors ? kGridSearchTiles : sCandidates.front();
+        plan.blocks = searchFalling<std::array<int, 3>>(vCandidates, [&](int i, const std::array<int, 3>& v) {
+            return time({false, i, split, v, searchTiles});
+        });
+        plan.tiles = searchFalling<std::array<int, 2>>(sCandidates, [&](int i, const std::array<int, 2>& s) {
+            return time({true, i, split, plan.blocks, s});
+        });
+    }
+    return plan;
 }
 
 }  // namespace ertvr

@@ -1,10 +1,13 @@
 // The paper's guideline for its four parameters (section 4.2): r renderers and c compositors from
 // the measured costs of rendering and compositing (equations 1 and 2), then v volume blocks raised
 // from r and s screen tiles raised from c until the frame time stops falling. This file holds the
-// arithmetic and the cost measurement; the searches that run real frames are `ertvr tune`.
+// arithmetic, the cost measurement and planProcesses, the one place that chooses r, c, v and s for
+// p processes (`ertvr render --processes/--auto`, `ertvr-lab tune`, `simulate`, `bench`); the frames
+// a search times are the caller's (launcher/tuning.hpp runs them on a local cluster).
 #pragma once
 
 #include <array>
+#include <functional>
 #include <utility>
 #include <vector>
 
@@ -72,12 +75,59 @@ struct CostProbe {
 // in order into one large tile.
 GuidelineCosts measureCosts(const CostProbe& probe = {});
 
-// The four parameters chosen by the guideline, with the costs they were derived from.
-struct TunedParameters {
-    int renderers = 1, compositors = 1;
+// `tiles`, doubled along its shorter axis until there are at least `compositors` (s >= c: every
+// compositor owns a tile).
+std::array<int, 2> tilesForCompositors(std::array<int, 2> tiles, int compositors);
+
+// The search's limits: at most this many grids per search (with early stopping a p = 4 run on the
+// default scene takes a few minutes), and a step must be faster by more than this fraction to count
+// as falling (frame times on a shared machine scatter by a few percent).
+inline constexpr int kGridSearchCandidates = 6;
+inline constexpr double kGridSearchTolerance = 0.03;
+// The tiles of the v search (ertvr render's default) unless the compositors need more.
+inline constexpr std::array<int, 2> kGridSearchTiles{8, 8};
+
+// How planProcesses chooses v and s once r and c are known.
+enum class GridRule {
+    Given,   // the grids passed in (ertvr render --processes)
+    Cyclic,  // the benchmarks': v = cyclicBlockGrid(r), the given s doubled until s >= c (tilesForCompositors)
+    Search,  // the guideline's: v raised from r (blockCandidates, tiles kGridSearchTiles or the fewest that
+             // give every compositor one), then s from c (tileCandidates), each until the frame time stops
+             // falling (stopWhenNoLongerFalling with kGridSearchTolerance)
+};
+
+// What a plan is made for: p, whether the method has compositors, the costs, the volume and screen.
+struct PlanInput {
+    int processes = 0;
+    bool compositors = true;  // false: SRC and SRCLB, whose p renderers composite among themselves
+    GuidelineCosts costs;     // from measureCosts, or a simulation's cost model
+    std::array<int, 3> volumeDims{1, 1, 1};
+    int cellSize = 1;  // macrocell size in voxels
+    std::array<int, 2> image{1, 1};
+    std::array<int, 3> blocks{4, 4, 4};   // GridRule::Given
+    std::array<int, 2> tiles{8, 8};       // GridRule::Given, and where GridRule::Cyclic starts
+};
+
+struct ProcessPlan {
+    ProcessSplit split;  // r and c (ratio 0 without compositors)
     std::array<int, 3> blocks{1, 1, 1};
     std::array<int, 2> tiles{1, 1};
-    GuidelineCosts costs;
 };
+
+// One frame time a search asks for: the `index`-th candidate of the v search (raisingTiles false)
+// or of the s search, with the split and both grids.
+struct GridTrial {
+    bool raisingTiles = false;
+    int index = 0;
+    const ProcessSplit& split;
+    std::array<int, 3> blocks;
+    std::array<int, 2> tiles;
+};
+using FrameTimer = std::function<double(const GridTrial&)>;
+
+// Chooses r, c, v and s for input.processes: without compositors p renderers; otherwise equations
+// (1) and (2) for r and c, then v and s by `rule` (GridRule::Search calls `time` for each candidate
+// in turn). Throws std::invalid_argument naming "--processes" as splitProcesses does.
+ProcessPlan planProcesses(const PlanInput& input, GridRule rule, const FrameTimer& time = {});
 
 }  // namespace ertvr

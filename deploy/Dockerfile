@@ -1,6 +1,6 @@
 # ertvr's container images, from the repository root:
 #   docker build -f deploy/Dockerfile --target service -t ertvr-service .   # ertvr-render, ertvr-composite
-#   docker build -f deploy/Dockerfile --target launcher -t ertvr .          # ertvr (and the two services)
+#   docker build -f deploy/Dockerfile --target launcher -t ertvr .          # ertvr, ertvr-lab (and the two services)
 # The service image holds only the two services and libzmq; the launcher's image adds OpenImageIO (it
 # writes the PNG/EXR frame; the services never touch an image file). deploy/README.md is the operator's
 # guide; deploy/docker-compose.yml runs a cluster of these.
@@ -28,11 +28,12 @@ COPY proto proto
 COPY services services
 # ERTVR_NATIVE=OFF: no -march=native, the image runs on any x86-64-v2 CPU (SSE4.2, every x86-64 since
 # 2009; CMakeLists.txt) or, on ARM, any CPU of the base image's architecture.
-# The three executables only (ertvr depends on the other two), not the tests or benchmarks.
+# The four executables only (ertvr depends on the other three: ertvr-lab holds the harnesses that
+# `ertvr bench`, `ertvr tune` and the others run), not the tests.
 RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DERTVR_NATIVE=OFF -DBUILD_TESTING=OFF \
- && cmake --build build --parallel "$(nproc)" --target ertvr ertvr-render ertvr-composite \
+ && cmake --build build --parallel "$(nproc)" --target ertvr ertvr-lab ertvr-render ertvr-composite \
  && install -d /install/bin \
- && install -m 0755 -s build/bin/ertvr build/bin/ertvr-render build/bin/ertvr-composite /install/bin/
+ && install -m 0755 -s build/bin/ertvr build/bin/ertvr-lab build/bin/ertvr-render build/bin/ertvr-composite /install/bin/
 
 # --- service: ertvr-render and ertvr-composite ---------------------------------------------------------
 # NEEDED by both (readelf -d): libzmq.so.5 (libzmq5), libstdc++.so.6 (libstdc++6), libgcc_s.so.1
@@ -64,8 +65,8 @@ WORKDIR /work
 EXPOSE 7100 7200
 CMD ["ertvr-render", "--help"]
 
-# --- launcher: ertvr, on top of the service image ------------------------------------------------------
-# The launcher finds ertvr-render and ertvr-composite beside itself (--local), so it sits with them.
+# --- launcher: ertvr and ertvr-lab, on top of the service image -----------------------------------------
+# The launcher finds ertvr-render and ertvr-composite (--local) and ertvr-lab beside itself, so it sits with them.
 # It alone NEEDS libOpenImageIO(_Util).so.2.4 (libopenimageio2.4), for the frame's PNG or EXR file,
 # and libcivetweb.so.1 (libcivetweb1), for `ertvr serve`'s HTTP.
 FROM service AS launcher
@@ -75,7 +76,7 @@ RUN apt-get update \
  && apt-get install -y --no-install-recommends libopenimageio2.4 libcivetweb1 \
  && apt-get clean \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin
-COPY --from=build /install/bin/ertvr /usr/local/bin/
+COPY --from=build /install/bin/ertvr /install/bin/ertvr-lab /usr/local/bin/
 COPY deploy/scenes /opt/ertvr/scenes
 COPY deploy/compose-cluster.json /opt/ertvr/compose-cluster.json
 USER ertvr

@@ -1,25 +1,15 @@
-# `ertvr`: the launcher and client, one executable with subcommands.
+# `ertvr`: the launcher and client for users (render, info, resample, keygen, serve). The measurement
+# harnesses are `ertvr-lab` (lab/), which `ertvr bench ...` and the others run from the same folder.
+add_library(ertvr_cli STATIC cli_parse.cpp)
+target_include_directories(ertvr_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ertvr_cli PUBLIC CLI11::CLI11)
+
 add_executable(ertvr
   main.cpp
   render_command.cpp
-  distributed_render.cpp
-  setup_progress.cpp
-  local_cluster.cpp
   info_command.cpp
   resample_command.cpp
-  bench_blocks_command.cpp
-  bench_kernel_command.cpp
-  bench_command.cpp
-  machine_info.cpp
   keygen_command.cpp
-  tune_command.cpp
-  accuracy_command.cpp
-  bench_effects_command.cpp
-  soak_command.cpp
-  simulate_command.cpp
-  simulation_run.cpp
-  bench_datasets.cpp
-  bench_simulate.cpp
   cluster_options.cpp
   serve_command.cpp
   live_request.cpp
@@ -43,6 +33,8 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cpp
 find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)
 find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
 target_include_directories(ertvr PRIVATE ${CIVETWEB_INCLUDE_DIR})
-target_link_libraries(ertvr PRIVATE ertvr_service ertvr_simulation ertvr_image_file CLI11::CLI11 ${CIVETWEB_LIBRARY})
-# A --local run starts these from the folder of ertvr.
-add_dependencies(ertvr ertvr-render ertvr-composite)
+target_link_libraries(ertvr PRIVATE ertvr_cli ertvr_launcher ertvr_image_file ${CIVETWEB_LIBRARY})
+# A --local run starts these from the folder of ertvr; `ertvr bench` and the other harnesses run ertvr-lab there.
+add_dependencies(ertvr ertvr-render ertvr-composite ertvr-lab)
+
+add_subdirectory(lab)

@@ -4,10 +4,9 @@
 #include "cli_checks.hpp"
 #include "commands.hpp"
 #include "guideline.hpp"
-#include "tune.hpp"
+#include "tuning.hpp"
 #include "volume_source.hpp"
 
-#include <cmath>
 #include <stdexcept>
 
 namespace ertvr::cli {
@@ -24,10 +23,9 @@ void checkEveryRendererHasABlock(const std::array<int, 3>& blocks, std::size_t r
 
 }  // namespace
 
-DistributedSession startDistributed(const ClusterOptions& o, const Scene& scene) {
+std::unique_ptr<launcher::Run> startDistributed(const ClusterOptions& o, const Scene& scene) {
     const proto::Method method = o.method;
-    DistributedSession session;
-    DistributedOptions d;
+    launcher::Options d;
     d.blocks = parseDims(o.blocks, "--blocks");
     d.tiles = parseDimsPair(o.tiles, "--tiles");
     d.ert = proto::parseName<proto::ErtMode>(o.ert).value();  // CLI11 checked the names
@@ -47,7 +45,8 @@ DistributedSession startDistributed(const ClusterOptions& o, const Scene& scene)
     }
     d.method = method;
     d.marginVoxels = o.marginVoxels;
-    ClusterEndpoints endpoints;
+    const service::Logger log("ertvr", service::parseLogLevel(o.logLevel));
+    launcher::ClusterEndpoints endpoints;
     if (o.local && !o.cluster.empty()) throw std::invalid_argument("--local and --cluster exclude each other");
     if ((o.shutdownServices || o.waitSeconds > 0) && o.cluster.empty())
         throw std::invalid_argument(std::string(o.shutdownServices ? "--shutdown-services" : "--wait") +
@@ -56,7 +55,7 @@ DistributedSession startDistributed(const ClusterOptions& o, const Scene& scene)
         // Services someone else started outlive this run unless it is told to end them.
         d.shutdownServices = o.shutdownServices;
         d.wait = std::chrono::seconds(o.waitSeconds);
-        endpoints = readClusterFile(o.cluster);
+        endpoints = launcher::readClusterFile(o.cluster);
         if (method != proto::Method::Cyclic) endpoints.compositors.clear();
         if (method == proto::Method::Cyclic) checkEveryRendererHasABlock(d.blocks, endpoints.renderers.size());
     } else {
@@ -65,20 +64,22 @@ DistributedSession startDistributed(const ClusterOptions& o, const Scene& scene)
             // SRC and SRCLB: p renderers that composite among themselves.
             renderers = o.processes > 0 ? o.processes : (o.renderers > 0 ? o.renderers : 4);
             compositors = 0;
-        } else if (o.autoTune) {
-            const TunedParameters t = tuneParameters(scene, o.processes > 0 ? o.processes : 4, 2, true);
-            renderers = t.renderers;
-            compositors = t.compositors;
-            d.blocks = t.blocks;
-            d.tiles = t.tiles;
-        } else if (o.processes > 0 && renderers == 0 && compositors == 0) {
-            // The guideline's split (paper equations 1 and 2) from costs measured here.
-            const VolumeHeader header = describeVolume(scene.volume);
-            const double voxels = static_cast<double>(header.dims[0]) * header.dims[1] * header.dims[2];
-            const double pixels = static_cast<double>(scene.image.width) * scene.image.height;
-            const ProcessSplit split = splitProcesses(o.processes, measureCosts(), std::cbrt(voxels), std::sqrt(pixels));
-            renderers = split.renderers;
-            compositors = split.compositors;
+        } else if (o.autoTune || (o.processes > 0 && renderers == 0 && compositors == 0)) {
+            // The guideline: the split (paper equations 1 and 2) from costs measured here; with --auto
+            // also v and s, searched by timing frames here.
+            ProcessPlan plan;
+            if (o.autoTune) {
+                plan = launcher::tune(scene, o.processes > 0 ? o.processes : 4, 2, true).plan;
+            } else {
+                const VolumeHeader header = describeVolume(scene.volume);
+                plan = planProcesses({o.processes, true, measureCosts(), header.dims, scene.render.macrocellSize,
+                                      {scene.image.width, scene.image.height}, d.blocks, d.tiles},
+                                     GridRule::Given);
+            }
+            renderers = plan.split.renderers;
+            compositors = plan.split.compositors;
+            d.blocks = plan.blocks;
+            d.tiles = plan.tiles;
         } else {
             if (renderers == 0) renderers = o.processes > 0 ? o.processes - std::max(compositors, 1) : 3;
             if (compositors == 0) compositors = o.processes > 0 ? o.processes - renderers : 1;
@@ -87,19 +88,10 @@ DistributedSession startDistributed(const ClusterOptions& o, const Scene& scene)
         if (method == proto::Method::Cyclic && compositors < 1)
             throw std::invalid_argument("--compositors: expected at least 1");
         if (method == proto::Method::Cyclic) checkEveryRendererHasABlock(d.blocks, static_cast<std::size_t>(renderers));
-        session.local = std::make_unique<LocalCluster>(renderers, compositors, o.logLevel, std::chrono::seconds(o.timeout * 5));
-        endpoints = session.local->endpoints();
+        return std::make_unique<launcher::Run>(
+            scene, launcher::LocalServices{renderers, compositors, o.logLevel, std::chrono::seconds(o.timeout * 5)}, d, log);
     }
-    session.log = std::make_unique<service::Logger>("ertvr", service::parseLogLevel(o.logLevel));
-    try {
-        session.renderer = std::make_unique<DistributedRenderer>(scene, endpoints, d, *session.log);
-    } catch (...) {
-        // A failed setup sends the services no shutdown: end them now rather than after the grace
-        // a clean exit gets.
-        if (session.local) session.local->reap(std::chrono::milliseconds(0));
-        throw;
-    }
-    return session;
+    return std::make_unique<launcher::Run>(scene, endpoints, d, log);
 }
 
 void addClusterOptions(CLI::App& cmd, ClusterOptions& o) {

@@ -4,8 +4,7 @@
 // both commands take them alike and refuse them with the same messages.
 #pragma once
 
-#include "distributed_render.hpp"
-#include "local_cluster.hpp"
+#include "run.hpp"
 #include "log.hpp"
 #include "messages.hpp"
 #include "scene.hpp"
@@ -46,16 +45,8 @@ struct ClusterOptions {
 // Registers every option of ClusterOptions on `cmd` except --method, --margin and --threads.
 void addClusterOptions(CLI::App& cmd, ClusterOptions& options);
 
-// The services of a run and the launcher's connection to them, destroyed in this order: the
-// renderer ends the session (Shutdown or Release), then the local services are reaped.
-struct DistributedSession {
-    std::unique_ptr<LocalCluster> local;  // --local: this run's own services
-    std::unique_ptr<service::Logger> log;
-    std::unique_ptr<DistributedRenderer> renderer;
-};
-
 // Checks the options against each other and the scene (std::invalid_argument naming the option),
 // starts the local services or reads the cluster file, and sets the services up for `scene`.
-DistributedSession startDistributed(const ClusterOptions& options, const Scene& scene);
+std::unique_ptr<launcher::Run> startDistributed(const ClusterOptions& options, const Scene& scene);
 
 }  // namespace ertvr::cli

@@ -14,7 +14,7 @@ using Ms = std::chrono::duration<double, std::milli>;
 
 }  // namespace
 
-LiveSession::LiveSession(DistributedRenderer& renderer, LiveBase base, std::unique_ptr<SequentialReference> reference)
+LiveSession::LiveSession(launcher::Launcher& renderer, LiveBase base, std::unique_ptr<SequentialReference> reference)
     : renderer_(renderer), base_(std::move(base)), reference_(std::move(reference)), thread_([this] { loop(); }) {}
 
 LiveSession::~LiveSession() {
@@ -118,16 +118,16 @@ LiveFrame LiveSession::renderJob(const LiveRequest& request) {
         throw;
     }
     const auto rendered = std::chrono::steady_clock::now();
-    DistributedFrame frame = renderer_.render(request.view);
+    launcher::Frame frame = renderer_.render(request.view);
     const auto encoded = std::chrono::steady_clock::now();
     LiveFrame live;
     live.png = encodePng(frame.image, request.scene.image.background);
     const auto end = std::chrono::steady_clock::now();
 
     nlohmann::json renderers = nlohmann::json::array();
-    for (const auto& r : frame.stats["renderers"])
-        renderers.push_back({{"rank", r["rank"]}, {"samples", r["samples"]}, {"render_ms", r["render_ms"]},
-                             {"blocks_rendered", r["blocks_rendered"]}, {"blocks_culled", r["blocks_culled"]}});
+    for (const proto::RendererFinish& r : frame.report.renderers)
+        renderers.push_back({{"rank", r.rank}, {"samples", r.counters.samples}, {"render_ms", r.renderMs},
+                             {"blocks_rendered", r.blocksRendered}, {"blocks_culled", r.blocksCulled}});
     live.stats = {{"frame", frames_++},
                   {"samples", frame.samples},
                   // N_s needs the sequential renderer over the whole volume: only with --compare-sequential.
@@ -144,7 +144,7 @@ LiveFrame LiveSession::renderJob(const LiveRequest& request) {
                   {"width", request.scene.image.width},
                   {"height", request.scene.image.height},
                   {"renderers", renderers}};
-    if (frame.stats.contains("recoveries")) live.stats["recoveries"] = frame.stats["recoveries"].size();
+    if (!frame.report.recoveries.empty()) live.stats["recoveries"] = frame.report.recoveries.size();
     if (reference_) {
         const nlohmann::json sequential = reference_->compare(request, frame.image);
         live.stats["sequential"] = sequential;

@@ -1,4 +1,4 @@
-// The frame loop of `ertvr serve`: one thread owns the launcher's DistributedRenderer and renders
+// The frame loop of `ertvr serve`: one thread owns the launcher (launcher::Launcher) and renders
 // requests in their turn, telling the services about a new transfer function, render settings or
 // image size (Restyle) or ERT mode and schedule (a setup of the same blocks) only when a request
 // differs from the frame before. A program's request (POST /api/render) is rendered and answered,
@@ -6,7 +6,7 @@
 // user waits for one frame at most, never for a queue (the newest camera wins).
 #pragma once
 
-#include "distributed_render.hpp"
+#include "launcher.hpp"
 #include "live_request.hpp"
 #include "sequential_reference.hpp"
 
@@ -34,7 +34,7 @@ public:
     using Delivery = std::function<void(const LiveFrame* frame, const std::string& error)>;
 
     // With `reference`, every frame's stats also hold N / N_s and the difference to the sequential frame.
-    LiveSession(DistributedRenderer& renderer, LiveBase base, std::unique_ptr<SequentialReference> reference = nullptr);
+    LiveSession(launcher::Launcher& renderer, LiveBase base, std::unique_ptr<SequentialReference> reference = nullptr);
     ~LiveSession();  // finishes the frame under way; requests still waiting get an error
     LiveSession(const LiveSession&) = delete;
     LiveSession& operator=(const LiveSession&) = delete;
@@ -63,7 +63,7 @@ private:
     void loop();
     LiveFrame renderJob(const LiveRequest& request);
 
-    DistributedRenderer& renderer_;
+    launcher::Launcher& renderer_;
     const LiveBase base_;
     std::unique_ptr<SequentialReference> reference_;
     // Set when telling the services of a change failed (not a lost service, which is recovered from):

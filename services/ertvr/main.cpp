@@ -1,58 +1,45 @@
-// ertvr: the launcher and client of the distributed volume renderer.
+// ertvr: the launcher and client of the distributed volume renderer, for users. The measurement
+// harnesses are a second executable, ertvr-lab; `ertvr bench ...` and the others run it from this
+// executable's folder, so their command lines work with either name.
 #include "commands.hpp"
+#include "lab_names.hpp"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cstdio>
-#include <exception>
-#include <stdexcept>
-#include <thread>
+#include <cstring>
+#include <filesystem>
+#include <string>
 
-namespace ertvr::cli {
+namespace {
 
-std::array<int, 3> parseDims(const std::string& text, const std::string& option) {
-    std::array<int, 3> dims{};
-    int used = 0;
-    if (std::sscanf(text.c_str(), "%dx%dx%d%n", &dims[0], &dims[1], &dims[2], &used) != 3 ||
-        used != static_cast<int>(text.size()) || dims[0] < 1 || dims[1] < 1 || dims[2] < 1)
-        throw std::invalid_argument(option + ": expected AxBxC with positive integers, got '" + text + "'");
-    return dims;
+// Replaces this process with ertvr-lab beside it, argv unchanged (so its messages name `ertvr`, as
+// the user typed); returns only when that fails.
+int runLab(char** argv) {
+    const std::string lab = (std::filesystem::read_symlink("/proc/self/exe").parent_path() / "ertvr-lab").string();
+    execv(lab.c_str(), argv);
+    std::fprintf(stderr, "ertvr: error: %s is a measurement harness of ertvr-lab, which did not start from %s: %s\n",
+                 argv[1], lab.c_str(), std::strerror(errno));
+    return 1;
 }
 
-std::array<int, 2> parseDimsPair(const std::string& text, const std::string& option) {
-    std::array<int, 2> dims{};
-    int used = 0;
-    if (std::sscanf(text.c_str(), "%dx%d%n", &dims[0], &dims[1], &used) != 2 || used != static_cast<int>(text.size()) ||
-        dims[0] < 1 || dims[1] < 1)
-        throw std::invalid_argument(option + ": expected AxB with positive integers, got '" + text + "'");
-    return dims;
-}
-
-int defaultThreads() { return std::max(1u, std::thread::hardware_concurrency()); }
-
-}  // namespace ertvr::cli
+}  // namespace
 
 int main(int argc, char** argv) {
+    using ertvr::cli::kLabCommands;
+    if (argc > 1 && std::find(kLabCommands.begin(), kLabCommands.end(), argv[1]) != kLabCommands.end())
+        return runLab(argv);
     CLI::App app{"ertvr: distributed direct volume rendering with global early ray termination"};
     app.require_subcommand(1);
     ertvr::cli::addRenderCommand(app);
     ertvr::cli::addInfoCommand(app);
     ertvr::cli::addResampleCommand(app);
-    ertvr::cli::addBenchKernelCommand(app);
-    ertvr::cli::addBenchBlocksCommand(app);
-    ertvr::cli::addBenchCommand(app);
     ertvr::cli::addKeygenCommand(app);
-    ertvr::cli::addTuneCommand(app);
-    ertvr::cli::addAccuracyCommand(app);
-    ertvr::cli::addBenchEffectsCommand(app);
-    ertvr::cli::addSoakCommand(app);
-    ertvr::cli::addSimulateCommand(app);
     ertvr::cli::addServeCommand(app);
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-        return app.exit(e);
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "ertvr: error: %s\n", e.what());
-        return 1;
-    }
-    return 0;
+    app.footer("Measurement harnesses: bench, bench-kernel, bench-blocks, bench-effects, accuracy, soak, simulate, tune.\n"
+               "They are ertvr-lab's; `ertvr COMMAND ...` runs `ertvr-lab COMMAND ...` from this folder (see "
+               "`ertvr-lab --help`).");
+    return ertvr::cli::runApp(app, "ertvr", argc, argv);
 }

@@ -6,7 +6,7 @@
 #include "cli_checks.hpp"
 
 #include "cluster_options.hpp"
-#include "distributed_render.hpp"
+#include "launcher.hpp"
 #include "image_file.hpp"
 #include "process_stats.hpp"
 #include "render_stats.hpp"
@@ -55,6 +55,53 @@ struct RenderedView {
     nlohmann::json stats;
 };
 
+// Renders every view before anything is written, so a failure leaves no image behind; with a
+// sequential reference beside a distributed run (`compare`), compares each view with it.
+std::vector<RenderedView> renderViews(const std::function<RenderedView(int)>& renderView, int viewCount,
+                                      SequentialRenderer* compare, const std::string& label) {
+    std::vector<RenderedView> rendered;
+    for (int view = 0; view < viewCount; ++view) {
+        rendered.push_back(renderView(view));
+        RenderedView& r = rendered.back();
+        std::printf("view %d: %.1f ms, N = %llu samples", view, r.wallMs, static_cast<unsigned long long>(r.samples));
+        if (compare) {
+            const FrameResult s = compare->render(view);
+            const double ratio = static_cast<double>(r.samples) / static_cast<double>(std::max<std::uint64_t>(s.counters.samples, 1));
+            const double diff = maxDifference(r.image, s.image);
+            r.stats["sequential"] = {{"samples", s.counters.samples}, {"wall_ms", s.wallMs}, {"max_abs_difference", diff}};
+            r.stats["samples_ratio_to_sequential"] = ratio;
+            std::printf(", N (%s) / N_sequential = %.4f, max |difference| to sequential = %.2g", label.c_str(), ratio, diff);
+        }
+        std::printf("\n");
+    }
+    return rendered;
+}
+
+// Writes every view's image (viewOutput names them) and the stats file with the frames and totals.
+void writeViews(std::vector<RenderedView>& rendered, const std::filesystem::path& out, const std::array<float, 4>& background,
+                PngEncoding encoding, nlohmann::json& stats, const std::filesystem::path& statsPath) {
+    const int viewCount = static_cast<int>(rendered.size());
+    if (!out.parent_path().empty()) std::filesystem::create_directories(out.parent_path());
+    if (!statsPath.parent_path().empty()) std::filesystem::create_directories(statsPath.parent_path());
+    nlohmann::json frames = nlohmann::json::array();
+    double totalMs = 0;
+    std::uint64_t totalSamples = 0;
+    for (int view = 0; view < viewCount; ++view) {
+        RenderedView& r = rendered[static_cast<std::size_t>(view)];
+        const std::filesystem::path file = viewOutput(out, view, viewCount);
+        writeImage(r.image, file, background, encoding);
+        r.stats["output"] = file.string();
+        frames.push_back(r.stats);
+        totalMs += r.wallMs;
+        totalSamples += r.samples;
+        std::printf("-> %s\n", file.string().c_str());
+    }
+    stats["frames"] = frames;
+    stats["totals"] = {{"frames", viewCount}, {"wall_ms", totalMs}, {"samples", totalSamples}};
+    writeJsonFile(statsPath, stats);
+    std::printf("stats -> %s\n", statsPath.string().c_str());
+}
+
 void run(const RenderOptions& o) {
     const auto setupStart = std::chrono::steady_clock::now();
     Scene scene = loadScene(o.scene);
@@ -93,21 +140,21 @@ void run(const RenderOptions& o) {
                                {"empty", sequential->grid().emptyCellCount()}};
     }
 
-    DistributedSession session;
+    std::unique_ptr<launcher::Run> session;
     std::function<RenderedView(int)> renderView;
     if (distributed) {
         ClusterOptions c = o.cluster;
         c.method = method;
         session = startDistributed(c, scene);
-        DistributedRenderer* pipeline = session.renderer.get();
+        launcher::Launcher* pipeline = &session->launcher();
         std::printf("%s", pipeline->assignmentText().c_str());
         stats["method"] = o.method;
         stats["ert"] = o.cluster.ert;
         stats["cluster"] = pipeline->setupStats();
         stats["cluster"]["mode"] = o.cluster.cluster.empty() ? "local" : "cluster";
         renderView = [pipeline](int view) {
-            DistributedFrame f = pipeline->render(view);
-            return RenderedView{std::move(f.image), f.wallMs, f.samples, std::move(f.stats)};
+            launcher::Frame f = pipeline->render(view);
+            return RenderedView{std::move(f.image), f.wallMs, f.samples, launcher::toJson(f.report)};
         };
     } else {
         stats["method"] = "sequential";
@@ -126,45 +173,13 @@ void run(const RenderOptions& o) {
     }
     stats["setup_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - setupStart).count();
 
-    // Render everything before writing anything, so a failure leaves no image behind.
-    std::vector<RenderedView> rendered;
-    for (int view = 0; view < viewCount; ++view) {
-        rendered.push_back(renderView(view));
-        RenderedView& r = rendered.back();
-        std::printf("view %d: %.1f ms, N = %llu samples", view, r.wallMs, static_cast<unsigned long long>(r.samples));
-        if (distributed && sequential) {
-            const FrameResult s = sequential->render(view);
-            const double ratio = static_cast<double>(r.samples) / static_cast<double>(std::max<std::uint64_t>(s.counters.samples, 1));
-            const double diff = maxDifference(r.image, s.image);
-            r.stats["sequential"] = {{"samples", s.counters.samples}, {"wall_ms", s.wallMs}, {"max_abs_difference", diff}};
-            r.stats["samples_ratio_to_sequential"] = ratio;
-            // SRC and SRCLB never share transparency: their ERT is local unless it is off.
-            const std::string label = method == proto::Method::Cyclic ? o.cluster.ert
-                                      : ert == proto::ErtMode::None     ? o.method + ", none"
-                                                                        : o.method + ", local";
-            std::printf(", N (%s) / N_sequential = %.4f, max |difference| to sequential = %.2g", label.c_str(), ratio, diff);
-        }
-        std::printf("\n");
-    }
-    if (!out.parent_path().empty()) std::filesystem::create_directories(out.parent_path());
-    if (!statsPath.parent_path().empty()) std::filesystem::create_directories(statsPath.parent_path());
-    nlohmann::json frames = nlohmann::json::array();
-    double totalMs = 0;
-    std::uint64_t totalSamples = 0;
-    for (int view = 0; view < viewCount; ++view) {
-        RenderedView& r = rendered[static_cast<std::size_t>(view)];
-        const std::filesystem::path file = viewOutput(out, view, viewCount);
-        writeImage(r.image, file, scene.image.background, encoding);
-        r.stats["output"] = file.string();
-        frames.push_back(r.stats);
-        totalMs += r.wallMs;
-        totalSamples += r.samples;
-        std::printf("-> %s\n", file.string().c_str());
-    }
-    stats["frames"] = frames;
-    stats["totals"] = {{"frames", viewCount}, {"wall_ms", totalMs}, {"samples", totalSamples}};
-    writeJsonFile(statsPath, stats);
-    std::printf("stats -> %s\n", statsPath.string().c_str());
+    // SRC and SRCLB never share transparency: their ERT is local unless it is off.
+    const std::string label = method == proto::Method::Cyclic ? o.cluster.ert
+                              : ert == proto::ErtMode::None     ? o.method + ", none"
+                                                                : o.method + ", local";
+    std::vector<RenderedView> rendered =
+        renderViews(renderView, viewCount, distributed ? sequential.get() : nullptr, label);
+    writeViews(rendered, out, scene.image.background, encoding, stats, statsPath);
 }
 
 }  // namespace

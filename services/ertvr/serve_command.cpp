@@ -75,8 +75,8 @@ void run(const ServeOptions& o) {
     const auto setupStart = std::chrono::steady_clock::now();
     const Scene scene = loadScene(o.scene);
     const nlohmann::json volume = volumeOverview(scene.volume, 128);
-    DistributedSession distributed = startDistributed(o.cluster, scene);
-    DistributedRenderer& renderer = *distributed.renderer;
+    const std::unique_ptr<launcher::Run> distributed = startDistributed(o.cluster, scene);
+    launcher::Launcher& renderer = distributed->launcher();
     const double setupMs =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - setupStart).count();
     std::printf("%s", renderer.assignmentText().c_str());

@@ -10,11 +10,11 @@
 // writes accuracy.md and pareto.png.
 #include "cli_checks.hpp"
 #include "bench_statistics.hpp"
-#include "commands.hpp"
+#include "lab_commands.hpp"
 
-#include "distributed_render.hpp"
+#include "launcher.hpp"
 #include "image_file.hpp"
-#include "local_cluster.hpp"
+#include "run.hpp"
 #include "machine_info.hpp"
 #include "process_stats.hpp"
 #include "macrocell_grid.hpp"
@@ -145,26 +145,25 @@ private:
 
 class DistributedSetup final : public Setup {
 public:
-    DistributedSetup(const Scene& scene, const DistributedOptions& options, service::Logger& log)
-        : cluster_(kRenderers, kCompositors, "warn", std::chrono::seconds(600)),
-          renderer_(scene, cluster_.endpoints(), options, log) {}
+    DistributedSetup(const Scene& scene, const launcher::Options& options, service::Logger& log)
+        : run_(scene, launcher::LocalServices{kRenderers, kCompositors}, options, log) {}
     Frame render() override {
         const double cpu0 = service::cpuMilliseconds();
-        DistributedFrame f = renderer_.render(0);
+        launcher::Frame f = run_->render(0);
         double cpu = service::cpuMilliseconds() - cpu0;
         std::uint64_t bytes = 0, requests = 0;
-        for (const auto& r : f.stats["renderers"]) {
-            if (r["sent"].contains("subimage")) bytes += r["sent"]["subimage"]["bytes"].get<std::uint64_t>();
-            requests += r["transparency_requests"].get<std::uint64_t>();
-            cpu += r["cpu_ms"].get<double>();
+        for (const proto::RendererFinish& r : f.report.renderers) {
+            for (const proto::TrafficEntry& e : r.traffic)
+                if (e.type == proto::MessageType::Subimage) bytes += e.bytes;
+            requests += r.transparencyRequests;
+            cpu += r.cpuMs;
         }
-        for (const auto& c : f.stats["compositors"]) cpu += c["cpu_ms"].get<double>();
+        for (const proto::CompositorFinish& c : f.report.compositors) cpu += c.cpuMs;
         return {std::move(f.image), f.wallMs, cpu, f.samples, bytes, requests};
     }
 
 private:
-    LocalCluster cluster_;  // declared first: outlives the renderer, which shuts the services down
-    DistributedRenderer renderer_;
+    launcher::Run run_;
 };
 
 struct Variant {
@@ -402,36 +401,24 @@ void writeResults(const fs::path& out, const std::vector<Row>& rows, const std::
     writeJsonFile(out / "accuracy.json", meta);
 }
 
-void run(const AccuracyOptions& o) {
-    const auto start = std::chrono::steady_clock::now();
-    const Scene scene = loadScene(o.scene);
-    const int threads = o.threads > 0 ? o.threads : defaultThreads();
-    const fs::path out = o.out;
-    fs::create_directories(out);
-    std::printf("loading the volume...\n");
-    const Volume volume = loadVolume(scene.volume);
-    const RenderSpec sceneRender = scene.render;
-
-    RenderSpec referenceRender = sceneRender;
-    referenceRender.precision = Precision::Float64;
-    referenceRender.step = 0.125;
-    referenceRender.ertThreshold = 1.0;
-    referenceRender.interpolation = Interpolation::Trilinear;
-    const auto sequential = [&](const RenderSpec& spec) {
-        return [&scene, &volume, spec, threads]() -> std::unique_ptr<Setup> {
+// The makers of sequential setups of the scene with another RenderSpec.
+struct SequentialMaker {
+    const Scene& scene;
+    const Volume& volume;
+    int threads;
+    std::function<std::unique_ptr<Setup>()> operator()(const RenderSpec& spec) const {
+        return [&scene = scene, &volume = volume, threads = threads, spec]() -> std::unique_ptr<Setup> {
             Scene s = scene;
             s.render = spec;
             return std::make_unique<SequentialSetup>(std::move(s), volume, threads);
         };
-    };
+    }
+};
 
-    std::printf("rendering the reference (step 1/8, ERT off, float64, trilinear) and the scene's settings...\n");
-    const Image reference = sequential(referenceRender)()->render().image;
-    const Image sceneImage = sequential(sceneRender)()->render().image;
-    RenderSpec sceneWithoutErtRender = sceneRender;
-    sceneWithoutErtRender.ertThreshold = 1.0;
-    const Image sceneWithoutErt = o.noDistributed ? Image() : sequential(sceneWithoutErtRender)()->render().image;
-
+// The knobs of the sequential ray caster: the reference again, step, ERT threshold, interpolation,
+// precision and empty-space skipping.
+std::vector<Knob> sequentialKnobs(const AccuracyOptions& o, const SequentialMaker& sequential, const RenderSpec& sceneRender,
+                                  const RenderSpec& referenceRender) {
     // One setting of a sequential knob: `apply` changes that knob, in the scene's settings (timed) and
     // in the reference's (the knob alone).
     const auto variant = [&](std::string setting, const std::function<void(RenderSpec&)>& apply) {
@@ -483,46 +470,77 @@ void run(const AccuracyOptions& o) {
         k.variants.push_back(variant("off", [](RenderSpec& r) { r.emptySpaceSkipping = false; }));
         knobs.push_back(std::move(k));
     }
+    return knobs;
+}
 
-    service::Logger log("ertvr-accuracy", service::LogLevel::Warn);
-    const DistributedOptions defaults;
-    if (!o.noDistributed) {
-        const CellGeometry geometry(volume.dims, sceneRender.macrocellSize);
-        // Blocks are whole macrocells: no more blocks per axis than cells.
-        const auto clamped = [&](std::array<int, 3> v) {
-            for (int a = 0; a < 3; ++a) v[a] = std::min(v[a], geometry.cells()[a]);
-            return v;
-        };
-        const auto distributed = [&scene, &log](DistributedOptions d) {
-            return [&scene, &log, d]() -> std::unique_ptr<Setup> { return std::make_unique<DistributedSetup>(scene, d, log); };
-        };
-        const auto distributedVariant = [&](std::string setting, bool baseline, const DistributedOptions& d) {
-            DistributedOptions withoutErt = d;
-            withoutErt.ert = proto::ErtMode::None;
-            return Variant{std::move(setting), baseline, distributed(d), distributed(withoutErt), false};
-        };
-        Knob blocks{"blocks", "block count v (global ERT)", "distributed", {}};
-        for (int n : o.quick ? std::vector<int>{2, 4} : std::vector<int>{2, 4, 8}) {
-            DistributedOptions d = defaults;
-            d.blocks = clamped({n, n, n});
-            blocks.variants.push_back(distributedVariant(dims(d.blocks), d.blocks == defaults.blocks, d));
-        }
-        knobs.push_back(std::move(blocks));
-        Knob tiles{"tiles", "tile count s (global ERT)", "distributed", {}};
-        for (int n : o.quick ? std::vector<int>{4, 8} : std::vector<int>{4, 8, 16}) {
-            DistributedOptions d = defaults;
-            d.tiles = {n, n};
-            tiles.variants.push_back(distributedVariant(dims(d.tiles), d.tiles == defaults.tiles, d));
-        }
-        knobs.push_back(std::move(tiles));
-        Knob encoding{"encoding", "subimage transport precision (global ERT)", "distributed", {}};
-        for (proto::PixelEncoding e : {proto::PixelEncoding::Float32, proto::PixelEncoding::Half, proto::PixelEncoding::Unorm8}) {
-            DistributedOptions d = defaults;
-            d.subimageEncoding = e;
-            encoding.variants.push_back(distributedVariant(std::string(proto::pixelEncodingName(e)), e == defaults.subimageEncoding, d));
-        }
-        knobs.push_back(std::move(encoding));
+// The knobs of the distributed pipeline (block count, tile count, subimage precision), appended to `knobs`.
+void distributedKnobs(const AccuracyOptions& o, const Scene& scene, const Volume& volume, service::Logger& log,
+                      const launcher::Options& defaults, std::vector<Knob>& knobs) {
+    const CellGeometry geometry(volume.dims, scene.render.macrocellSize);
+    // Blocks are whole macrocells: no more blocks per axis than cells.
+    const auto clamped = [&](std::array<int, 3> v) {
+        for (int a = 0; a < 3; ++a) v[a] = std::min(v[a], geometry.cells()[a]);
+        return v;
+    };
+    const auto distributed = [&scene, &log](launcher::Options d) {
+        return [&scene, &log, d]() -> std::unique_ptr<Setup> { return std::make_unique<DistributedSetup>(scene, d, log); };
+    };
+    const auto distributedVariant = [&](std::string setting, bool baseline, const launcher::Options& d) {
+        launcher::Options withoutErt = d;
+        withoutErt.ert = proto::ErtMode::None;
+        return Variant{std::move(setting), baseline, distributed(d), distributed(withoutErt), false};
+    };
+    Knob blocks{"blocks", "block count v (global ERT)", "distributed", {}};
+    for (int n : o.quick ? std::vector<int>{2, 4} : std::vector<int>{2, 4, 8}) {
+        launcher::Options d = defaults;
+        d.blocks = clamped({n, n, n});
+        blocks.variants.push_back(distributedVariant(dims(d.blocks), d.blocks == defaults.blocks, d));
     }
+    knobs.push_back(std::move(blocks));
+    Knob tiles{"tiles", "tile count s (global ERT)", "distributed", {}};
+    for (int n : o.quick ? std::vector<int>{4, 8} : std::vector<int>{4, 8, 16}) {
+        launcher::Options d = defaults;
+        d.tiles = {n, n};
+        tiles.variants.push_back(distributedVariant(dims(d.tiles), d.tiles == defaults.tiles, d));
+    }
+    knobs.push_back(std::move(tiles));
+    Knob encoding{"encoding", "subimage transport precision (global ERT)", "distributed", {}};
+    for (proto::PixelEncoding e : {proto::PixelEncoding::Float32, proto::PixelEncoding::Half, proto::PixelEncoding::Unorm8}) {
+        launcher::Options d = defaults;
+        d.subimageEncoding = e;
+        encoding.variants.push_back(distributedVariant(std::string(proto::pixelEncodingName(e)), e == defaults.subimageEncoding, d));
+    }
+    knobs.push_back(std::move(encoding));
+}
+
+void run(const AccuracyOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    const Scene scene = loadScene(o.scene);
+    const int threads = o.threads > 0 ? o.threads : defaultThreads();
+    const fs::path out = o.out;
+    fs::create_directories(out);
+    std::printf("loading the volume...\n");
+    const Volume volume = loadVolume(scene.volume);
+    const RenderSpec sceneRender = scene.render;
+
+    RenderSpec referenceRender = sceneRender;
+    referenceRender.precision = Precision::Float64;
+    referenceRender.step = 0.125;
+    referenceRender.ertThreshold = 1.0;
+    referenceRender.interpolation = Interpolation::Trilinear;
+    const SequentialMaker sequential{scene, volume, threads};
+
+    std::printf("rendering the reference (step 1/8, ERT off, float64, trilinear) and the scene's settings...\n");
+    const Image reference = sequential(referenceRender)()->render().image;
+    const Image sceneImage = sequential(sceneRender)()->render().image;
+    RenderSpec sceneWithoutErtRender = sceneRender;
+    sceneWithoutErtRender.ertThreshold = 1.0;
+    const Image sceneWithoutErt = o.noDistributed ? Image() : sequential(sceneWithoutErtRender)()->render().image;
+
+    std::vector<Knob> knobs = sequentialKnobs(o, sequential, sceneRender, referenceRender);
+    service::Logger log("ertvr-accuracy", service::LogLevel::Warn);
+    const launcher::Options defaults;
+    if (!o.noDistributed) distributedKnobs(o, scene, volume, log, defaults, knobs);
 
     const int frames = o.quick ? 1 : o.frames;
     // All settings side by side when their renderers fit in half the free memory (each holds a copy

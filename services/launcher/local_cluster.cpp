@@ -1,4 +1,4 @@
-#include "local_cluster.hpp"
+#include "cluster.hpp"
 
 #include <poll.h>
 #include <sys/prctl.h>
@@ -13,7 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
-namespace ertvr::cli {
+namespace ertvr::launcher {
 namespace {
 
 // Children to terminate from the signal handler (async-signal-safe: a fixed array and kill()).
@@ -156,4 +156,4 @@ void LocalCluster::reap(std::chrono::milliseconds grace) {
     }
 }
 
-}  // namespace ertvr::cli
+}  // namespace ertvr::launcher

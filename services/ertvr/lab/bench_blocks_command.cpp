@@ -3,7 +3,7 @@
 // Markdown table with the machine, date and commit.
 #include "bench_statistics.hpp"
 #include "cli_checks.hpp"
-#include "commands.hpp"
+#include "lab_commands.hpp"
 
 #include "block_grid.hpp"
 #include "frame_plan.hpp"

@@ -2,10 +2,10 @@
 // volume, and records what a long run does to the processes: the resident memory of the launcher and
 // of every renderer and compositor (VmRSS and VmHWM from /proc/PID/status) once warm and at the end,
 // the frame time percentiles, and any error. Writes a JSON file and a readable .md beside it.
-#include "commands.hpp"
+#include "lab_commands.hpp"
 
-#include "distributed_render.hpp"
-#include "local_cluster.hpp"
+#include "launcher.hpp"
+#include "run.hpp"
 #include "machine_info.hpp"
 #include "render_stats.hpp"
 #include "scene.hpp"
@@ -177,6 +177,76 @@ std::string commandLine(const SoakOptions& o, const Scene& scene) {
     return o.out.empty() ? text : text + " --out " + o.out;
 }
 
+// What the frames of a soak measured, up to the first failed frame.
+struct SoakFrames {
+    std::vector<double> frameMs;  // after the warm-up
+    nlohmann::json timeline = nlohmann::json::array();
+    nlohmann::json errors = nlohmann::json::array();
+    int recoveries = 0, rendered = 0;
+    double repeatDifference = -1;
+};
+
+// Renders o.frames frames (then the first view again), sampling every process's memory 20 times
+// (each Process's start after the warm-up, its end at the last sample); a failed frame stops it.
+SoakFrames soakFrames(const SoakOptions& o, launcher::Launcher& pipeline, std::vector<Process>& processes) {
+    SoakFrames run;
+    const int samples = 20;
+    const int sampleEvery = std::max(1, o.frames / samples);
+    const auto sample = [&](int frame) {
+        nlohmann::json rss = nlohmann::json::array();
+        for (Process& p : processes) {
+            p.end = readMemory(p.pid);
+            rss.push_back(p.end.rssBytes);
+        }
+        run.timeline.push_back({{"frame", frame}, {"rss_bytes", rss}});
+    };
+    run.frameMs.reserve(static_cast<std::size_t>(o.frames));
+    int& rendered = run.rendered;
+    Image firstImage;
+    try {
+        for (int frame = 0; frame < o.frames; ++frame) {
+            launcher::Frame f = pipeline.render(frame);
+            ++rendered;
+            run.recoveries += static_cast<int>(f.report.recoveries.size());
+            if (frame == 0) firstImage = std::move(f.image);
+            if (frame >= o.warmup) run.frameMs.push_back(f.wallMs);
+            if (rendered == o.warmup) {
+                for (Process& p : processes) p.start = readMemory(p.pid);
+            }
+            if (rendered % sampleEvery == 0 || rendered == o.frames) sample(rendered);
+            if (rendered % 100 == 0) std::printf("  frame %d: %.1f ms\n", rendered, f.wallMs);
+        }
+        const launcher::Frame again = pipeline.render(o.frames);
+        run.repeatDifference = maxDifference(again.image, firstImage);
+    } catch (const std::exception& e) {
+        // The pipeline's state after a failed frame is unknown: stop, and keep what was measured.
+        run.errors.push_back({{"frame", rendered}, {"message", e.what()}});
+        std::fprintf(stderr, "ertvr soak: frame %d failed: %s; stopping\n", rendered, e.what());
+        if (rendered >= o.warmup) {
+            try {
+                sample(rendered);
+            } catch (const std::exception&) {
+                // A lost process has no memory to read; the error above says why.
+            }
+        }
+    }
+    return run;
+}
+
+// The scene at the asked image size, with one view per frame, and one more: the first view again,
+// rendered after the last frame.
+Scene soakScene(const SoakOptions& o) {
+    const Scene original = loadScene(o.scene);
+    nlohmann::json json = original.echo;
+    if (o.width > 0) json["image"]["width"] = o.width;
+    if (o.height > 0) json["image"]["height"] = o.height;
+    Scene scene = parseScene(json, original.source.parent_path(), original.source.string());
+    scene.source = original.source;
+    scene.camera.views = orbitViews(original.camera, o.frames, o.turnFrames);
+    scene.camera.views.push_back(scene.camera.views.front());
+    return scene;
+}
+
 void run(const SoakOptions& o) {
     const auto startTime = std::chrono::steady_clock::now();
     const double loadAtStart = loadAverage();
@@ -190,18 +260,9 @@ void run(const SoakOptions& o) {
     std::filesystem::path report = out;
     report.replace_extension(".md");
 
-    // The scene at the asked image size, with one view per frame.
-    const Scene original = loadScene(o.scene);
-    nlohmann::json json = original.echo;
-    if (o.width > 0) json["image"]["width"] = o.width;
-    if (o.height > 0) json["image"]["height"] = o.height;
-    Scene scene = parseScene(json, original.source.parent_path(), original.source.string());
-    scene.source = original.source;
-    // One more view than frames: the first view again, rendered after the last frame.
-    scene.camera.views = orbitViews(original.camera, o.frames, o.turnFrames);
-    scene.camera.views.push_back(scene.camera.views.front());
+    const Scene scene = soakScene(o);
 
-    DistributedOptions d;
+    launcher::Options d;
     d.blocks = parseDims(o.blocks, "--blocks");
     d.tiles = parseDimsPair(o.tiles, "--tiles");
     d.timeout = std::chrono::seconds(o.timeout);
@@ -209,69 +270,20 @@ void run(const SoakOptions& o) {
     if (blockCount < o.renderers)
         throw std::invalid_argument("--blocks: " + std::to_string(blockCount) + " blocks for " +
                                     std::to_string(o.renderers) + " renderers; need v >= r");
-    LocalCluster cluster(o.renderers, o.compositors, "warn", std::chrono::seconds(o.timeout * 5));
-    service::Logger log("ertvr-soak", service::LogLevel::Warn);
-    std::unique_ptr<DistributedRenderer> pipeline;
-    try {
-        pipeline = std::make_unique<DistributedRenderer>(scene, cluster.endpoints(), d, log);
-    } catch (...) {
-        cluster.reap(std::chrono::milliseconds(0));  // they got no shutdown: do not wait for them
-        throw;
-    }
+    launcher::Run pipeline(scene, launcher::LocalServices{o.renderers, o.compositors, "warn", std::chrono::seconds(o.timeout * 5)},
+                           d, service::Logger("ertvr-soak", service::LogLevel::Warn));
+    const launcher::LocalCluster& cluster = *pipeline.local();
 
     std::vector<Process> processes{{"launcher", 0, getpid(), {}, {}}};
     for (std::size_t i = 0; i < cluster.renderers().size(); ++i)
         processes.push_back({"renderer", static_cast<int>(i), cluster.renderers()[i].pid, {}, {}});
     for (std::size_t i = 0; i < cluster.compositors().size(); ++i)
         processes.push_back({"compositor", static_cast<int>(i), cluster.compositors()[i].pid, {}, {}});
-    const int samples = 20;
-    const int sampleEvery = std::max(1, o.frames / samples);
-    nlohmann::json timeline = nlohmann::json::array();
-    const auto sample = [&](int frame) {
-        nlohmann::json rss = nlohmann::json::array();
-        for (Process& p : processes) {
-            p.end = readMemory(p.pid);
-            rss.push_back(p.end.rssBytes);
-        }
-        timeline.push_back({{"frame", frame}, {"rss_bytes", rss}});
-    };
-
     std::printf("soak: %d frames of %s at %d x %d, %d renderers, %d compositors\n", o.frames, o.scene.c_str(),
                 scene.image.width, scene.image.height, o.renderers, o.compositors);
-    std::vector<double> frameMs;  // after the warm-up
-    frameMs.reserve(static_cast<std::size_t>(o.frames));
-    nlohmann::json errors = nlohmann::json::array();
-    int recoveries = 0, rendered = 0;
-    Image firstImage;
-    double repeatDifference = -1;
-    try {
-        for (int frame = 0; frame < o.frames; ++frame) {
-            DistributedFrame f = pipeline->render(frame);
-            ++rendered;
-            if (f.stats.contains("recoveries")) recoveries += static_cast<int>(f.stats["recoveries"].size());
-            if (frame == 0) firstImage = std::move(f.image);
-            if (frame >= o.warmup) frameMs.push_back(f.wallMs);
-            if (rendered == o.warmup) {
-                for (Process& p : processes) p.start = readMemory(p.pid);
-            }
-            if (rendered % sampleEvery == 0 || rendered == o.frames) sample(rendered);
-            if (rendered % 100 == 0) std::printf("  frame %d: %.1f ms\n", rendered, f.wallMs);
-        }
-        const DistributedFrame again = pipeline->render(o.frames);
-        repeatDifference = maxDifference(again.image, firstImage);
-    } catch (const std::exception& e) {
-        // The pipeline's state after a failed frame is unknown: stop, and keep what was measured.
-        errors.push_back({{"frame", rendered}, {"message", e.what()}});
-        std::fprintf(stderr, "ertvr soak: frame %d failed: %s; stopping\n", rendered, e.what());
-        if (rendered >= o.warmup) {
-            try {
-                sample(rendered);
-            } catch (const std::exception&) {
-                // A lost process has no memory to read; the error above says why.
-            }
-        }
-    }
-
+    SoakFrames run = soakFrames(o, pipeline.launcher(), processes);
+    const nlohmann::json& errors = run.errors;
+    const int rendered = run.rendered;
     nlohmann::json procs = nlohmann::json::array();
     double maxGrowth = 0;
     for (const Process& p : processes) {
@@ -283,7 +295,7 @@ void run(const SoakOptions& o) {
                          {"rss_growth_percent", growth},
                          {"hwm_growth_percent", growthPercent(p.start.hwmBytes, p.end.hwmBytes)}});
     }
-    std::vector<double> sorted = frameMs;
+    std::vector<double> sorted = run.frameMs;
     std::sort(sorted.begin(), sorted.end());
     double sum = 0;
     for (double t : sorted) sum += t;
@@ -291,7 +303,7 @@ void run(const SoakOptions& o) {
         {"ertvr_soak_version", 1},
         {"command", commandLine(o, scene)},
         {"scene_file", scene.source.string()},
-        {"scene", json},
+        {"scene", scene.echo},
         {"frames", o.frames},
         {"frames_rendered", rendered},
         {"warmup_frames", o.warmup},
@@ -308,7 +320,7 @@ void run(const SoakOptions& o) {
         {"max_rss_growth_percent", maxGrowth},
         {"rss_goal_percent", kRssGrowthGoalPercent},
         {"rss_goal_met", maxGrowth < kRssGrowthGoalPercent},
-        {"rss_timeline", timeline},
+        {"rss_timeline", run.timeline},
         {"frame_ms",
          {{"count", sorted.size()},
           {"p50", percentile(sorted, 50)},
@@ -318,8 +330,8 @@ void run(const SoakOptions& o) {
           {"mean", sorted.empty() ? 0.0 : sum / static_cast<double>(sorted.size())}}},
         {"errors", errors},
         {"error_count", errors.size()},
-        {"recoveries", recoveries},
-        {"repeat_first_view_max_abs_difference", repeatDifference},
+        {"recoveries", run.recoveries},
+        {"repeat_first_view_max_abs_difference", run.repeatDifference},
         {"load_average", {loadAtStart, loadAverage()}},
         {"duration_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - startTime).count()}};
     if (!out.parent_path().empty()) std::filesystem::create_directories(out.parent_path());

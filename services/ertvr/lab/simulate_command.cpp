@@ -5,7 +5,7 @@
 // simulation's: predicted frame time, per-process busy and idle time, compositor queues, traffic.
 #include "strategy_names.hpp"
 #include "cli_checks.hpp"
-#include "commands.hpp"
+#include "lab_commands.hpp"
 
 #include "guideline.hpp"
 #include "image_file.hpp"
@@ -35,9 +35,9 @@ struct SimulateOptions {
     bool noReference = false;
 };
 
-void run(const SimulateOptions& o) {
-    if (o.processes == 0 && o.renderers == 0) throw std::invalid_argument("--processes or --renderers: how many processes to simulate");
-    const Scene scene = loadScene(o.scene);
+// The simulation of the options: method, modes, network, the cost model (given, or calibrated here:
+// `calibration` says how) and the processes and grids.
+SimulationConfig configure(const SimulateOptions& o, const Scene& scene, nlohmann::json& calibration) {
     SimulationConfig config;
     config.method = proto::parseName<proto::Method>(o.method).value();  // CLI11 checked the names
     config.ert = proto::parseName<proto::ErtMode>(o.ert).value();
@@ -52,7 +52,6 @@ void run(const SimulateOptions& o) {
     config.tiles = parseDimsPair(o.tiles, "--tiles");
 
     const VolumeHeader header = describeVolume(scene.volume);
-    nlohmann::json calibration;
     if (!o.cost.empty()) {
         config.costs = sim::CostModel::parse(o.cost, "--cost");
         calibration = {{"given", true}};
@@ -82,6 +81,14 @@ void run(const SimulateOptions& o) {
             throw std::invalid_argument("--blocks: " + std::to_string(v) + " blocks for " +
                                         std::to_string(config.renderers) + " renderers; need v >= r");
     }
+    return config;
+}
+
+void run(const SimulateOptions& o) {
+    if (o.processes == 0 && o.renderers == 0) throw std::invalid_argument("--processes or --renderers: how many processes to simulate");
+    const Scene scene = loadScene(o.scene);
+    nlohmann::json calibration;
+    const SimulationConfig config = configure(o, scene, calibration);
 
     const int viewCount = std::min<int>(o.views, static_cast<int>(scene.camera.views.size()));
     std::vector<int> views;
@@ -123,7 +130,7 @@ void run(const SimulateOptions& o) {
                          {"frames", nlohmann::json::array()}};
     for (std::size_t i = 0; i < frames.size(); ++i) {
         const SimulatedFrame& f = frames[i];
-        nlohmann::json frame = f.frame.stats;
+        nlohmann::json frame = launcher::toJson(f.frame.report);
         frame["simulation"] = f.simulation;
         std::printf("view %d: predicted frame %.2f ms, N %.3fM", views[i], f.frame.wallMs, f.frame.samples / 1e6);
         if (sequential) {

@@ -12,25 +12,17 @@
 namespace ertvr::cli {
 
 void chooseProcesses(const Scene& scene, int p, SimulationConfig& config) {
-    if (config.method != proto::Method::Cyclic) {
-        config.renderers = p;
-        config.compositors = 0;
-        return;
-    }
     const VolumeHeader header = describeVolume(scene.volume);
-    const double voxels = 1.0 * header.dims[0] * header.dims[1] * header.dims[2];
+    // The model's costs stand for w1 and w2 (w2 at least 1e-3 ns: a free compositor would take no processes).
     const GuidelineCosts costs{config.costs.sampleNs * 1e-9, std::max(config.costs.pixelNs, 1e-3) * 1e-9};
-    const ProcessSplit split =
-        splitProcesses(p, costs, std::cbrt(voxels), std::sqrt(1.0 * scene.image.width * scene.image.height));
-    config.renderers = split.renderers;
-    config.compositors = split.compositors;
-    config.blocks = cyclicBlockGrid(split.renderers, CellGeometry(header.dims, scene.render.macrocellSize).cells());
-    config.tiles = tilesForCompositors(config.tiles, config.compositors);
-}
-
-std::array<int, 2> tilesForCompositors(std::array<int, 2> tiles, int compositors) {
-    while (tiles[0] * tiles[1] < compositors) tiles[tiles[0] <= tiles[1] ? 0 : 1] *= 2;
-    return tiles;
+    const ProcessPlan plan = planProcesses({p, config.method == proto::Method::Cyclic, costs, header.dims,
+                                            scene.render.macrocellSize, {scene.image.width, scene.image.height},
+                                            config.blocks, config.tiles},
+                                           GridRule::Cyclic);
+    config.renderers = plan.split.renderers;
+    config.compositors = plan.split.compositors;
+    config.blocks = plan.blocks;
+    config.tiles = plan.tiles;
 }
 
 namespace {
@@ -63,7 +55,7 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
                                 static_cast<std::size_t>(std::max(0, config.dealerHighWaterMark)));
     sim::SimulatedCluster cluster(network, config.renderers, config.compositors, service::LogLevel::Warn);
     service::Logger log("ertvr-simulate", service::LogLevel::Warn);
-    DistributedOptions d;
+    launcher::Options d;
     d.method = config.method;
     d.ert = config.ert;
     d.schedule = config.schedule;
@@ -72,11 +64,11 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
     d.tiles = config.tiles;
     d.marginVoxels = config.marginVoxels;
     d.serviceThreads = config.threads;
-    const ClusterEndpoints endpoints{cluster.rendererEndpoints(), cluster.compositorEndpoints()};
+    const launcher::ClusterEndpoints endpoints = launcher::simulatedEndpoints(cluster);
 
     std::vector<SimulatedFrame> frames;
     {
-        DistributedRenderer launcher(scene, endpoints, d, log, cluster.launcherTransport());
+        launcher::Launcher pipeline(scene, endpoints, d, log, cluster.launcherTransport());
         const auto snapshot = [&] {
             std::vector<sim::NodeStats> s;
             for (int i = 0; i < network.nodeCount(); ++i) s.push_back(network.stats(i));
@@ -86,7 +78,7 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
             network.resetQueueStats();
             const std::vector<sim::NodeStats> before = snapshot();
             SimulatedFrame f;
-            f.frame = launcher.render(view);
+            f.frame = pipeline.render(view);
             const std::vector<sim::NodeStats> after = snapshot();
             const double frameMs = f.frame.wallMs;
             nlohmann::json processes = nlohmann::json::array();

@@ -9,7 +9,8 @@
 #include "heartbeat_sender.hpp"
 #include "image.hpp"
 #include "kd_decomposition.hpp"
-#include "local_cluster.hpp"
+#include "cluster.hpp"
+#include "frame_report.hpp"
 #include "log.hpp"
 #include "messages.hpp"
 #include "scene.hpp"
@@ -22,22 +23,19 @@
 #include <array>
 #include <chrono>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
-namespace ertvr::cli {
-
-// Reads a cluster file: {"renderers": ["tcp://host:port", ...], "compositors": [...]}. An entry
-// "dns://NAME:PORT" stands for every address NAME resolves to (sorted), e.g. a scaled compose service.
-ClusterEndpoints readClusterFile(const std::string& file);
+namespace ertvr::launcher {
 
 // The fields of a Setup that come from the scene and its volume's header (the launcher fills in the
 // decomposition, owners and options); shared with tools that reason about what a renderer holds.
 proto::Setup sceneSetup(const Scene& scene, const VolumeHeader& header);
 
-struct DistributedOptions {
+struct Options {
     proto::Method method = proto::Method::Cyclic;
     int marginVoxels = 0;  // SRCLB
     std::array<int, 3> blocks{4, 4, 4};
@@ -66,11 +64,11 @@ struct DistributedOptions {
     std::chrono::seconds wait{0};
 };
 
-struct DistributedFrame {
+struct Frame {
     Image image;
-    double wallMs = 0;
-    nlohmann::json stats;  // per-frame stats: N total and per renderer, times, traffic, memory
-    std::uint64_t samples = 0;
+    double wallMs = 0;          // report.wallMs
+    std::uint64_t samples = 0;  // report.counters.samples
+    FrameReport report;         // N total and per renderer, times, traffic, memory, recoveries
 };
 
 // Faults: every service connection is watched (ZeroMQ heartbeats, options.peerTimeout). When a
@@ -78,21 +76,21 @@ struct DistributedFrame {
 // survivors, every survivor gets a new setup (renderers load or are shipped their new blocks), and the
 // frame is rendered again from the start; the frame's stats list each recovery. With no renderer or
 // no compositor left, render() throws.
-class DistributedRenderer {
+class Launcher {
 public:
     // Connects to the services over ZeroMQ (CURVE and peer watching as the options say, a heartbeat
     // thread) and sends them their Setup; waits until all are ready.
-    DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints, const DistributedOptions& options,
+    Launcher(const Scene& scene, const ClusterEndpoints& endpoints, const Options& options,
                         service::Logger& log);
     // The same over `transport` (the simulation's): no heartbeat thread, CURVE or peer watching, and
     // every time in the stats on the transport's clock.
-    DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints, const DistributedOptions& options,
+    Launcher(const Scene& scene, const ClusterEndpoints& endpoints, const Options& options,
                         service::Logger& log, service::Transport& transport);
-    ~DistributedRenderer();
+    ~Launcher();
 
-    DistributedFrame render(int viewIndex);
+    Frame render(int viewIndex);
     // A view that need not be one of the scene's (a live session's camera).
-    DistributedFrame render(const ViewSpec& view);
+    Frame render(const ViewSpec& view);
     // Between frames, the block-cyclic method only: `next` is the scene with another transfer
     // function, render settings, projection or image size over the same volume and macrocells
     // (std::invalid_argument naming the field otherwise). Every service gets a Restyle and rebuilds
@@ -112,7 +110,7 @@ public:
     const std::string& assignmentText() const { return assignmentText_; }
 
 private:
-    DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints, const DistributedOptions& options,
+    Launcher(const Scene& scene, const ClusterEndpoints& endpoints, const Options& options,
                         service::Logger& log, service::Transport* external);
     struct Peer {
         int socket;            // DEALER
@@ -128,10 +126,10 @@ private:
     void assignShares();
     // At a frame boundary: every lost service whose connection is up again (restarted on its
     // endpoint) gets its first share back, and everyone a new setup; returns who came back, the
-    // blocks each renderer read for it and the setup time (null when none came back).
-    nlohmann::json rejoin();
+    // blocks each renderer read for it and the setup time (nothing when none came back).
+    std::optional<Rejoin> rejoin();
     // From the last setup's readies, by renderer rank: the blocks each read for it.
-    nlohmann::json blocksLoadedByRenderer() const;
+    std::map<int, std::uint64_t> blocksLoadedByRenderer() const;
     // Sends every live service its setup for the current assignment and waits until all are ready.
     void configure();
     // Shutdown (or Release, as options.shutdownServices says) to every live service, without
@@ -145,12 +143,15 @@ private:
     void takeOccupied(const proto::Ready& ready, int socket);
     void sendOccupancy();
     // One attempt at a frame; throws service::PeerLost when a live service is lost meanwhile.
-    DistributedFrame renderOnce(const ViewSpec& view);
+    Frame renderOnce(const ViewSpec& view);
+    // Takes frame `frameId`'s tiles into frame.image and its finish messages into frame.report,
+    // until every tile and every service's finish is in.
+    void gatherFrame(std::uint32_t frameId, Frame& frame);
     // Sends every live service `restyle`, waits until all are ready, then sends the new Occupancy.
     void sendRestyle(const proto::Restyle& restyle);
     // Removes the lost service, deals its blocks or tiles to the survivors and sets everyone up again;
     // returns what happened, for the frame's stats.
-    nlohmann::json recover(const service::PeerLost& lost);
+    Recovery recover(const service::PeerLost& lost);
     // With shipBlocks: reads every renderer's holdings and ships each renderer its blocks in turn, a
     // few ahead of what `progress` says it has made bricks of, calling takeOne (one message into the
     // setup's answers) while every renderer still to be shipped is that far ahead; none to a renderer
@@ -167,7 +168,7 @@ private:
     // The ghost layer of the renderers' bricks (1, or 2 with shading: Session::ghost), as the last
     // setup read them; a restyle keeps them.
     int ghostHeld_ = 1;
-    DistributedOptions options_;
+    Options options_;
     service::Logger& log_;
     std::unique_ptr<service::ZmqTransport> zmq_;  // unless another transport was given
     service::Transport& transport_;
@@ -188,4 +189,4 @@ private:
     std::string assignmentText_;
 };
 
-}  // namespace ertvr::cli
+}  // namespace ertvr::launcher

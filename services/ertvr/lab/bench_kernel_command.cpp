@@ -2,7 +2,7 @@
 // scenes, with shading off and on, written as JSON, CSV and a Markdown table with the machine and date.
 #include "cli_checks.hpp"
 #include "bench_statistics.hpp"
-#include "commands.hpp"
+#include "lab_commands.hpp"
 
 #include "machine_info.hpp"
 #include "process_stats.hpp"

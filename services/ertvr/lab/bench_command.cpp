@@ -5,14 +5,14 @@
 // (meta.json); bench/report.py turns them into table1.md, table2.md and plots.
 #include "strategy_names.hpp"
 #include "cli_checks.hpp"
-#include "commands.hpp"
+#include "lab_commands.hpp"
 
 #include "bench_datasets.hpp"
 #include "bench_simulate.hpp"
-#include "distributed_render.hpp"
+#include "launcher.hpp"
 #include "image_file.hpp"
 #include "guideline.hpp"
-#include "local_cluster.hpp"
+#include "run.hpp"
 #include "machine_info.hpp"
 #include "process_stats.hpp"
 #include "render_stats.hpp"
@@ -53,9 +53,100 @@ struct Pipeline {
     std::string method;
     int renderers = 0, compositors = 0;
     std::string blocks = "-", tiles = "-";
-    std::unique_ptr<LocalCluster> cluster;
-    std::unique_ptr<DistributedRenderer> renderer;
+    std::unique_ptr<launcher::Run> run;
 };
+
+// The pipelines of one data set at p processes: SRC, SRCLB, the block-cyclic method with local
+// ERT, and with global ERT per schedule; each recorded in meta["parameters"].
+std::vector<Pipeline> makePipelines(const BenchOptions& o, const Scene& scene, const VolumeHeader& header,
+                                    const GuidelineCosts& costs, const std::string& name, int p, service::Logger& log,
+                                    nlohmann::json& meta) {
+    // The block-cyclic method's r, c, v (and --tiles, unless the compositors need more).
+    const ProcessPlan plan = planProcesses({std::max(p, 2), true, costs, header.dims, scene.render.macrocellSize,
+                                            {scene.image.width, scene.image.height}, {1, 1, 1},
+                                            parseDimsPair(o.tiles, "--tiles")},
+                                           GridRule::Cyclic);
+    const ProcessSplit& split = plan.split;
+    std::vector<Pipeline> pipelines;
+    const auto add = [&](const std::string& method, proto::Method m, proto::ErtMode ert,
+                         proto::Schedule schedule = proto::Schedule::Paper) {
+        Pipeline pipe;
+        pipe.method = method;
+        launcher::Options d;
+        d.method = m;
+        d.ert = ert;
+        d.schedule = schedule;
+        d.readyWaitMs = o.readyWaitMs;
+        d.marginVoxels = o.marginVoxels;
+        if (m == proto::Method::Cyclic) {
+            pipe.renderers = split.renderers;
+            pipe.compositors = split.compositors;
+            d.blocks = plan.blocks;
+            d.tiles = plan.tiles;
+            pipe.blocks = grid(d.blocks);
+            pipe.tiles = grid(d.tiles);
+        } else {
+            pipe.renderers = p;
+        }
+        pipe.run = std::make_unique<launcher::Run>(scene, launcher::LocalServices{pipe.renderers, pipe.compositors}, d, log);
+        meta["parameters"].push_back({{"dataset", name}, {"p", p}, {"method", method}, {"renderers", pipe.renderers},
+                                      {"compositors", pipe.compositors}, {"blocks", pipe.blocks},
+                                      {"tiles", pipe.tiles}, {"margin_voxels", m == proto::Method::Srclb ? o.marginVoxels : 0},
+                                      {"schedule", proto::nameOf(schedule)},
+                                      {"ready_wait_ms", o.readyWaitMs}});
+        pipelines.push_back(std::move(pipe));
+    };
+    add("src", proto::Method::Src, proto::ErtMode::Local);
+    add("srclb", proto::Method::Srclb, proto::ErtMode::Local);
+    add("cyclic-local", proto::Method::Cyclic, proto::ErtMode::Local);
+    // One pipeline per schedule: cyclic-global is the paper's, cyclic-ready the ready schedule.
+    for (const std::string& scheduleName : o.schedules) {
+        const proto::Schedule schedule = proto::parseName<proto::Schedule>(scheduleName).value();  // CLI11 checked the names
+        add(schedule == proto::Schedule::Ready ? "cyclic-ready" : "cyclic-global", proto::Method::Cyclic,
+            proto::ErtMode::Global, schedule);
+    }
+    return pipelines;
+}
+
+// Where in the run a frame is: the data set, p, the view, its sequential frame, whether its image is kept.
+struct FrameAt {
+    const std::string& name;
+    int p, view;
+    const FrameResult& sequential;
+    bool keepImage;
+};
+
+// One frame of `pipe`: its row of frames.csv (CPU of every process, the critical path, memory, idle
+// time, staleness) and every process's peak memory into `peak` ((method, role#rank) -> bytes).
+void measureFrame(Pipeline& pipe, const FrameAt& at, const std::filesystem::path& out, const std::array<float, 4>& background,
+                  std::ofstream& frames, std::map<std::pair<std::string, std::string>, std::uint64_t>& peak) {
+    const double launcherCpu0 = service::cpuMilliseconds();
+    const launcher::Frame f = pipe.run->launcher().render(at.view);
+    double cpu = service::cpuMilliseconds() - launcherCpu0, critical = 0, idleMax = 0, idleSum = 0;
+    std::uint64_t rss = 0;
+    for (const proto::RendererFinish& r : f.report.renderers) {
+        cpu += r.cpuMs;
+        idleMax = std::max(idleMax, r.idleMs);
+        idleSum += r.idleMs;
+        critical = std::max(critical, r.renderMs);
+        rss = std::max(rss, r.peakRssBytes);
+        auto& slot = peak[{pipe.method, "renderer#" + std::to_string(r.rank)}];
+        slot = std::max(slot, r.peakRssBytes);
+    }
+    for (const proto::CompositorFinish& c : f.report.compositors) {
+        cpu += c.cpuMs;
+        auto& slot = peak[{pipe.method, "compositor#" + std::to_string(c.rank)}];
+        slot = std::max(slot, c.peakRssBytes);
+    }
+    frames << at.name << ',' << at.p << ',' << pipe.method << ',' << at.view << ',' << f.wallMs << ',' << f.samples
+           << ',' << critical << ',' << cpu << ',' << pipe.renderers << ',' << pipe.compositors << ','
+           << pipe.blocks << ',' << pipe.tiles << ',' << maxDifference(f.image, at.sequential.image) << ',' << rss << ','
+           << idleMax << ',' << idleSum / std::max<std::size_t>(1, f.report.renderers.size()) << ','
+           << f.report.blocksExact() << ',' << f.report.blocksStale() << ',' << f.report.stalenessMean()
+           << '\n';
+    if (at.keepImage) writeImage(f.image, out / "images" / (at.name + "_" + pipe.method + ".png"), background);
+    std::printf(" | %s %.0f ms N %.2fM", pipe.method.c_str(), f.wallMs, f.samples / 1e6);
+}
 
 void run(const BenchOptions& o) {
     const auto start = std::chrono::steady_clock::now();
@@ -99,52 +190,11 @@ void run(const BenchOptions& o) {
                                     {"image", {scene.image.width, scene.image.height}}});
         std::printf("%s: %d x %d x %d, %d x %d pixels, %d views\n", name.c_str(), header.dims[0], header.dims[1],
                     header.dims[2], scene.image.width, scene.image.height, views);
-        const CellGeometry geometry(header.dims, scene.render.macrocellSize);
         // The sequential reference, in this process on all cores.
         SequentialRenderer sequential(scene, loadVolume(scene.volume), defaultThreads());
 
         for (int p : ps) {
-            const ProcessSplit split = splitProcesses(std::max(p, 2), costs, std::cbrt(voxels),
-                                                      std::sqrt(1.0 * scene.image.width * scene.image.height));
-            std::vector<Pipeline> pipelines;
-            const auto add = [&](const std::string& method, proto::Method m, proto::ErtMode ert,
-                                 proto::Schedule schedule = proto::Schedule::Paper) {
-                Pipeline pipe;
-                pipe.method = method;
-                DistributedOptions d;
-                d.method = m;
-                d.ert = ert;
-                d.schedule = schedule;
-                d.readyWaitMs = o.readyWaitMs;
-                d.marginVoxels = o.marginVoxels;
-                if (m == proto::Method::Cyclic) {
-                    pipe.renderers = split.renderers;
-                    pipe.compositors = split.compositors;
-                    d.blocks = cyclicBlockGrid(split.renderers, geometry.cells());
-                    d.tiles = parseDimsPair(o.tiles, "--tiles");
-                    pipe.blocks = grid(d.blocks);
-                    pipe.tiles = grid(d.tiles);
-                } else {
-                    pipe.renderers = p;
-                }
-                pipe.cluster = std::make_unique<LocalCluster>(pipe.renderers, pipe.compositors, "warn", std::chrono::seconds(600));
-                pipe.renderer = std::make_unique<DistributedRenderer>(scene, pipe.cluster->endpoints(), d, log);
-                meta["parameters"].push_back({{"dataset", name}, {"p", p}, {"method", method}, {"renderers", pipe.renderers},
-                                              {"compositors", pipe.compositors}, {"blocks", pipe.blocks},
-                                              {"tiles", pipe.tiles}, {"margin_voxels", m == proto::Method::Srclb ? o.marginVoxels : 0},
-                                              {"schedule", proto::nameOf(schedule)},
-                                              {"ready_wait_ms", o.readyWaitMs}});
-                pipelines.push_back(std::move(pipe));
-            };
-            add("src", proto::Method::Src, proto::ErtMode::Local);
-            add("srclb", proto::Method::Srclb, proto::ErtMode::Local);
-            add("cyclic-local", proto::Method::Cyclic, proto::ErtMode::Local);
-            // One pipeline per schedule: cyclic-global is the paper's, cyclic-ready the ready schedule.
-            for (const std::string& scheduleName : o.schedules) {
-                const proto::Schedule schedule = proto::parseName<proto::Schedule>(scheduleName).value();  // CLI11 checked the names
-                add(schedule == proto::Schedule::Ready ? "cyclic-ready" : "cyclic-global", proto::Method::Cyclic,
-                    proto::ErtMode::Global, schedule);
-            }
+            std::vector<Pipeline> pipelines = makePipelines(o, scene, header, costs, name, p, log, meta);
             std::map<std::pair<std::string, std::string>, std::uint64_t> peak;  // (method, role#rank) -> bytes
 
             for (int view = 0; view < views; ++view) {
@@ -156,36 +206,8 @@ void run(const BenchOptions& o) {
                 const bool keepImage = view == 0 && p == ps.back();
                 if (keepImage) writeImage(s.image, out / "images" / (name + "_sequential.png"), scene.image.background);
                 std::printf("  p %2d view %2d: sequential %.0f ms N %.2fM", p, view, s.wallMs, s.counters.samples / 1e6);
-                for (Pipeline& pipe : pipelines) {
-                    const double launcherCpu0 = service::cpuMilliseconds();
-                    const DistributedFrame f = pipe.renderer->render(view);
-                    double cpu = service::cpuMilliseconds() - launcherCpu0, critical = 0, idleMax = 0, idleSum = 0;
-                    std::uint64_t rss = 0;
-                    for (const auto& r : f.stats["renderers"]) {
-                        cpu += r["cpu_ms"].get<double>();
-                        const double idle = r.value("idle_ms", 0.0);
-                        idleMax = std::max(idleMax, idle);
-                        idleSum += idle;
-                        critical = std::max(critical, r["render_ms"].get<double>());
-                        rss = std::max(rss, r["peak_rss_bytes"].get<std::uint64_t>());
-                        auto& slot = peak[{pipe.method, "renderer#" + std::to_string(r["rank"].get<int>())}];
-                        slot = std::max(slot, r["peak_rss_bytes"].get<std::uint64_t>());
-                    }
-                    for (const auto& c : f.stats["compositors"]) {
-                        cpu += c["cpu_ms"].get<double>();
-                        auto& slot = peak[{pipe.method, "compositor#" + std::to_string(c["rank"].get<int>())}];
-                        slot = std::max(slot, c["peak_rss_bytes"].get<std::uint64_t>());
-                    }
-                    frames << name << ',' << p << ',' << pipe.method << ',' << view << ',' << f.wallMs << ',' << f.samples
-                           << ',' << critical << ',' << cpu << ',' << pipe.renderers << ',' << pipe.compositors << ','
-                           << pipe.blocks << ',' << pipe.tiles << ',' << maxDifference(f.image, s.image) << ',' << rss << ','
-                           << idleMax << ',' << idleSum / std::max<std::size_t>(1, f.stats["renderers"].size()) << ','
-                           << f.stats.value("blocks_exact", std::uint64_t{0}) << ','
-                           << f.stats.value("blocks_stale", std::uint64_t{0}) << ','
-                           << f.stats.value("staleness_mean", 0.0) << '\n';
-                    if (keepImage) writeImage(f.image, out / "images" / (name + "_" + pipe.method + ".png"), scene.image.background);
-                    std::printf(" | %s %.0f ms N %.2fM", pipe.method.c_str(), f.wallMs, f.samples / 1e6);
-                }
+                for (Pipeline& pipe : pipelines)
+                    measureFrame(pipe, {name, p, view, s, keepImage}, out, scene.image.background, frames, peak);
                 std::printf("\n");
                 frames.flush();
             }

@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <numeric>
 
-namespace ertvr::cli {
+namespace ertvr::launcher {
 
 SetupProgress::SetupProgress(int renderers, Clock::time_point start, std::chrono::milliseconds every)
     : start_(start), last_(start), every_(every), ready_(static_cast<std::size_t>(renderers), 0),
@@ -33,4 +33,4 @@ std::string SetupProgress::record(Clock::time_point now) {
     return text;
 }
 
-}  // namespace ertvr::cli
+}  // namespace ertvr::launcher

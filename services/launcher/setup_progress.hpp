@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-namespace ertvr::cli {
+namespace ertvr::launcher {
 
 class SetupProgress {
 public:
@@ -41,4 +41,4 @@ private:
     nlohmann::json shown_ = nlohmann::json::array();
 };
 
-}  // namespace ertvr::cli
+}  // namespace ertvr::launcher

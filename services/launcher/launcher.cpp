@@ -1,5 +1,6 @@
+#include "launcher.hpp"
+
 #include "strategy_names.hpp"
-#include "distributed_render.hpp"
 
 #include "block_assignment.hpp"
 #include "block_grid.hpp"
@@ -9,22 +10,18 @@
 #include "tile_grid.hpp"
 #include "volume_source.hpp"
 
-#include <arpa/inet.h>
-#include <netdb.h>
-#include <netinet/in.h>
 
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <random>
 #include <set>
 #include <stdexcept>
 #include <thread>
 
-namespace ertvr::cli {
+namespace ertvr::launcher {
 
 namespace {
 
@@ -37,67 +34,6 @@ std::string newSessionId() {
     return std::string(id) + "@" + host;
 }
 
-// "dns://NAME:PORT": every address NAME resolves to, as tcp:// endpoints in sorted order, so that a
-// scaled compose service or a Kubernetes headless service is found by its name.
-std::vector<std::string> expandEndpoint(const std::string& file, const std::string& entry) {
-    if (entry.rfind("dns://", 0) != 0) return {entry};
-    const std::string hostPort = entry.substr(6);
-    const auto colon = hostPort.rfind(':');
-    if (colon == std::string::npos || colon == 0 || colon + 1 == hostPort.size())
-        throw std::runtime_error(file + ": " + entry + ": expected dns://NAME:PORT");
-    const std::string host = hostPort.substr(0, colon), port = hostPort.substr(colon + 1);
-    addrinfo hints{};
-    hints.ai_family = AF_UNSPEC;
-    hints.ai_socktype = SOCK_STREAM;
-    addrinfo* found = nullptr;
-    if (const int rc = getaddrinfo(host.c_str(), port.c_str(), &hints, &found); rc != 0)
-        throw std::runtime_error(file + ": " + entry + ": cannot resolve " + host + ": " + gai_strerror(rc));
-    std::set<std::string> endpoints;
-    for (addrinfo* a = found; a; a = a->ai_next) {
-        char text[INET6_ADDRSTRLEN] = {};
-        const void* address = a->ai_family == AF_INET ? static_cast<const void*>(&reinterpret_cast<sockaddr_in*>(a->ai_addr)->sin_addr)
-                                                      : static_cast<const void*>(&reinterpret_cast<sockaddr_in6*>(a->ai_addr)->sin6_addr);
-        inet_ntop(a->ai_family, address, text, sizeof text);
-        endpoints.insert(a->ai_family == AF_INET6 ? "tcp://[" + std::string(text) + "]:" + port
-                                                  : "tcp://" + std::string(text) + ":" + port);
-    }
-    freeaddrinfo(found);
-    return {endpoints.begin(), endpoints.end()};
-}
-
-}  // namespace
-
-ClusterEndpoints readClusterFile(const std::string& file) {
-    std::ifstream in(file);
-    if (!in) throw std::runtime_error(file + ": cannot open cluster file");
-    nlohmann::json json;
-    try {
-        json = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::exception& e) {
-        throw std::runtime_error(file + ": invalid JSON: " + e.what());
-    }
-    ClusterEndpoints endpoints;
-    for (const char* key : {"renderers", "compositors"}) {
-        if (!json.is_object() || !json.contains(key) || !json[key].is_array() || json[key].empty())
-            throw std::runtime_error(file + ": " + key + ": expected a non-empty array of endpoints");
-        for (const auto& e : json[key]) {
-            if (!e.is_string()) throw std::runtime_error(file + ": " + key + ": expected endpoint strings, got " + e.dump());
-            auto& list = std::string(key) == "renderers" ? endpoints.renderers : endpoints.compositors;
-            for (const std::string& endpoint : expandEndpoint(file, e.get<std::string>())) list.push_back(endpoint);
-        }
-    }
-    for (const auto& [key, value] : json.items())
-        if (key != "renderers" && key != "compositors" && key != "description")
-            throw std::runtime_error(file + ": unknown key '" + key + "'");
-    return endpoints;
-}
-
-namespace {
-nlohmann::json trafficJson(const std::vector<proto::TrafficEntry>& traffic) {
-    nlohmann::json out = nlohmann::json::object();
-    for (const auto& e : traffic) out[std::string(proto::typeName(e.type))] = {{"messages", e.messages}, {"bytes", e.bytes}};
-    return out;
-}
 }  // namespace
 
 proto::Setup sceneSetup(const Scene& scene, const VolumeHeader& header) {
@@ -112,17 +48,17 @@ proto::Setup sceneSetup(const Scene& scene, const VolumeHeader& header) {
     return setup;
 }
 
-DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
-                                         const DistributedOptions& options, service::Logger& log)
-    : DistributedRenderer(scene, endpoints, options, log, nullptr) {}
+Launcher::Launcher(const Scene& scene, const ClusterEndpoints& endpoints,
+                                         const Options& options, service::Logger& log)
+    : Launcher(scene, endpoints, options, log, nullptr) {}
 
-DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
-                                         const DistributedOptions& options, service::Logger& log,
+Launcher::Launcher(const Scene& scene, const ClusterEndpoints& endpoints,
+                                         const Options& options, service::Logger& log,
                                          service::Transport& transport)
-    : DistributedRenderer(scene, endpoints, options, log, &transport) {}
+    : Launcher(scene, endpoints, options, log, &transport) {}
 
-DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoints& endpoints,
-                                         const DistributedOptions& options, service::Logger& log,
+Launcher::Launcher(const Scene& scene, const ClusterEndpoints& endpoints,
+                                         const Options& options, service::Logger& log,
                                          service::Transport* external)
     : scene_(scene),
       options_(options),
@@ -207,15 +143,15 @@ DistributedRenderer::DistributedRenderer(const Scene& scene, const ClusterEndpoi
     setupStats_["volume_bytes"] = header.dims[0] * static_cast<std::uint64_t>(header.dims[1]) * header.dims[2] * voxelSize(header.type);
 }
 
-DistributedRenderer::~DistributedRenderer() { endServices(); }
+Launcher::~Launcher() { endServices(); }
 
-void DistributedRenderer::endServices() {
+void Launcher::endServices() {
     const proto::Message end = options_.shutdownServices ? proto::Message(proto::Shutdown{}) : proto::Release{session_};
     for (const Peer& p : compositors_) (void)transport_.trySend(p.socket, end);
     for (const Peer& p : renderers_) (void)transport_.trySend(p.socket, end);
 }
 
-void DistributedRenderer::configure() {
+void Launcher::configure() {
     // A shared cluster serves one launcher at a time. Refused by a busy service, this launcher lets go
     // of those that accepted (so two launchers never hold half a cluster each) and retries after a
     // random pause while --wait lasts.
@@ -231,7 +167,7 @@ void DistributedRenderer::configure() {
     }
 }
 
-bool DistributedRenderer::trySetup(std::string& busy) {
+bool Launcher::trySetup(std::string& busy) {
     const int r = static_cast<int>(renderers_.size()), c = static_cast<int>(compositors_.size());
     proto::Setup setup = setup_;
     setup.renderers = static_cast<std::uint32_t>(r);
@@ -326,7 +262,7 @@ bool DistributedRenderer::trySetup(std::string& busy) {
     return true;
 }
 
-void DistributedRenderer::takeOccupied(const proto::Ready& ready, int socket) {
+void Launcher::takeOccupied(const proto::Ready& ready, int socket) {
     for (const proto::OccupiedBlock& o : ready.occupied) {
         if (ready.role != proto::Role::Renderer || o.block >= occupied_.size() ||
             setup_.blockOwner[o.block] != static_cast<std::int32_t>(ready.rank))
@@ -336,7 +272,7 @@ void DistributedRenderer::takeOccupied(const proto::Ready& ready, int socket) {
     }
 }
 
-void DistributedRenderer::sendOccupancy() {
+void Launcher::sendOccupancy() {
     // Every process cuts its footprints to the occupied cells, so all must have the same boxes before
     // the next frame; the connection that carries this carries the frame start after it.
     proto::Occupancy occupancy;
@@ -353,7 +289,7 @@ void DistributedRenderer::sendOccupancy() {
     setupStats_["occupied_cells"] = cells;
 }
 
-void DistributedRenderer::assignShares() {
+void Launcher::assignShares() {
     // From the first assignment: every lost service's share, in the order they were lost, dealt in
     // turn to the services of its role still live then; the others keep theirs. Ranks are then the
     // live services' positions (they stay in their first order), so a service that rejoins gets
@@ -388,7 +324,7 @@ void DistributedRenderer::assignShares() {
     }
 }
 
-nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
+Recovery Launcher::recover(const service::PeerLost& lost) {
     const auto detected = transport_.now();
     const auto find = [&](std::vector<Peer>& peers) {
         return std::find_if(peers.begin(), peers.end(), [&](const Peer& p) { return p.socket == lost.socket; });
@@ -409,27 +345,26 @@ nlohmann::json DistributedRenderer::recover(const service::PeerLost& lost) {
     const int survivors = static_cast<int>(peers.size());
     log_.warn("lost %s %d at %s; its %d %s go to the %d others, and the frame is rendered again", role.c_str(), rank,
               endpoint.c_str(), moved, isRenderer ? (tree_ ? "box" : "blocks") : "tiles", survivors);
-    nlohmann::json lostMeanwhile = nlohmann::json::array();
+    Recovery recovery{role, rank, endpoint, moved, survivors, {}, 0, 0, std::nullopt};
     try {
         configure();
     } catch (const service::PeerLost& again) {  // another one lost while setting up: it goes too (recursively)
-        lostMeanwhile.push_back(recover(again));
+        recovery.alsoLost.push_back(recover(again));
     }
-    const std::uint64_t loaded = blocksLoaded();  // by the renderers of the new setup: what they did not hold before
-    return {{"lost", role}, {"rank", rank}, {"endpoint", endpoint}, {"moved", moved}, {"survivors", survivors}, {"also_lost", lostMeanwhile},
-            {"blocks_loaded", loaded},
-            {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - detected).count()}};
+    recovery.blocksLoaded = blocksLoaded();  // by the renderers of the new setup: what they did not hold before
+    recovery.setupMs = std::chrono::duration<double, std::milli>(transport_.now() - detected).count();
+    return recovery;
 }
 
-nlohmann::json DistributedRenderer::blocksLoadedByRenderer() const {
-    nlohmann::json loaded = nlohmann::json::object();
+std::map<int, std::uint64_t> Launcher::blocksLoadedByRenderer() const {
+    std::map<int, std::uint64_t> loaded;
     for (const auto& r : setupStats_.at("ready"))
-        if (r["role"] == "renderer") loaded[std::to_string(r["rank"].get<int>())] = r["blocks_loaded"];
+        if (r["role"] == "renderer") loaded[r["rank"].get<int>()] = r["blocks_loaded"].get<std::uint64_t>();
     return loaded;
 }
 
-nlohmann::json DistributedRenderer::rejoin() {
-    nlohmann::json back = nlohmann::json::array();
+std::optional<Rejoin> Launcher::rejoin() {
+    Rejoin back;
     for (auto it = lost_.begin(); it != lost_.end();) {
         if (!transport_.reconnected(it->peer.socket)) {
             ++it;
@@ -441,19 +376,19 @@ nlohmann::json DistributedRenderer::rejoin() {
                      it->peer);
         log_.info("%s %d at %s is back: it takes its share again", it->renderer ? "renderer" : "compositor", firstRank,
                   it->peer.endpoint.c_str());
-        back.push_back({{"role", it->renderer ? "renderer" : "compositor"}, {"rank", firstRank}, {"endpoint", it->peer.endpoint}});
+        back.services.push_back({it->renderer ? "renderer" : "compositor", firstRank, it->peer.endpoint});
         it = lost_.erase(it);
     }
-    if (back.empty()) return nullptr;
+    if (back.services.empty()) return std::nullopt;
     const auto begin = transport_.now();
     assignShares();
     configure();  // a PeerLost here is the caller's to recover from, as in a frame
-    return {{"services", back},
-            {"blocks_loaded", blocksLoadedByRenderer()},
-            {"setup_ms", std::chrono::duration<double, std::milli>(transport_.now() - begin).count()}};
+    back.blocksLoaded = blocksLoadedByRenderer();
+    back.setupMs = std::chrono::duration<double, std::milli>(transport_.now() - begin).count();
+    return back;
 }
 
-void DistributedRenderer::shipBlocks(const proto::Setup& rendererSetup, const SetupProgress& progress,
+void Launcher::shipBlocks(const proto::Setup& rendererSetup, const SetupProgress& progress,
                                      const std::function<bool(int)>& refused, const std::function<void()>& takeOne) {
     // Every renderer's holdings in one read, dealt in turn (holding 0 of each renderer, then holding 1,
     // ...), so that every renderer makes bricks while the launcher reads. A renderer is shipped its next
@@ -488,7 +423,7 @@ void DistributedRenderer::shipBlocks(const proto::Setup& rendererSetup, const Se
     });
 }
 
-void DistributedRenderer::sendSlabs(int socket, std::uint32_t holding, const VoxelBox& b, const VoxelRegion& region) {
+void Launcher::sendSlabs(int socket, std::uint32_t holding, const VoxelBox& b, const VoxelRegion& region) {
     constexpr std::size_t kSlabBytes = std::size_t(32) << 20;  // per message at most
     const std::size_t slice = static_cast<std::size_t>(b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
     const int slabDepth = static_cast<int>(std::max<std::size_t>(1, kSlabBytes / (slice * voxelSize(region.storedType()))));
@@ -505,7 +440,7 @@ void DistributedRenderer::sendSlabs(int socket, std::uint32_t holding, const Vox
     }
 }
 
-service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waitingFor) {
+service::Incoming Launcher::receiveOrThrow(const std::string& waitingFor) {
     const auto deadline = transport_.now() + options_.timeout;
     for (;;) {
         const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - transport_.now());
@@ -528,13 +463,13 @@ service::Incoming DistributedRenderer::receiveOrThrow(const std::string& waiting
     }
 }
 
-DistributedFrame DistributedRenderer::render(int viewIndex) {
-    DistributedFrame frame = render(scene_.camera.views.at(static_cast<std::size_t>(viewIndex)));
-    frame.stats["view"] = viewIndex;
+Frame Launcher::render(int viewIndex) {
+    Frame frame = render(scene_.camera.views.at(static_cast<std::size_t>(viewIndex)));
+    frame.report.view = viewIndex;
     return frame;
 }
 
-std::uint64_t DistributedRenderer::restyle(const Scene& next) {
+std::uint64_t Launcher::restyle(const Scene& next) {
     if (tree_) throw std::invalid_argument("--method: a live session restyles the block-cyclic method only");
     if (next.echo.at("volume") != scene_.echo.at("volume"))
         throw std::invalid_argument("volume: cannot change in a live session (its blocks are loaded); start a new one");
@@ -560,7 +495,7 @@ std::uint64_t DistributedRenderer::restyle(const Scene& next) {
     return 0;
 }
 
-std::uint64_t DistributedRenderer::changeModes(proto::ErtMode ert, proto::Schedule schedule) {
+std::uint64_t Launcher::changeModes(proto::ErtMode ert, proto::Schedule schedule) {
     options_.ert = setup_.ert = ert;
     options_.schedule = setup_.schedule = schedule;
     try {
@@ -571,13 +506,13 @@ std::uint64_t DistributedRenderer::changeModes(proto::ErtMode ert, proto::Schedu
     return blocksLoaded();
 }
 
-std::uint64_t DistributedRenderer::blocksLoaded() const {
+std::uint64_t Launcher::blocksLoaded() const {
     std::uint64_t loaded = 0;
-    for (const auto& blocks : blocksLoadedByRenderer()) loaded += blocks.get<std::uint64_t>();
+    for (const auto& [rank, blocks] : blocksLoadedByRenderer()) loaded += blocks;
     return loaded;
 }
 
-void DistributedRenderer::sendRestyle(const proto::Restyle& restyle) {
+void Launcher::sendRestyle(const proto::Restyle& restyle) {
     try {
         for (const Peer& p : compositors_) transport_.send(p.socket, restyle);
         for (const Peer& p : renderers_) transport_.send(p.socket, restyle);
@@ -598,31 +533,32 @@ void DistributedRenderer::sendRestyle(const proto::Restyle& restyle) {
     }
 }
 
-DistributedFrame DistributedRenderer::render(const ViewSpec& view) {
+Frame Launcher::render(const ViewSpec& view) {
     using Ms = std::chrono::duration<double, std::milli>;
     const auto begin = transport_.now();
-    nlohmann::json recoveries = nlohmann::json::array(), rejoined;
+    std::vector<Recovery> recoveries;
+    std::optional<Rejoin> rejoined;
     for (bool first = true;; first = false) {
         const auto attempt = transport_.now();
         try {
             // At the frame boundary: a lost service that is back (restarted on its endpoint) rejoins.
             if (first && !lost_.empty()) rejoined = rejoin();
-            DistributedFrame frame = renderOnce(view);
-            if (!rejoined.is_null()) frame.stats["rejoined"] = rejoined;
+            Frame frame = renderOnce(view);
+            frame.report.rejoined = std::move(rejoined);
             if (!recoveries.empty()) {
-                frame.stats["recoveries"] = recoveries;
-                frame.stats["wall_ms_including_recoveries"] = Ms(transport_.now() - begin).count();
+                frame.report.recoveries = std::move(recoveries);
+                frame.report.wallMsIncludingRecoveries = Ms(transport_.now() - begin).count();
             }
             return frame;
         } catch (const service::PeerLost& lost) {
             const double detectedAfter = Ms(transport_.now() - attempt).count();
             recoveries.push_back(recover(lost));
-            recoveries.back()["detected_after_ms"] = detectedAfter;  // from the start of the failed attempt
+            recoveries.back().detectedAfterMs = detectedAfter;  // from the start of the failed attempt
         }
     }
 }
 
-DistributedFrame DistributedRenderer::renderOnce(const ViewSpec& view) {
+Frame Launcher::renderOnce(const ViewSpec& view) {
     const std::uint32_t frameId = nextFrame_++;
     const proto::FrameStart start{frameId, view,
                                   std::vector<std::int32_t>(splits_.begin(), splits_.end())};
@@ -635,12 +571,28 @@ DistributedFrame DistributedRenderer::renderOnce(const ViewSpec& view) {
     }
     for (const Peer& p : renderers_) transport_.send(p.socket, start);
 
-    DistributedFrame frame;
+    Frame frame;
     frame.image = Image(scene_.image.width, scene_.image.height);
+    gatherFrame(frameId, frame);
+    FrameReport& report = frame.report;
+    report.wallMs = std::chrono::duration<double, std::milli>(transport_.now() - begin).count();
+    frame.wallMs = report.wallMs;
+    frame.samples = report.counters.samples;
+    if (tree_ && marginCells_ > 0) {
+        // SRCLB: balance the next viewpoint on the render times measured at this one.
+        std::vector<double> renderMs(renderers_.size(), 0.0);
+        for (const proto::RendererFinish& f : report.renderers) renderMs.at(f.rank) = f.renderMs;
+        const KdDecomposition current = splits_.empty() ? *tree_ : tree_->withSplits(splits_);
+        splits_ = current.balancedSplits(renderMs, marginCells_);
+        report.nextSplits = splits_;
+    }
+    return frame;
+}
+
+void Launcher::gatherFrame(std::uint32_t frameId, Frame& frame) {
     const std::size_t tiles = expectedTiles_;
-    std::size_t tilesReceived = 0, renderersDone = 0, compositorsDone = 0;
-    nlohmann::json perRenderer = nlohmann::json::array(), perCompositor = nlohmann::json::array();
-    RenderCounters total;
+    std::size_t tilesReceived = 0;
+    FrameReport& report = frame.report;
     const auto place = [&](const PixelRect& r, const std::vector<float>& pixels) {
         for (int y = r.y0; y < r.y1; ++y)
             for (int x = r.x0; x < r.x1; ++x) {
@@ -653,89 +605,27 @@ DistributedFrame DistributedRenderer::renderOnce(const ViewSpec& view) {
             }
         ++tilesReceived;
     };
-    while (tilesReceived < tiles || renderersDone < renderers_.size() || compositorsDone < compositors_.size()) {
+    // Messages of a frame abandoned in a recovery carry another frame id: they are dropped.
+    while (tilesReceived < tiles || report.renderers.size() < renderers_.size() ||
+           report.compositors.size() < compositors_.size()) {
         service::Incoming in = receiveOrThrow("frame " + std::to_string(frameId) + " (" + std::to_string(tilesReceived) +
-                                              "/" + std::to_string(tiles) + " tiles, " + std::to_string(renderersDone) +
-                                              " renderers finished)");
+                                              "/" + std::to_string(tiles) + " tiles, " +
+                                              std::to_string(report.renderers.size()) + " renderers finished)");
         if (const auto* b = std::get_if<proto::TileBatch>(&in.message)) {
             if (b->frameId != frameId) continue;
             for (const proto::TileBatch::Tile& t : b->tiles) place(t.rect, t.pixels);
         } else if (const auto* t = std::get_if<proto::TileResult>(&in.message)) {
             if (t->frameId != frameId) continue;
             place(t->rect, t->pixels);
-        } else if (const auto* f = std::get_if<proto::RendererFinish>(&in.message)) {
-            if (f->frameId != frameId) continue;  // from a frame abandoned in a recovery
-            total += f->counters;
-            nlohmann::json entry = countersJson(f->counters);
-            entry["rank"] = f->rank;
-            entry["render_ms"] = f->renderMs;
-            entry["blocks_rendered"] = f->blocksRendered;
-            entry["blocks_culled"] = f->blocksCulled;
-            entry["transparency_requests"] = f->transparencyRequests;
-            entry["messages_sent"] = f->messagesSent;
-            entry["bytes_sent"] = f->bytesSent;
-            entry["peak_rss_bytes"] = f->peakRssBytes;
-            entry["sent"] = trafficJson(f->traffic);
-            entry["cpu_ms"] = f->cpuMs;
-            entry["blocks_exact"] = f->blocksExact;
-            entry["blocks_stale"] = f->blocksStale;
-            entry["idle_ms"] = f->idleMs;
-            perRenderer.push_back(entry);
-            ++renderersDone;
-        } else if (const auto* d = std::get_if<proto::CompositorFinish>(&in.message)) {
+        } else if (auto* f = std::get_if<proto::RendererFinish>(&in.message)) {
+            if (f->frameId != frameId) continue;
+            report.counters += f->counters;
+            report.renderers.push_back(std::move(*f));
+        } else if (auto* d = std::get_if<proto::CompositorFinish>(&in.message)) {
             if (d->frameId != frameId) continue;
-            perCompositor.push_back({{"rank", d->rank},
-                                     {"subimages_composited", d->subimagesComposited},
-                                     {"subimages_buffered_early", d->subimagesBufferedEarly},
-                                     {"transparency_requests_served", d->transparencyRequestsServed},
-                                     {"messages_received", d->messagesReceived},
-                                     {"bytes_received", d->bytesReceived},
-                                     {"peak_rss_bytes", d->peakRssBytes},
-                                     {"received", trafficJson(d->traffic)},
-                                     {"cpu_ms", d->cpuMs},
-                                     {"requests_held", d->requestsHeld},
-                                     {"staleness_served_sum", d->stalenessServedSum},
-                                     {"staleness_exact_sum", d->stalenessExactSum},
-                                     {"staleness_count", d->stalenessCount}});
-            ++compositorsDone;
+            report.compositors.push_back(std::move(*d));
         }
     }
-    frame.wallMs = std::chrono::duration<double, std::milli>(transport_.now() - begin).count();
-    frame.samples = total.samples;
-    frame.stats = countersJson(total);
-    frame.stats["wall_ms"] = frame.wallMs;
-    std::uint64_t culled = 0;
-    for (const auto& e : perRenderer) culled += e["blocks_culled"].get<std::uint64_t>();
-    frame.stats["blocks_culled"] = culled;
-    // Global ERT: how many blocks had exact transparency, and how much too high the rest was on average.
-    std::uint64_t exact = 0, stale = 0, served = 0;
-    double servedSum = 0, exactSum = 0, idle = 0;
-    for (const auto& e : perRenderer) {
-        exact += e["blocks_exact"].get<std::uint64_t>();
-        stale += e["blocks_stale"].get<std::uint64_t>();
-        idle = std::max(idle, e["idle_ms"].get<double>());
-    }
-    for (const auto& c : perCompositor) {
-        servedSum += c["staleness_served_sum"].get<double>();
-        exactSum += c["staleness_exact_sum"].get<double>();
-        served += c["staleness_count"].get<std::uint64_t>();
-    }
-    frame.stats["blocks_exact"] = exact;
-    frame.stats["blocks_stale"] = stale;
-    frame.stats["idle_ms_max"] = idle;
-    frame.stats["transparency_replies_measured"] = served;
-    frame.stats["staleness_mean"] = served > 0 ? (servedSum - exactSum) / static_cast<double>(served) : 0.0;
-    frame.stats["renderers"] = perRenderer;
-    frame.stats["compositors"] = perCompositor;
-    if (tree_ && marginCells_ > 0) {
-        // SRCLB: balance the next viewpoint on the render times measured at this one.
-        std::vector<double> renderMs(renderers_.size(), 0.0);
-        for (const auto& e : perRenderer) renderMs.at(e["rank"].get<std::size_t>()) = e["render_ms"].get<double>();
-        const KdDecomposition current = splits_.empty() ? *tree_ : tree_->withSplits(splits_);
-        splits_ = current.balancedSplits(renderMs, marginCells_);
-        frame.stats["next_splits"] = splits_;
-    }
-    return frame;
 }
 
-}  // namespace ertvr::cli
+}  // namespace ertvr::launcher

@@ -1,9 +1,9 @@
 #include "bench_simulate.hpp"
 
 #include "bench_datasets.hpp"
-#include "commands.hpp"
+#include "lab_commands.hpp"
 #include "guideline.hpp"
-#include "local_cluster.hpp"
+#include "run.hpp"
 #include "machine_info.hpp"
 #include "render_stats.hpp"
 #include "sequential_renderer.hpp"
@@ -109,18 +109,17 @@ void calibrateAgainstRealRuns(const std::string& name, const Scene& scene, const
         config.threads = 1;
         const std::vector<SimulatedFrame> simulated = simulateViews(scene, config, views);
 
-        DistributedOptions d;
+        launcher::Options d;
         d.blocks = config.blocks;
         d.tiles = config.tiles;
         d.schedule = config.schedule;
         d.readyWaitMs = config.readyWaitMs;
-        LocalCluster cluster(config.renderers, config.compositors, "warn", std::chrono::seconds(600));
-        DistributedRenderer real(scene, cluster.endpoints(), d, log);
-        (void)real.render(views.front());  // warm-up: page cache, first-touch allocations
+        launcher::Run real(scene, launcher::LocalServices{config.renderers, config.compositors}, d, log);
+        (void)real->render(views.front());  // warm-up: page cache, first-touch allocations
         for (std::size_t i = 0; i < views.size(); ++i) {
-            const DistributedFrame f = real.render(views[i]);
+            const launcher::Frame f = real->render(views[i]);
             double cpu = 0;
-            for (const auto& r : f.stats["renderers"]) cpu = std::max(cpu, r["cpu_ms"].get<double>());
+            for (const proto::RendererFinish& r : f.report.renderers) cpu = std::max(cpu, r.cpuMs);
             const SimulatedFrame& s = simulated[i];
             csv << name << ',' << p << ',' << config.renderers << ',' << config.compositors << ',' << views[i] << ','
                 << f.wallMs << ',' << cpu << ',' << s.frame.wallMs << ',' << s.simulation["renderer_busy_ms_max"].get<double>()
@@ -134,6 +133,61 @@ void calibrateAgainstRealRuns(const std::string& name, const Scene& scene, const
 }
 
 }  // namespace
+
+// One simulated configuration of a data set, for its rows of simulate.csv.
+struct SimulatedRow {
+    const std::string& name;
+    const std::string& paper;
+    const Network& network;
+    int p;
+    const MethodChoice& method;
+    const SimulationConfig& config;
+    double seconds;  // the simulation's real time over all views
+};
+
+// Writes a row of simulate.csv per view; returns the mean predicted frame time and the mean N/N_s.
+std::pair<double, double> writeRows(std::ofstream& csv, const SimulatedRow& row, const std::vector<int>& views,
+                                    const std::vector<SimulatedFrame>& frames, const std::vector<FrameResult>& reference) {
+    double predicted = 0, ratio = 0;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+        const SimulatedFrame& f = frames[i];
+        const FrameResult& s = reference[i];
+        const double nn = static_cast<double>(f.frame.samples) / static_cast<double>(std::max<std::uint64_t>(1, s.counters.samples));
+        predicted += f.frame.wallMs / static_cast<double>(frames.size());
+        ratio += nn / static_cast<double>(frames.size());
+        const nlohmann::json& sim = f.simulation;
+        const bool cyclic = row.method.method == proto::Method::Cyclic;
+        csv << row.name << ',' << row.paper << ',' << row.network.name << ',' << row.network.model.latencyUs << ','
+            << row.network.model.bandwidthGBps << ',' << row.p << ',' << row.method.name << ',' << row.config.renderers << ','
+            << row.config.compositors << ',' << (cyclic ? grid3(row.config.blocks) : "-") << ','
+            << (cyclic ? grid2(row.config.tiles) : "-") << ',' << views[i] << ',' << f.frame.wallMs << ','
+            << f.frame.samples << ',' << s.counters.samples << ',' << nn << ','
+            << maxDifference(f.frame.image, s.image) << ',' << sim["renderer_busy_ms_mean"].get<double>() << ','
+            << sim["renderer_busy_ms_max"].get<double>() << ',' << sim["load_imbalance"].get<double>() << ','
+            << sim["compositor_busy_ms_max"].get<double>() << ',' << sim["compositor_share"].get<double>() << ','
+            << sim["compositor_queue_max"].get<std::size_t>() << ',' << sim["messages"].get<std::uint64_t>() << ','
+            << sim["bytes"].get<std::uint64_t>() << ',' << f.frame.report.blocksStale()
+            << ',' << row.seconds / static_cast<double>(frames.size()) << '\n';
+    }
+    return {predicted, ratio};
+}
+
+// A data set's base configuration: the cost model calibrated on this machine (block renders at
+// view 0), also recorded in meta["cost_models"].
+SimulationConfig calibratedBase(const std::string& name, const Scene& scene, const std::array<int, 3>& cells, nlohmann::json& meta) {
+    SimulationConfig base;
+    std::printf("%s: calibrating the cost model (block renders at view 0)...\n", name.c_str());
+    const sim::Calibration fitted = sim::calibrate(scene, cyclicBlockGrid(8, cells));
+    base.costs = fitted.model;
+    std::printf("%s: %s (fit over %d block renders: total %+.1f %%, time-weighted RMS %.1f %%)\n", name.c_str(),
+                base.costs.describe().c_str(), fitted.blockRenders, 100 * fitted.fitErrorTotal,
+                100 * fitted.fitErrorWeighted);
+    meta["cost_models"][name] = {{"sample_ns", base.costs.sampleNs}, {"ray_ns", base.costs.rayNs},
+                                 {"pixel_ns", base.costs.pixelNs}, {"fit_error_total", fitted.fitErrorTotal},
+                                 {"fit_error_weighted", fitted.fitErrorWeighted},
+                                 {"block_renders", fitted.blockRenders}};
+    return base;
+}
 
 void runSimulatedBench(const SimulatedBenchOptions& o) {
     const auto start = std::chrono::steady_clock::now();
@@ -180,20 +234,10 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
         }
         std::vector<int> views;
         for (int v = 0; v < viewCount; ++v) views.push_back(v);
-        SimulationConfig base;
-        base.readyWaitMs = o.readyWaitMs;
         const VolumeHeader header = describeVolume(scene.volume);
         const auto cells = CellGeometry(header.dims, scene.render.macrocellSize).cells();
-        std::printf("%s: calibrating the cost model (block renders at view 0)...\n", name.c_str());
-        const sim::Calibration fitted = sim::calibrate(scene, cyclicBlockGrid(8, cells));
-        base.costs = fitted.model;
-        std::printf("%s: %s (fit over %d block renders: total %+.1f %%, time-weighted RMS %.1f %%)\n", name.c_str(),
-                    base.costs.describe().c_str(), fitted.blockRenders, 100 * fitted.fitErrorTotal,
-                    100 * fitted.fitErrorWeighted);
-        meta["cost_models"][name] = {{"sample_ns", base.costs.sampleNs}, {"ray_ns", base.costs.rayNs},
-                                     {"pixel_ns", base.costs.pixelNs}, {"fit_error_total", fitted.fitErrorTotal},
-                                     {"fit_error_weighted", fitted.fitErrorWeighted},
-                                     {"block_renders", fitted.blockRenders}};
+        SimulationConfig base = calibratedBase(name, scene, cells, meta);
+        base.readyWaitMs = o.readyWaitMs;
 
         std::vector<FrameResult> reference;
         {
@@ -232,27 +276,8 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
                     config.threads = p <= 8 ? defaultThreads() : 1;  // fewer, larger renders run faster on threads
                     double seconds = 0;
                     const std::vector<SimulatedFrame> frames = simulateViews(scene, config, views, &seconds);
-                    double predicted = 0, ratio = 0;
-                    for (std::size_t i = 0; i < frames.size(); ++i) {
-                        const SimulatedFrame& f = frames[i];
-                        const FrameResult& s = reference[i];
-                        const double nn = static_cast<double>(f.frame.samples) / static_cast<double>(std::max<std::uint64_t>(1, s.counters.samples));
-                        predicted += f.frame.wallMs / static_cast<double>(frames.size());
-                        ratio += nn / static_cast<double>(frames.size());
-                        const nlohmann::json& sim = f.simulation;
-                        const bool cyclic = m.method == proto::Method::Cyclic;
-                        csv << name << ',' << dataset.paper << ',' << network.name << ',' << network.model.latencyUs << ','
-                            << network.model.bandwidthGBps << ',' << p << ',' << m.name << ',' << config.renderers << ','
-                            << config.compositors << ',' << (cyclic ? grid3(config.blocks) : "-") << ','
-                            << (cyclic ? grid2(config.tiles) : "-") << ',' << views[i] << ',' << f.frame.wallMs << ','
-                            << f.frame.samples << ',' << s.counters.samples << ',' << nn << ','
-                            << maxDifference(f.frame.image, s.image) << ',' << sim["renderer_busy_ms_mean"].get<double>() << ','
-                            << sim["renderer_busy_ms_max"].get<double>() << ',' << sim["load_imbalance"].get<double>() << ','
-                            << sim["compositor_busy_ms_max"].get<double>() << ',' << sim["compositor_share"].get<double>() << ','
-                            << sim["compositor_queue_max"].get<std::size_t>() << ',' << sim["messages"].get<std::uint64_t>() << ','
-                            << sim["bytes"].get<std::uint64_t>() << ',' << f.frame.stats.value("blocks_stale", std::uint64_t{0})
-                            << ',' << seconds / static_cast<double>(frames.size()) << '\n';
-                    }
+                    const auto [predicted, ratio] = writeRows(csv, {name, dataset.paper, network, p, m, config, seconds},
+                                                              views, frames, reference);
                     csv.flush();
                     std::printf("%s p %4d %-7s %-12s r %4d c %3d: predicted %8.2f ms, N/N_s %.3f (%.1f s)\n", name.c_str(), p,
                                 network.name.c_str(), m.name.c_str(), config.renderers, config.compositors, predicted, ratio,

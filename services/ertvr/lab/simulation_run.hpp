@@ -1,10 +1,11 @@
-// One simulated run: the launcher (DistributedRenderer) and r renderers and c compositors, the same
+// One simulated run: the launcher (launcher::Launcher) and r renderers and c compositors, the same
 // code as a real run, on a VirtualNetwork instead of ZeroMQ. `ertvr simulate` and
 // `ertvr bench --simulate` are built on it.
 #pragma once
 
 #include "cost_model.hpp"
-#include "distributed_render.hpp"
+#include "guideline.hpp"
+#include "launcher.hpp"
 #include "network_model.hpp"
 #include "scene.hpp"
 #include "transport.hpp"
@@ -34,7 +35,7 @@ struct SimulationConfig {
 };
 
 struct SimulatedFrame {
-    DistributedFrame frame;     // image, stats as a real run's; wallMs is the predicted frame time
+    launcher::Frame frame;     // image, stats as a real run's; wallMs is the predicted frame time
     nlohmann::json simulation;  // per process: busy, idle, queue lengths, messages, bytes
 };
 
@@ -43,12 +44,9 @@ struct SimulatedFrame {
 std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationConfig& config, const std::vector<int>& views,
                                           double* simSeconds = nullptr);
 
-// `tiles`, doubled along its shorter axis until there are at least `compositors` (s >= c: every
-// compositor owns a tile).
-std::array<int, 2> tilesForCompositors(std::array<int, 2> tiles, int compositors);
-
-// The processes of `method` for p: SRC and SRCLB p renderers; the block-cyclic method the
-// guideline's split of p (equations 1 and 2 with the model's costs) and its v (cyclicBlockGrid).
+// The processes of `method` for p (planProcesses, GridRule::Cyclic): SRC and SRCLB p renderers; the
+// block-cyclic method the guideline's split of p (equations 1 and 2 with the model's costs), its v
+// (cyclicBlockGrid) and s raised until s >= c.
 void chooseProcesses(const Scene& scene, int p, SimulationConfig& config);
 
 }  // namespace ertvr::cli

@@ -1,6 +1,6 @@
 #include "machine_info.hpp"
 
-#include "commands.hpp"
+#include "lab_commands.hpp"
 #include "render_stats.hpp"
 
 #include <sys/utsname.h>

@@ -12,11 +12,11 @@
 #include "strategy_names.hpp"
 #include "cli_checks.hpp"
 #include "bench_statistics.hpp"
-#include "commands.hpp"
+#include "lab_commands.hpp"
 
 #include "block_assignment.hpp"
-#include "distributed_render.hpp"
-#include "local_cluster.hpp"
+#include "launcher.hpp"
+#include "run.hpp"
 #include "log.hpp"
 #include "machine_info.hpp"
 #include "process_stats.hpp"
@@ -192,11 +192,11 @@ KernelResult measureKernel(const Scene& scene, const BenchEffectsOptions& o) {
     return result;
 }
 
-// The Setup the launcher sends renderer `rank` for the paper's method or SRC (as DistributedRenderer
+// The Setup the launcher sends renderer `rank` for the paper's method or SRC (as launcher::Launcher
 // builds it), from which Session derives what that renderer reads.
 proto::Setup rendererSetup(const Scene& scene, const VolumeHeader& header, proto::Method method,
                            const BenchEffectsOptions& o, int rank) {
-    proto::Setup s = sceneSetup(scene, header);
+    proto::Setup s = launcher::sceneSetup(scene, header);
     s.role = proto::Role::Renderer;
     s.rank = static_cast<std::uint32_t>(rank);
     s.renderers = static_cast<std::uint32_t>(o.renderers);
@@ -259,23 +259,23 @@ nlohmann::json measureDistributed(const Scene& scene, const BenchEffectsOptions&
     nlohmann::json out = nlohmann::json::array();
     for (bool shading : {false, true}) {
         const Scene s = withShading(scene, shading);
-        DistributedOptions d;
+        launcher::Options d;
         d.blocks = parseDims(o.blocks, "--blocks");
         d.tiles = parseDimsPair(o.tiles, "--tiles");
         d.serviceThreads = o.threads;
-        LocalCluster cluster(o.renderers, o.compositors, "warn", std::chrono::seconds(600));
-        DistributedRenderer renderer(s, cluster.endpoints(), d, log);
-        const DistributedFrame frame = renderer.render(0);
+        launcher::Run run(s, launcher::LocalServices{o.renderers, o.compositors}, d, log);
+        const launcher::Launcher& renderer = run.launcher();
+        const launcher::Frame frame = run->render(0);
         nlohmann::json entry{{"shading", shading}, {"samples", frame.samples},
-                             {"gradient_evaluations", frame.stats["gradient_evaluations"]}, {"renderers", nlohmann::json::array()}};
-        std::vector<nlohmann::json> byRank(frame.stats["renderers"].begin(), frame.stats["renderers"].end());
-        std::sort(byRank.begin(), byRank.end(), [](const auto& a, const auto& b) { return a["rank"] < b["rank"]; });
-        for (const auto& r : byRank) {
+                             {"gradient_evaluations", frame.report.counters.gradientEvaluations}, {"renderers", nlohmann::json::array()}};
+        std::vector<proto::RendererFinish> byRank = frame.report.renderers;
+        std::sort(byRank.begin(), byRank.end(), [](const auto& a, const auto& b) { return a.rank < b.rank; });
+        for (const proto::RendererFinish& r : byRank) {
             std::uint64_t readyRss = 0;
             for (const auto& ready : renderer.setupStats()["ready"])
-                if (ready["role"] == "renderer" && ready["rank"] == r["rank"]) readyRss = ready["peak_rss_bytes"].get<std::uint64_t>();
-            entry["renderers"].push_back({{"rank", r["rank"]}, {"samples", r["samples"]},
-                                          {"gradient_evaluations", r["gradient_evaluations"]},
+                if (ready["role"] == "renderer" && ready["rank"] == r.rank) readyRss = ready["peak_rss_bytes"].get<std::uint64_t>();
+            entry["renderers"].push_back({{"rank", r.rank}, {"samples", r.counters.samples},
+                                          {"gradient_evaluations", r.counters.gradientEvaluations},
                                           {"peak_rss_after_setup_bytes", readyRss}});
         }
         out.push_back(entry);
@@ -344,6 +344,90 @@ std::string mib(std::uint64_t bytes) {
     return text;
 }
 
+// The kernel's rows of one scene: printed, and into the CSV, the markdown table and the scene's JSON.
+void reportKernel(const KernelResult& k, const std::string& name, const BenchEffectsOptions& o, std::ostringstream& md,
+                  std::ofstream& csv, nlohmann::json& sceneJson) {
+    for (const Case& c : k.cases) {
+        const Effects& e = c.effects;
+        const RenderCounters& n = c.counters;
+        const double ns = n.samples ? c.medianCpuMs * 1e6 / static_cast<double>(n.samples) : 0.0;
+        std::printf("  shading %-3s step %-4s ESS %-3s ERT %-3s cell %3d  %8.1f ms  CPU %8.1f ms  %5.2f ns/sample  "
+                    "N %10llu  skipped %10llu  terminated %7llu  gradients %10llu%s\n",
+                    onOff(e.shading), stepText(e.step).c_str(), onOff(e.skipping), onOff(e.ert), c.macrocell,
+                    c.medianMs, c.medianCpuMs, ns, static_cast<unsigned long long>(n.samples),
+                    static_cast<unsigned long long>(n.samplesSkippedEmpty),
+                    static_cast<unsigned long long>(n.raysTerminatedEarly),
+                    static_cast<unsigned long long>(n.gradientEvaluations), c.asScene ? "  (scene)" : "");
+        nlohmann::json row = countersJson(n);
+        row.update({{"shading", e.shading}, {"step", e.step}, {"empty_space_skipping", e.skipping}, {"ert", e.ert},
+                    {"macrocell", c.macrocell}, {"as_scene", c.asScene}, {"median_ms", c.medianMs}, {"min_ms", c.minMs},
+                    {"cpu_ms", c.medianCpuMs}, {"frame_ms", c.ms}, {"frame_cpu_ms", c.cpuMs}, {"ns_per_sample", ns}, {"empty_cells", c.grid->emptyCellCount()}});
+        sceneJson["rows"].push_back(row);
+        csv << name << ',' << onOff(e.shading) << ',' << e.step << ',' << onOff(e.skipping) << ',' << onOff(e.ert)
+            << ',' << c.macrocell << ',' << (c.asScene ? 1 : 0) << ',' << o.threads << ',' << c.medianMs << ',' << c.minMs << ','
+            << c.medianCpuMs << ',' << ns
+            << ',' << n.samples << ',' << n.samplesSkippedEmpty << ',' << c.grid->emptyCellCount() << ',' << n.raysCast
+            << ',' << n.raysTerminatedEarly << ',' << n.gradientEvaluations << '\n';
+        char line[320];
+        std::snprintf(line, sizeof line, "| %s%s | %s | %s | %s | %d | %.1f | %.1f | %.1f | %.2f | %llu | %llu | %lld | %llu | %llu |\n",
+                      onOff(e.shading), c.asScene ? " *" : "", stepText(e.step).c_str(), onOff(e.skipping),
+                      onOff(e.ert), c.macrocell, c.medianMs, c.minMs, c.medianCpuMs, ns, static_cast<unsigned long long>(n.samples),
+                      static_cast<unsigned long long>(n.samplesSkippedEmpty), c.grid->emptyCellCount(),
+                      static_cast<unsigned long long>(n.raysTerminatedEarly),
+                      static_cast<unsigned long long>(n.gradientEvaluations));
+        md << line;
+    }
+}
+
+// What each renderer holds of one scene, shading off and on: printed, and into the markdown and JSON.
+void reportHoldings(const Scene& scene, const BenchEffectsOptions& o, std::ostringstream& md, nlohmann::json& sceneJson) {
+    std::printf("  holdings of %d renderers, shading off and on...\n", o.renderers);
+    const std::vector<Holding> holdings = measureHoldings(scene, o);
+    md << "\nVoxels each renderer holds (Session::holdings; " << o.renderers << " renderers, paper's method with "
+       << o.blocks << " blocks, and SRC): MiB read or shipped (source boxes) and MiB of bricks in memory, "
+       << "ghost 1 with shading off, 2 with shading on.\n\n"
+       << "| method | rank | boxes | read MiB off | read MiB on | bricks MiB off | bricks MiB on | on / off |\n"
+       << "|---|---|---|---|---|---|---|---|\n";
+    sceneJson["holdings"] = nlohmann::json::array();
+    std::uint64_t total[2][2] = {{0, 0}, {0, 0}};  // [cyclic, src][off, on] source bytes
+    for (const Holding& h : holdings) {
+        const int m = h.method == "cyclic" ? 0 : 1;
+        total[m][0] += h.sourceBytes[0];
+        total[m][1] += h.sourceBytes[1];
+        sceneJson["holdings"].push_back(
+            {{"method", h.method}, {"rank", h.rank}, {"boxes", h.boxes[0]},
+             {"shading_off", {{"ghost", h.ghost[0]}, {"source_bytes", h.sourceBytes[0]}, {"brick_bytes", h.brickBytes[0]}}},
+             {"shading_on", {{"ghost", h.ghost[1]}, {"source_bytes", h.sourceBytes[1]}, {"brick_bytes", h.brickBytes[1]}}}});
+        char ratio[16];
+        std::snprintf(ratio, sizeof ratio, "%.3f", static_cast<double>(h.sourceBytes[1]) / static_cast<double>(h.sourceBytes[0]));
+        md << "| " << h.method << " | " << h.rank << " | " << h.boxes[0] << " | " << mib(h.sourceBytes[0]) << " | "
+           << mib(h.sourceBytes[1]) << " | " << mib(h.brickBytes[0]) << " | " << mib(h.brickBytes[1]) << " | " << ratio
+           << " |\n";
+    }
+    for (int m = 0; m < 2; ++m)
+        std::printf("  %s: %s MiB read over all renderers with shading off, %s MiB with shading on\n",
+                    m == 0 ? "cyclic" : "src", mib(total[m][0]).c_str(), mib(total[m][1]).c_str());
+}
+
+// One distributed frame of the scene, shading off and on: printed, and into the markdown and JSON.
+void reportDistributed(const Scene& scene, const BenchEffectsOptions& o, std::ostringstream& md, nlohmann::json& sceneJson) {
+    std::printf("  one distributed frame, shading off and on...\n");
+    sceneJson["distributed"] = measureDistributed(scene, o);
+    md << "\nOne distributed frame (" << o.renderers << " renderers, " << o.compositors << " compositors, " << o.blocks
+       << " blocks, " << o.tiles << " tiles, global ERT, view 0): per renderer N, gradient evaluations and peak "
+       << "memory after setup. N differs a little between the two frames: how fresh global ERT's transparency "
+       << "is depends on the timing.\n\n| shading | rank | N (samples) | gradients | peak RSS after setup MiB |\n|---|---|---|---|---|\n";
+    for (const auto& f : sceneJson["distributed"]) {
+        for (const auto& r : f["renderers"])
+            md << "| " << onOff(f["shading"].get<bool>()) << " | " << r["rank"].get<int>() << " | "
+               << r["samples"].get<std::uint64_t>() << " | " << r["gradient_evaluations"].get<std::uint64_t>() << " | "
+               << mib(r["peak_rss_after_setup_bytes"].get<std::uint64_t>()) << " |\n";
+        std::printf("  shading %s: N %llu, gradients %llu\n", onOff(f["shading"].get<bool>()),
+                    static_cast<unsigned long long>(f["samples"].get<std::uint64_t>()),
+                    static_cast<unsigned long long>(f["gradient_evaluations"].get<std::uint64_t>()));
+    }
+}
+
 void run(const BenchEffectsOptions& o) {
     if (o.step == 1.0) throw std::invalid_argument("--step: must differ from 1 (step 1 is always measured)");
     const std::filesystem::path dir =
@@ -385,80 +469,12 @@ void run(const BenchEffectsOptions& o) {
         md << "\n## " << name << "\n\n"
            << "| shading | step | ESS | ERT | macrocell | median ms | min ms | CPU ms | ns/sample | N (samples) | skipped | empty cells | "
               "terminated | gradients |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-        for (const Case& c : k.cases) {
-            const Effects& e = c.effects;
-            const RenderCounters& n = c.counters;
-            const double ns = n.samples ? c.medianCpuMs * 1e6 / static_cast<double>(n.samples) : 0.0;
-            std::printf("  shading %-3s step %-4s ESS %-3s ERT %-3s cell %3d  %8.1f ms  CPU %8.1f ms  %5.2f ns/sample  "
-                        "N %10llu  skipped %10llu  terminated %7llu  gradients %10llu%s\n",
-                        onOff(e.shading), stepText(e.step).c_str(), onOff(e.skipping), onOff(e.ert), c.macrocell,
-                        c.medianMs, c.medianCpuMs, ns, static_cast<unsigned long long>(n.samples),
-                        static_cast<unsigned long long>(n.samplesSkippedEmpty),
-                        static_cast<unsigned long long>(n.raysTerminatedEarly),
-                        static_cast<unsigned long long>(n.gradientEvaluations), c.asScene ? "  (scene)" : "");
-            nlohmann::json row = countersJson(n);
-            row.update({{"shading", e.shading}, {"step", e.step}, {"empty_space_skipping", e.skipping}, {"ert", e.ert},
-                        {"macrocell", c.macrocell}, {"as_scene", c.asScene}, {"median_ms", c.medianMs}, {"min_ms", c.minMs},
-                        {"cpu_ms", c.medianCpuMs}, {"frame_ms", c.ms}, {"frame_cpu_ms", c.cpuMs}, {"ns_per_sample", ns}, {"empty_cells", c.grid->emptyCellCount()}});
-            sceneJson["rows"].push_back(row);
-            csv << name << ',' << onOff(e.shading) << ',' << e.step << ',' << onOff(e.skipping) << ',' << onOff(e.ert)
-                << ',' << c.macrocell << ',' << (c.asScene ? 1 : 0) << ',' << o.threads << ',' << c.medianMs << ',' << c.minMs << ','
-                << c.medianCpuMs << ',' << ns
-                << ',' << n.samples << ',' << n.samplesSkippedEmpty << ',' << c.grid->emptyCellCount() << ',' << n.raysCast
-                << ',' << n.raysTerminatedEarly << ',' << n.gradientEvaluations << '\n';
-            char line[320];
-            std::snprintf(line, sizeof line, "| %s%s | %s | %s | %s | %d | %.1f | %.1f | %.1f | %.2f | %llu | %llu | %lld | %llu | %llu |\n",
-                          onOff(e.shading), c.asScene ? " *" : "", stepText(e.step).c_str(), onOff(e.skipping),
-                          onOff(e.ert), c.macrocell, c.medianMs, c.minMs, c.medianCpuMs, ns, static_cast<unsigned long long>(n.samples),
-                          static_cast<unsigned long long>(n.samplesSkippedEmpty), c.grid->emptyCellCount(),
-                          static_cast<unsigned long long>(n.raysTerminatedEarly),
-                          static_cast<unsigned long long>(n.gradientEvaluations));
-            md << line;
-        }
+        reportKernel(k, name, o, md, csv, sceneJson);
         md << offCostsNothing(k, o.step);
 
-        std::printf("  holdings of %d renderers, shading off and on...\n", o.renderers);
-        const std::vector<Holding> holdings = measureHoldings(scene, o);
-        md << "\nVoxels each renderer holds (Session::holdings; " << o.renderers << " renderers, paper's method with "
-           << o.blocks << " blocks, and SRC): MiB read or shipped (source boxes) and MiB of bricks in memory, "
-           << "ghost 1 with shading off, 2 with shading on.\n\n"
-           << "| method | rank | boxes | read MiB off | read MiB on | bricks MiB off | bricks MiB on | on / off |\n"
-           << "|---|---|---|---|---|---|---|---|\n";
-        sceneJson["holdings"] = nlohmann::json::array();
-        std::uint64_t total[2][2] = {{0, 0}, {0, 0}};  // [cyclic, src][off, on] source bytes
-        for (const Holding& h : holdings) {
-            const int m = h.method == "cyclic" ? 0 : 1;
-            total[m][0] += h.sourceBytes[0];
-            total[m][1] += h.sourceBytes[1];
-            sceneJson["holdings"].push_back(
-                {{"method", h.method}, {"rank", h.rank}, {"boxes", h.boxes[0]},
-                 {"shading_off", {{"ghost", h.ghost[0]}, {"source_bytes", h.sourceBytes[0]}, {"brick_bytes", h.brickBytes[0]}}},
-                 {"shading_on", {{"ghost", h.ghost[1]}, {"source_bytes", h.sourceBytes[1]}, {"brick_bytes", h.brickBytes[1]}}}});
-            char ratio[16];
-            std::snprintf(ratio, sizeof ratio, "%.3f", static_cast<double>(h.sourceBytes[1]) / static_cast<double>(h.sourceBytes[0]));
-            md << "| " << h.method << " | " << h.rank << " | " << h.boxes[0] << " | " << mib(h.sourceBytes[0]) << " | "
-               << mib(h.sourceBytes[1]) << " | " << mib(h.brickBytes[0]) << " | " << mib(h.brickBytes[1]) << " | " << ratio
-               << " |\n";
-        }
-        for (int m = 0; m < 2; ++m)
-            std::printf("  %s: %s MiB read over all renderers with shading off, %s MiB with shading on\n",
-                        m == 0 ? "cyclic" : "src", mib(total[m][0]).c_str(), mib(total[m][1]).c_str());
+        reportHoldings(scene, o, md, sceneJson);
 
-        std::printf("  one distributed frame, shading off and on...\n");
-        sceneJson["distributed"] = measureDistributed(scene, o);
-        md << "\nOne distributed frame (" << o.renderers << " renderers, " << o.compositors << " compositors, " << o.blocks
-           << " blocks, " << o.tiles << " tiles, global ERT, view 0): per renderer N, gradient evaluations and peak "
-           << "memory after setup. N differs a little between the two frames: how fresh global ERT's transparency "
-           << "is depends on the timing.\n\n| shading | rank | N (samples) | gradients | peak RSS after setup MiB |\n|---|---|---|---|---|\n";
-        for (const auto& f : sceneJson["distributed"]) {
-            for (const auto& r : f["renderers"])
-                md << "| " << onOff(f["shading"].get<bool>()) << " | " << r["rank"].get<int>() << " | "
-                   << r["samples"].get<std::uint64_t>() << " | " << r["gradient_evaluations"].get<std::uint64_t>() << " | "
-                   << mib(r["peak_rss_after_setup_bytes"].get<std::uint64_t>()) << " |\n";
-            std::printf("  shading %s: N %llu, gradients %llu\n", onOff(f["shading"].get<bool>()),
-                        static_cast<unsigned long long>(f["samples"].get<std::uint64_t>()),
-                        static_cast<unsigned long long>(f["gradient_evaluations"].get<std::uint64_t>()));
-        }
+        reportDistributed(scene, o, md, sceneJson);
         json["scenes"].push_back(sceneJson);
     }
     md << "\nAt step 1 the transfer table applies no correction: correctOpacity(a, 1), rounded to float, gave back a "
