@@ -193,3 +193,56 @@ TEST_CASE("the costs of a sample and of a composited pixel are measured", "[guid
     probe.repetitions = 0;
     CHECK_THROWS_AS(measureCosts(probe), std::invalid_argument);
 }
+
+TEST_CASE("planProcesses: p renderers without compositors, the split with the given or cyclic grids", "[guideline]") {
+    PlanInput in;
+    in.processes = 6;
+    in.costs = {1, 1};
+    in.volumeDims = {64, 64, 64};
+    in.cellSize = 8;
+    in.image = {64, 64};
+    in.blocks = {3, 2, 1};
+    in.tiles = {1, 1};
+    in.compositors = false;
+    const ProcessPlan src = planProcesses(in, GridRule::Cyclic);
+    CHECK(src.split.renderers == 6);
+    CHECK(src.split.compositors == 0);
+    CHECK(src.blocks == std::array<int, 3>{3, 2, 1});  // untouched: SRC cuts its own boxes
+
+    in.compositors = true;
+    const ProcessSplit split = splitProcesses(6, in.costs, 64, 64);
+    const ProcessPlan given = planProcesses(in, GridRule::Given);
+    CHECK(given.split.renderers == split.renderers);
+    CHECK(given.split.compositors == split.compositors);
+    CHECK(given.blocks == std::array<int, 3>{3, 2, 1});
+    CHECK(given.tiles == std::array<int, 2>{1, 1});
+
+    const ProcessPlan cyclic = planProcesses(in, GridRule::Cyclic);
+    CHECK(cyclic.blocks == cyclicBlockGrid(split.renderers, {8, 8, 8}));
+    CHECK(cyclic.tiles == tilesForCompositors({1, 1}, split.compositors));
+    CHECK(product2(cyclic.tiles) >= split.compositors);
+    CHECK_THROWS_WITH(planProcesses({1, true, {1, 1}}, GridRule::Given), Catch::Contains("--processes"));
+}
+
+TEST_CASE("planProcesses: the search raises v, then s, each until the time stops falling", "[guideline]") {
+    PlanInput in;
+    in.processes = 4;
+    in.costs = {1e-9, 1e-9};
+    in.volumeDims = {64, 64, 64};
+    in.cellSize = 8;
+    in.image = {256, 256};
+    std::vector<std::pair<bool, int>> asked;
+    // v: the second candidate is fastest; s: every step is faster (the last candidate wins).
+    const ProcessPlan plan = planProcesses(in, GridRule::Search, [&](const GridTrial& t) {
+        asked.emplace_back(t.raisingTiles, t.index);
+        if (!t.raisingTiles) return t.index == 1 ? 50.0 : 100.0;
+        return 100.0 - 10.0 * t.index;
+    });
+    const auto v = blockCandidates(plan.split.renderers, {8, 8, 8}, kGridSearchCandidates);
+    const auto s = tileCandidates(plan.split.compositors, {256, 256}, kGridSearchCandidates);
+    CHECK(plan.blocks == v[1]);
+    CHECK(plan.tiles == s.back());
+    REQUIRE(asked.size() == 3 + s.size());  // v: 0, 1 and 2 (not faster: stop); s: all of them
+    CHECK(asked[2] == std::pair{false, 2});
+    CHECK(asked[3] == std::pair{true, 0});
+}
