@@ -1,4 +1,4 @@
-// The stats file written beside every rendered image (schema in README.md, "Stats file").
+// The stats file written beside every rendered image (schema in docs/stats.md).
 #pragma once
 
 #include "ray_caster.hpp"

@@ -41,12 +41,7 @@ add_test(NAME docs/bad-input-table COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/s
          ${CMAKE_BINARY_DIR} --check ${CMAKE_SOURCE_DIR}/docs/bad-input.md)
 
 # The services in process (tests/services/simulation/test_sim_*.cpp, over sim_fixture.hpp): the real
-# launcher, renderers and compositors on the simulated transport. The launcher is not a library yet,
-# so its two sources are built here from services/ertvr/.
-add_library(ertvr_test_launcher STATIC ${CMAKE_SOURCE_DIR}/services/ertvr/distributed_render.cpp
-            ${CMAKE_SOURCE_DIR}/services/ertvr/setup_progress.cpp)
-target_include_directories(ertvr_test_launcher PUBLIC ${CMAKE_SOURCE_DIR}/services/ertvr)
-target_link_libraries(ertvr_test_launcher PUBLIC ertvr_service)
+# launcher, renderers and compositors on the simulated transport.
 foreach(t test_sim_held_requests test_sim_ready_wait test_sim_stale_frames test_sim_recovery test_sim_compositor_order)
-  target_link_libraries(${t} PRIVATE ertvr_test_launcher)
+  target_link_libraries(${t} PRIVATE ertvr_launcher)
 endforeach()

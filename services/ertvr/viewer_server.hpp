@@ -1,5 +1,5 @@
 // The HTTP side of `ertvr serve`, on civetweb (Debian's libcivetweb-dev: HTTP/1.1 and WebSocket in
-// one small C library with a thread per connection, see README "Looking at the data"):
+// one small C library with a thread per connection, see docs/serve.md):
 //   GET  /               the viewer page (and its script and style), embedded in the binary
 //   GET  /api/volume     dims, spacing, value range and histogram
 //   GET  /api/session    the scene the session started with, r, c, v, s, ERT mode and schedule

@@ -22,7 +22,7 @@ public:
     SimulatedCluster(const SimulatedCluster&) = delete;
     SimulatedCluster& operator=(const SimulatedCluster&) = delete;
 
-    // The endpoints to give the launcher (a DistributedRenderer over launcherTransport()).
+    // The endpoints to give the launcher (a launcher::Launcher over launcherTransport()).
     const std::vector<std::string>& rendererEndpoints() const { return rendererEndpoints_; }
     const std::vector<std::string>& compositorEndpoints() const { return compositorEndpoints_; }
     SimulatedTransport& launcherTransport() { return *launcher_; }

@@ -1,12 +1,12 @@
-// What the in-process tests of the services share: the real launcher (DistributedRenderer), renderers
+// What the in-process tests of the services share: the real launcher (launcher::Launcher), renderers
 // (RendererService) and compositors (CompositorService) on one VirtualNetwork, as `ertvr simulate`
-// runs them (services/ertvr/simulation_run.cpp), each over a SimulatedTransport that a test may wrap
+// runs them (services/ertvr/lab/simulation_run.cpp), each over a SimulatedTransport that a test may wrap
 // in a TransportShim to watch, hold back, inject or lose messages. Runs are deterministic: the same
 // inputs give the same messages, the same image and the same N.
 #pragma once
 
 #include "compositor_service.hpp"
-#include "distributed_render.hpp"
+#include "launcher.hpp"
 #include "renderer_service.hpp"
 #include "sequential_renderer.hpp"
 #include "strategy_names.hpp"
@@ -28,6 +28,9 @@ namespace ertvr::test::simfix {
 
 using service::Incoming;
 using service::Transport;
+
+// A frame's stats as the stats file carries them (the keys the tests read).
+inline nlohmann::json statsOf(const launcher::Frame& frame) { return launcher::toJson(frame.report); }
 
 // A Transport that forwards every call to another one, recording what passes when `record` is set.
 // Tests derive from it to change what passes; the traffic counters follow the inner transport's.
@@ -168,7 +171,7 @@ public:
     TestCluster(const TestCluster&) = delete;
     TestCluster& operator=(const TestCluster&) = delete;
 
-    cli::ClusterEndpoints endpoints() const { return {rendererEndpoints_, compositorEndpoints_}; }
+    launcher::ClusterEndpoints endpoints() const { return {rendererEndpoints_, compositorEndpoints_}; }
     sim::SimulatedTransport& launcherTransport() { return *launcher_; }
     TransportShim& renderer(int rank) { return *rendererShims_.at(static_cast<std::size_t>(rank)); }
     TransportShim& compositor(int rank) { return *compositorShims_.at(static_cast<std::size_t>(rank)); }
@@ -256,13 +259,13 @@ public:
           launcherLog_("launcher", service::LogLevel::Error) {
         launcher_ = config.launcherShim ? config.launcherShim(cluster_.launcherTransport(), cluster_) : nullptr;
         if (!launcher_) launcher_ = std::make_unique<TransportShim>(cluster_.launcherTransport());
-        cli::DistributedOptions d;
+        launcher::Options d;
         d.ert = config.ert;
         d.schedule = config.schedule;
         d.readyWaitMs = config.readyWaitMs;
         d.blocks = config.blocks;
         d.tiles = config.tiles;
-        renderer_ = std::make_unique<cli::DistributedRenderer>(scene, cluster_.endpoints(), d, launcherLog_, *launcher_);
+        renderer_ = std::make_unique<launcher::Launcher>(scene, cluster_.endpoints(), d, launcherLog_, *launcher_);
     }
     ~Simulation() {
         try {
@@ -271,7 +274,7 @@ public:
         }
     }
 
-    cli::DistributedFrame render(int view) { return renderer_->render(view); }
+    launcher::Frame render(int view) { return renderer_->render(view); }
     // Ends the session (the services shut down) and waits for every service; returns their failures.
     const std::vector<std::string>& stop() {
         renderer_.reset();
@@ -286,7 +289,7 @@ private:
     TestCluster cluster_;
     service::Logger launcherLog_;
     std::unique_ptr<TransportShim> launcher_;
-    std::unique_ptr<cli::DistributedRenderer> renderer_;
+    std::unique_ptr<launcher::Launcher> renderer_;
 };
 
 // A frame's stats summed over its renderers or compositors.

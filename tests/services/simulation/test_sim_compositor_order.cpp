@@ -54,7 +54,7 @@ TEST_CASE("the compositor composites in list M order whatever order its subimage
         Config config;
         config.ert = ert;
         Simulation inOrder(scene, config);
-        const cli::DistributedFrame plain = inOrder.render(0);
+        const launcher::Frame plain = inOrder.render(0);
         CHECK(inOrder.stop().empty());
 
         std::vector<Reversing*> shims;
@@ -65,16 +65,16 @@ TEST_CASE("the compositor composites in list M order whatever order its subimage
             return shim;
         };
         Simulation s(scene, config);
-        const cli::DistributedFrame reversed = s.render(0);
+        const launcher::Frame reversed = s.render(0);
         std::size_t held = 0;
         for (const Reversing* r : shims) held += r->reversed;
-        CHECK(held == sumOver(plain.stats, "compositors", "subimages_composited"));
+        CHECK(held == sumOver(statsOf(plain), "compositors", "subimages_composited"));
         CHECK(maxDifference(reversed.image, plain.image) == 0.0);
         CHECK(reversed.samples == plain.samples);
-        CHECK(sumOver(reversed.stats, "compositors", "subimages_composited") ==
-              sumOver(plain.stats, "compositors", "subimages_composited"));
-        CHECK(sumOver(reversed.stats, "compositors", "subimages_buffered_early") >
-              sumOver(plain.stats, "compositors", "subimages_buffered_early"));
+        CHECK(sumOver(statsOf(reversed), "compositors", "subimages_composited") ==
+              sumOver(statsOf(plain), "compositors", "subimages_composited"));
+        CHECK(sumOver(statsOf(reversed), "compositors", "subimages_buffered_early") >
+              sumOver(statsOf(plain), "compositors", "subimages_buffered_early"));
         CHECK(maxDifference(reversed.image, sequential(scene, 0, ert).image) <= bound(ert));
         if (ert == proto::ErtMode::None) CHECK(reversed.samples == sequential(scene, 0, ert).counters.samples);
         CHECK(s.stop().empty());

@@ -45,7 +45,7 @@ TEST_CASE("held requests: each (block, tile) gets one reply, answered when ready
         Config config;
         config.readyWaitMs = readyWaitMs;
         Simulation s(scene, config);
-        const cli::DistributedFrame frame = s.render(0);
+        const launcher::Frame frame = s.render(0);
         const auto traffic = pieceTraffic(s, config.renderers);
         REQUIRE(!traffic.empty());
         int replaced = 0, wrongReplies = 0, notHeld = 0, exact = 0;
@@ -63,13 +63,13 @@ TEST_CASE("held requests: each (block, tile) gets one reply, answered when ready
         for (int c = 0; c < config.compositors; ++c)
             repliesSent += s.cluster().compositor(c).sentOf<proto::TransparencyReply>().size();
         CHECK(repliesSent == traffic.size());
-        CHECK(sumOver(frame.stats, "compositors", "transparency_requests_served") == traffic.size());
-        CHECK(sumOver(frame.stats, "renderers", "transparency_requests") == traffic.size() + static_cast<std::size_t>(replaced));
+        CHECK(sumOver(statsOf(frame), "compositors", "transparency_requests_served") == traffic.size());
+        CHECK(sumOver(statsOf(frame), "renderers", "transparency_requests") == traffic.size() + static_cast<std::size_t>(replaced));
         if (readyWaitMs == 1000) {
             // Nobody stops waiting: no request replaced, every reply exact, the sequential N.
             CHECK(replaced == 0);
             CHECK(exact == static_cast<int>(traffic.size()));
-            CHECK(frame.stats.at("blocks_stale").get<std::uint64_t>() == 0);
+            CHECK(statsOf(frame).at("blocks_stale").get<std::uint64_t>() == 0);
             CHECK(static_cast<double>(frame.samples) == Approx(static_cast<double>(seq.counters.samples)).epsilon(1e-3));
         } else {
             // Renderers force their front-most block at once whenever no reply is in: some held

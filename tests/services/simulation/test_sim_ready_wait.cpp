@@ -12,18 +12,18 @@ using namespace ertvr::test::simfix;
 
 namespace {
 
-cli::DistributedFrame simulateFrame(const Scene& scene, int readyWaitMs) {
+launcher::Frame simulateFrame(const Scene& scene, int readyWaitMs) {
     sim::VirtualNetwork network(sim::NetworkModel{}, sim::CostModel{});
     sim::SimulatedCluster cluster(network, 3, 2, service::LogLevel::Error);
     service::Logger log("launcher", service::LogLevel::Error);
-    cli::DistributedOptions d;
+    launcher::Options d;
     d.schedule = proto::Schedule::Ready;
     d.readyWaitMs = readyWaitMs;
     d.blocks = {4, 4, 3};
     d.tiles = {6, 5};
-    cli::DistributedFrame frame;
+    launcher::Frame frame;
     {
-        cli::DistributedRenderer launcher(scene, {cluster.rendererEndpoints(), cluster.compositorEndpoints()}, d, log,
+        launcher::Launcher launcher(scene, {cluster.rendererEndpoints(), cluster.compositorEndpoints()}, d, log,
                                           cluster.launcherTransport());
         frame = launcher.render(0);
     }
@@ -41,13 +41,13 @@ std::uint64_t blocksDone(const nlohmann::json& frame) {
 TEST_CASE("ready-wait: waiting long enough renders every block exact, with the sequential N", "[simulation][ready-wait]") {
     const Scene scene = noiseScene();
     const FrameResult seq = sequential(scene, 0);
-    const cli::DistributedFrame f = simulateFrame(scene, 1000);
-    CHECK(f.stats.at("blocks_stale").get<std::uint64_t>() == 0);
-    CHECK(f.stats.at("blocks_exact").get<std::uint64_t>() == blocksDone(f.stats));
+    const launcher::Frame f = simulateFrame(scene, 1000);
+    CHECK(statsOf(f).at("blocks_stale").get<std::uint64_t>() == 0);
+    CHECK(statsOf(f).at("blocks_exact").get<std::uint64_t>() == blocksDone(statsOf(f)));
     // One request per piece, each served once.
-    CHECK(sumOver(f.stats, "renderers", "transparency_requests") ==
-          sumOver(f.stats, "compositors", "transparency_requests_served"));
-    CHECK(f.stats.at("staleness_mean").get<double>() == Approx(0.0).margin(1e-6));
+    CHECK(sumOver(statsOf(f), "renderers", "transparency_requests") ==
+          sumOver(statsOf(f), "compositors", "transparency_requests_served"));
+    CHECK(statsOf(f).at("staleness_mean").get<double>() == Approx(0.0).margin(1e-6));
     CHECK(static_cast<double>(f.samples) == Approx(static_cast<double>(seq.counters.samples)).epsilon(1e-3));
     CHECK(maxDifference(f.image, seq.image) <= bound(proto::ErtMode::Global));
 }
@@ -56,28 +56,28 @@ TEST_CASE("ready-wait 0 forces blocks: stale transparency, more requests, the sa
           "[simulation][ready-wait]") {
     const Scene scene = noiseScene();
     const FrameResult seq = sequential(scene, 0);
-    const cli::DistributedFrame waited = simulateFrame(scene, 1000);
-    const cli::DistributedFrame forced = simulateFrame(scene, 0);
-    const std::uint64_t pieces = sumOver(waited.stats, "renderers", "transparency_requests");
-    CHECK(forced.stats.at("blocks_stale").get<std::uint64_t>() > 0);
-    CHECK(forced.stats.at("blocks_exact").get<std::uint64_t>() + forced.stats.at("blocks_stale").get<std::uint64_t>() ==
-          blocksDone(forced.stats));
-    CHECK(blocksDone(forced.stats) == blocksDone(waited.stats));
+    const launcher::Frame waited = simulateFrame(scene, 1000);
+    const launcher::Frame forced = simulateFrame(scene, 0);
+    const std::uint64_t pieces = sumOver(statsOf(waited), "renderers", "transparency_requests");
+    CHECK(statsOf(forced).at("blocks_stale").get<std::uint64_t>() > 0);
+    CHECK(statsOf(forced).at("blocks_exact").get<std::uint64_t>() + statsOf(forced).at("blocks_stale").get<std::uint64_t>() ==
+          blocksDone(statsOf(forced)));
+    CHECK(blocksDone(statsOf(forced)) == blocksDone(statsOf(waited)));
     // The forced blocks' pieces were asked for twice, but each was answered once.
-    CHECK(sumOver(forced.stats, "renderers", "transparency_requests") > pieces);
-    CHECK(sumOver(forced.stats, "compositors", "transparency_requests_served") == pieces);
+    CHECK(sumOver(statsOf(forced), "renderers", "transparency_requests") > pieces);
+    CHECK(sumOver(statsOf(forced), "compositors", "transparency_requests_served") == pieces);
     // Forced transparency is never below the exact one: no sample is lost, and none is darker.
-    CHECK(forced.stats.at("staleness_mean").get<double>() >= -1e-6);
+    CHECK(statsOf(forced).at("staleness_mean").get<double>() >= -1e-6);
     CHECK(static_cast<double>(forced.samples) >= 0.999 * static_cast<double>(waited.samples));
     CHECK(maxDifference(forced.image, seq.image) <= bound(proto::ErtMode::Global));
 }
 
 TEST_CASE("ready-wait: the same forced run twice gives the same image, N and traffic", "[simulation][ready-wait]") {
     const Scene scene = noiseScene();
-    const cli::DistributedFrame a = simulateFrame(scene, 0), b = simulateFrame(scene, 0);
+    const launcher::Frame a = simulateFrame(scene, 0), b = simulateFrame(scene, 0);
     CHECK(maxDifference(a.image, b.image) == 0.0);
     CHECK(a.samples == b.samples);
-    CHECK(sumOver(a.stats, "renderers", "transparency_requests") == sumOver(b.stats, "renderers", "transparency_requests"));
-    CHECK(a.stats.at("blocks_stale") == b.stats.at("blocks_stale"));
+    CHECK(sumOver(statsOf(a), "renderers", "transparency_requests") == sumOver(statsOf(b), "renderers", "transparency_requests"));
+    CHECK(statsOf(a).at("blocks_stale") == statsOf(b).at("blocks_stale"));
     CHECK(a.wallMs == b.wallMs);
 }

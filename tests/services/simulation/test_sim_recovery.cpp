@@ -105,7 +105,7 @@ TEST_CASE("a renderer lost mid-frame: its blocks go to the others and the frame 
         config.ert = ert;
         config.readyWaitMs = 1000;
         // The same frames without a fault: what every block rendered or culled once adds up to.
-        cli::DistributedFrame unfaulted;
+        launcher::Frame unfaulted;
         {
             Simulation plain(scene, config);
             unfaulted = plain.render(0);
@@ -124,16 +124,16 @@ TEST_CASE("a renderer lost mid-frame: its blocks go to the others and the frame 
             return shim;
         };
         Simulation s(scene, config);
-        const cli::DistributedFrame frame = s.render(0);
+        const launcher::Frame frame = s.render(0);
         REQUIRE(deaths.dead == std::vector<std::string>{"sim://renderer/1"});
-        REQUIRE(frame.stats.contains("recoveries"));
-        const nlohmann::json& recoveries = frame.stats.at("recoveries");
+        REQUIRE(statsOf(frame).contains("recoveries"));
+        const nlohmann::json recoveries = statsOf(frame).at("recoveries");
         REQUIRE(recoveries.size() == 1);
         CHECK(recoveries[0].at("lost") == "renderer");
         CHECK(recoveries[0].at("rank") == 1);
         CHECK(recoveries[0].at("survivors") == 2);
         CHECK(recoveries[0].at("moved").get<int>() > 0);
-        CHECK(frame.stats.at("renderers").size() == 2);
+        CHECK(statsOf(frame).at("renderers").size() == 2);
 
         const FrameResult seq = sequential(scene, 0, ert);
         CHECK(maxDifference(frame.image, seq.image) <= bound(ert));
@@ -143,12 +143,12 @@ TEST_CASE("a renderer lost mid-frame: its blocks go to the others and the frame 
         const auto blocksDone = [](const nlohmann::json& f) {
             return sumOver(f, "renderers", "blocks_rendered") + sumOver(f, "renderers", "blocks_culled");
         };
-        CHECK(blocksDone(frame.stats) == blocksDone(unfaulted.stats));
+        CHECK(blocksDone(statsOf(frame)) == blocksDone(statsOf(unfaulted)));
 
         // The next frame, by the survivors alone, no recovery needed.
-        const cli::DistributedFrame next = s.render(1);
-        CHECK_FALSE(next.stats.contains("recoveries"));
-        CHECK(next.stats.at("renderers").size() == 2);
+        const launcher::Frame next = s.render(1);
+        CHECK_FALSE(statsOf(next).contains("recoveries"));
+        CHECK(statsOf(next).at("renderers").size() == 2);
         CHECK(maxDifference(next.image, sequential(scene, 1, ert).image) <= bound(ert));
 
         // Nothing went to the lost renderer after it was reported lost, and it alone failed.

@@ -74,7 +74,7 @@ std::vector<proto::Message> opaqueReplies(TestCluster& cluster, std::uint32_t id
 }
 
 struct Outcome {
-    cli::DistributedFrame frame;
+    launcher::Frame frame;
     std::size_t injected = 0, repliesToLauncher = 0;
 };
 
@@ -114,13 +114,13 @@ TEST_CASE("stale frame ids: a compositor drops another frame's subimages, reques
     REQUIRE(stale.injected > 0);
     CHECK(maxDifference(stale.frame.image, plain.frame.image) == 0.0);
     CHECK(stale.frame.samples == plain.frame.samples);
-    CHECK(sumOver(stale.frame.stats, "compositors", "subimages_composited") ==
-          sumOver(plain.frame.stats, "compositors", "subimages_composited"));
-    CHECK(sumOver(stale.frame.stats, "compositors", "transparency_requests_served") ==
-          sumOver(plain.frame.stats, "compositors", "transparency_requests_served"));
+    CHECK(sumOver(statsOf(stale.frame), "compositors", "subimages_composited") ==
+          sumOver(statsOf(plain.frame), "compositors", "subimages_composited"));
+    CHECK(sumOver(statsOf(stale.frame), "compositors", "transparency_requests_served") ==
+          sumOver(statsOf(plain.frame), "compositors", "transparency_requests_served"));
     // They did arrive: the compositors received that many more messages in the frame.
-    CHECK(sumOver(stale.frame.stats, "compositors", "messages_received") ==
-          sumOver(plain.frame.stats, "compositors", "messages_received") + stale.injected);
+    CHECK(sumOver(statsOf(stale.frame), "compositors", "messages_received") ==
+          sumOver(statsOf(plain.frame), "compositors", "messages_received") + stale.injected);
     CHECK(stale.repliesToLauncher == 0);  // no stale request answered
 }
 
@@ -135,10 +135,10 @@ TEST_CASE("stale frame ids: a renderer ignores transparency replies of another f
     REQUIRE(stale.injected > 0);
     CHECK(maxDifference(stale.frame.image, plain.frame.image) == 0.0);
     CHECK(stale.frame.samples == plain.frame.samples);
-    CHECK(stale.frame.stats.at("blocks_culled") == plain.frame.stats.at("blocks_culled"));
+    CHECK(statsOf(stale.frame).at("blocks_culled") == statsOf(plain.frame).at("blocks_culled"));
     // The same replies as frame 1's own are taken: renderer 0 culls what they cover.
     const Outcome current = run(inject(1));
-    CHECK(current.frame.stats.at("blocks_culled").get<std::uint64_t>() >
-          plain.frame.stats.at("blocks_culled").get<std::uint64_t>());
+    CHECK(statsOf(current.frame).at("blocks_culled").get<std::uint64_t>() >
+          statsOf(plain.frame).at("blocks_culled").get<std::uint64_t>());
     CHECK(maxDifference(current.frame.image, plain.frame.image) > 0.05);
 }
