@@ -1,5 +1,6 @@
 #include "frame_report.hpp"
 
+#include "message_json.hpp"
 #include "render_stats.hpp"
 
 #include <algorithm>
@@ -13,40 +14,6 @@ Total sum(const std::vector<Finish>& finishes, Field Finish::*field) {
     Total total{};
     for (const Finish& f : finishes) total += f.*field;
     return total;
-}
-
-nlohmann::json rendererJson(const proto::RendererFinish& f) {
-    nlohmann::json entry = countersJson(f.counters);
-    entry["rank"] = f.rank;
-    entry["render_ms"] = f.renderMs;
-    entry["blocks_rendered"] = f.blocksRendered;
-    entry["blocks_culled"] = f.blocksCulled;
-    entry["transparency_requests"] = f.transparencyRequests;
-    entry["messages_sent"] = f.messagesSent;
-    entry["bytes_sent"] = f.bytesSent;
-    entry["peak_rss_bytes"] = f.peakRssBytes;
-    entry["sent"] = trafficJson(f.traffic);
-    entry["cpu_ms"] = f.cpuMs;
-    entry["blocks_exact"] = f.blocksExact;
-    entry["blocks_stale"] = f.blocksStale;
-    entry["idle_ms"] = f.idleMs;
-    return entry;
-}
-
-nlohmann::json compositorJson(const proto::CompositorFinish& d) {
-    return {{"rank", d.rank},
-            {"subimages_composited", d.subimagesComposited},
-            {"subimages_buffered_early", d.subimagesBufferedEarly},
-            {"transparency_requests_served", d.transparencyRequestsServed},
-            {"messages_received", d.messagesReceived},
-            {"bytes_received", d.bytesReceived},
-            {"peak_rss_bytes", d.peakRssBytes},
-            {"received", trafficJson(d.traffic)},
-            {"cpu_ms", d.cpuMs},
-            {"requests_held", d.requestsHeld},
-            {"staleness_served_sum", d.stalenessServedSum},
-            {"staleness_exact_sum", d.stalenessExactSum},
-            {"staleness_count", d.stalenessCount}};
 }
 
 nlohmann::json recoveryJson(const Recovery& r) {
@@ -94,12 +61,6 @@ double FrameReport::cpuMs() const {
     return sum<double>(renderers, &proto::RendererFinish::cpuMs) + sum<double>(compositors, &proto::CompositorFinish::cpuMs);
 }
 
-nlohmann::json trafficJson(const std::vector<proto::TrafficEntry>& traffic) {
-    nlohmann::json out = nlohmann::json::object();
-    for (const auto& e : traffic) out[std::string(proto::typeName(e.type))] = {{"messages", e.messages}, {"bytes", e.bytes}};
-    return out;
-}
-
 nlohmann::json toJson(const FrameReport& report) {
     nlohmann::json stats = countersJson(report.counters);
     stats["wall_ms"] = report.wallMs;
@@ -110,9 +71,9 @@ nlohmann::json toJson(const FrameReport& report) {
     stats["transparency_replies_measured"] = report.transparencyRepliesMeasured();
     stats["staleness_mean"] = report.stalenessMean();
     stats["renderers"] = nlohmann::json::array();
-    for (const proto::RendererFinish& f : report.renderers) stats["renderers"].push_back(rendererJson(f));
+    for (const proto::RendererFinish& f : report.renderers) stats["renderers"].push_back(proto::statsJson(f));
     stats["compositors"] = nlohmann::json::array();
-    for (const proto::CompositorFinish& d : report.compositors) stats["compositors"].push_back(compositorJson(d));
+    for (const proto::CompositorFinish& d : report.compositors) stats["compositors"].push_back(proto::statsJson(d));
     if (report.nextSplits) stats["next_splits"] = *report.nextSplits;
     if (report.view) stats["view"] = *report.view;
     if (report.rejoined) stats["rejoined"] = rejoinJson(*report.rejoined);

@@ -64,11 +64,8 @@ struct FrameReport {
     double cpuMs() const;
 };
 
-// {"traffic name": {"messages", "bytes"}, ...}
-nlohmann::json trafficJson(const std::vector<proto::TrafficEntry>& traffic);
-
 // The frame as the stats files carry it: the counters, wall_ms, the derived sums, "renderers" and
-// "compositors", and "view", "rejoined", "recoveries", "next_splits" when there are any.
+// "compositors" (each finish message as proto::statsJson writes it), and "view", "rejoined", "recoveries", "next_splits" when there are any.
 nlohmann::json toJson(const FrameReport& report);
 
 }  // namespace ertvr::launcher
