@@ -7,6 +7,7 @@
 #include <cstring>
 #include <limits>
 #include <thread>
+#include <tuple>
 #include <type_traits>
 
 #if defined(__SSE2__)
@@ -557,8 +558,8 @@ private:
                 for (std::size_t i = taken; i < lanes; ++i) alphas[i] = 0.0f;
                 shadePacket(c, samples, alphas, shade, highlight);
             }
-            std::size_t i = 0;
-            for (; i < taken; ++i) {
+            // One lane into colour and T, in sample order.
+            const auto composite = [&](std::size_t i) {
                 V4 s;
                 float alpha;
                 if constexpr (kShaded) {
@@ -580,11 +581,27 @@ private:
                     cb_ += T * static_cast<Accum>(rgba[2]);
                 }
                 T *= Accum(1) - static_cast<Accum>(alpha);
-                if (T < stopBelow) {
-                    terminated_ = true;
-                    ++i;
-                    break;
+            };
+            // T never grows (every factor 1 - alpha is in [0, 1]), so it fell below the threshold
+            // within the packet exactly when it is below it after the packet's last lane: the lanes
+            // go unchecked, and only the packet where the ray terminates is composited again from
+            // its start, checking each lane, to stop at the same sample with the same bits.
+            const V4 colourBefore = colour;
+            const Accum TBefore = T;
+            const std::array<Accum, 3> rgbBefore{cr_, cg_, cb_};
+            const std::uint64_t gradientsBefore = gradients_;
+            std::size_t i = 0;
+            for (; i < taken; ++i) composite(i);
+            if (T < stopBelow) {
+                colour = colourBefore;
+                T = TBefore;
+                if constexpr (!std::is_same_v<Accum, float>) std::tie(cr_, cg_, cb_) = std::tuple(rgbBefore[0], rgbBefore[1], rgbBefore[2]);
+                if constexpr (kShaded) gradients_ = gradientsBefore;
+                for (i = 0; i < taken;) {
+                    composite(i++);
+                    if (T < stopBelow) break;
                 }
+                terminated_ = true;
             }
             k += static_cast<long long>(i);
             if (terminated_) break;
