@@ -134,8 +134,14 @@ bool TileCompositor::serve(int blockId, const PixelRect& rect, float* out) {
     if (index == npos) return false;
     const bool exact = ready_[index];
     if (rect.isEmpty()) return exact;
+    // Summed row by row in float (exact for a row of at most a tile's width of values in [0, 1] to
+    // within float rounding), the rows in double: the mean only feeds the staleness statistics.
     double sum = 0;
-    for (std::size_t i = 0, n = static_cast<std::size_t>(rect.area()); i < n; ++i) sum += out[i];
+    for (int y = 0, w = rect.width(), h = rect.height(); y < h; ++y) {
+        float row = 0;
+        for (int x = 0; x < w; ++x) row += out[static_cast<std::size_t>(y) * w + x];
+        sum += row;
+    }
     const double mean = sum / static_cast<double>(rect.area());
     if (exact) {
         // Served and exact are the same, but it counts in the mean staleness.
@@ -150,16 +156,21 @@ bool TileCompositor::serve(int blockId, const PixelRect& rect, float* out) {
 
 double TileCompositor::meanTransparency(const PixelRect& rect) const {
     double sum = 0;
-    for (int y = rect.y0; y < rect.y1; ++y)
-        for (int x = rect.x0; x < rect.x1; ++x)
-            sum += image_.at(x, y)[3];
+    for (int y = rect.y0; y < rect.y1; ++y) {
+        const float* row = image_.at(rect.x0, y);
+        float rowSum = 0;
+        for (int x = 0, w = rect.width(); x < w; ++x) rowSum += row[4 * x + 3];
+        sum += rowSum;
+    }
     return sum / static_cast<double>(rect.area());
 }
 
 void TileCompositor::transparency(const PixelRect& rect, float* out) const {
-    for (int y = rect.y0; y < rect.y1; ++y)
-        for (int x = rect.x0; x < rect.x1; ++x)
-            *out++ = image_.at(x, y)[3];
+    // Row pointers, not at() per pixel: a reply is served for every piece of every block.
+    for (int y = rect.y0; y < rect.y1; ++y) {
+        const float* row = image_.at(rect.x0, y);
+        for (int x = 0, w = rect.width(); x < w; ++x) *out++ = row[4 * x + 3];
+    }
 }
 
 }  // namespace ertvr

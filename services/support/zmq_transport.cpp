@@ -218,7 +218,10 @@ bool ZmqTransport::sendTo(int socket, const std::string& peer, const proto::Mess
 
 std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
-    std::vector<zmq::pollitem_t> items;
+    // The poll items and the frames are kept between calls: a receive per message (a compositor takes
+    // about a thousand a frame) allocated both each time.
+    std::vector<zmq::pollitem_t>& items = pollItems_;
+    items.clear();
     for (auto& s : sockets_) items.push_back({s.handle(), 0, ZMQ_POLLIN, 0});
     for (auto& m : monitors_) items.push_back({m.pair.handle(), 0, ZMQ_POLLIN, 0});
     // Polls at least once (timeout 0 is a check without waiting), rounding the time left up to whole
@@ -234,7 +237,8 @@ std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout)
             }
         for (std::size_t i = 0; i < sockets_.size(); ++i) {
             if (!(items[i].revents & ZMQ_POLLIN)) continue;
-            std::vector<zmq::message_t> frames;
+            std::vector<zmq::message_t>& frames = frames_;
+            frames.clear();
             do {
                 frames.emplace_back();
                 (void)sockets_[i].recv(frames.back(), zmq::recv_flags::none);
@@ -258,6 +262,7 @@ std::optional<Incoming> ZmqTransport::receive(std::chrono::milliseconds timeout)
                 continue;
             }
             received_.add(proto::typeOf(in.message), body.size());
+            frames.clear();  // the decoded message holds its own copy: the received bytes go now, not at the next call
             if (const auto* beat = std::get_if<proto::Heartbeat>(&in.message)) {
                 const auto heard = std::chrono::steady_clock::now();
                 heartbeats_[beat->session] = heard;

@@ -106,6 +106,8 @@ private:
     std::vector<Monitor> monitors_;
     const std::chrono::steady_clock::time_point created_ = std::chrono::steady_clock::now();
     std::map<std::string, std::chrono::steady_clock::time_point> heartbeats_;  // by session
+    std::vector<zmq::pollitem_t> pollItems_;  // receive()'s, kept for the next call
+    std::vector<zmq::message_t> frames_;      // receive()'s frames of one message, likewise
 };
 
 }  // namespace ertvr::service
