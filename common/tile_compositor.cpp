@@ -12,6 +12,20 @@ namespace {
 bool overlap(const PixelRect& a, const PixelRect& b) {
     return a.x0 < b.x1 && b.x0 < a.x1 && a.y0 < b.y1 && b.y0 < a.y1;
 }
+
+// The sum of n values `stride` apart, in eight float lanes (which the compiler keeps in one vector
+// register) added up in double at the end: a single running sum is a chain of dependent additions,
+// and serve() takes one for every transparency reply. It only feeds the staleness statistics.
+double laneSum(const float* v, std::size_t n, std::size_t stride) {
+    float lane[8] = {};
+    std::size_t i = 0;
+    for (; i + 8 <= n; i += 8)
+        for (std::size_t k = 0; k < 8; ++k) lane[k] += v[(i + k) * stride];
+    double sum = 0;
+    for (; i < n; ++i) sum += v[i * stride];
+    for (float l : lane) sum += l;
+    return sum;
+}
 }  // namespace
 
 TileCompositor::TileCompositor(int tileId, const PixelRect& rect, const std::vector<int>& order,
@@ -134,15 +148,7 @@ bool TileCompositor::serve(int blockId, const PixelRect& rect, float* out) {
     if (index == npos) return false;
     const bool exact = ready_[index];
     if (rect.isEmpty()) return exact;
-    // Summed row by row in float (exact for a row of at most a tile's width of values in [0, 1] to
-    // within float rounding), the rows in double: the mean only feeds the staleness statistics.
-    double sum = 0;
-    for (int y = 0, w = rect.width(), h = rect.height(); y < h; ++y) {
-        float row = 0;
-        for (int x = 0; x < w; ++x) row += out[static_cast<std::size_t>(y) * w + x];
-        sum += row;
-    }
-    const double mean = sum / static_cast<double>(rect.area());
+    const double mean = laneSum(out, static_cast<std::size_t>(rect.area()), 1) / static_cast<double>(rect.area());
     if (exact) {
         // Served and exact are the same, but it counts in the mean staleness.
         staleness_.servedSum += mean;
@@ -156,12 +162,7 @@ bool TileCompositor::serve(int blockId, const PixelRect& rect, float* out) {
 
 double TileCompositor::meanTransparency(const PixelRect& rect) const {
     double sum = 0;
-    for (int y = rect.y0; y < rect.y1; ++y) {
-        const float* row = image_.at(rect.x0, y);
-        float rowSum = 0;
-        for (int x = 0, w = rect.width(); x < w; ++x) rowSum += row[4 * x + 3];
-        sum += rowSum;
-    }
+    for (int y = rect.y0; y < rect.y1; ++y) sum += laneSum(image_.at(rect.x0, y) + 3, static_cast<std::size_t>(rect.width()), 4);
     return sum / static_cast<double>(rect.area());
 }
 
