@@ -122,10 +122,7 @@ Launcher::Launcher(const Scene& scene, const ClusterEndpoints& endpoints,
         renderers_.push_back({transport_.connectDealer(e), e, static_cast<int>(renderers_.size())});
     firstBlockOwner_ = setup_.blockOwner;
     firstTileOwner_ = setup_.tileOwner;
-    std::vector<std::string> everyone = endpoints.compositors;
-    everyone.insert(everyone.end(), endpoints.renderers.begin(), endpoints.renderers.end());
-    if (zmq_)
-        heartbeat_ = std::make_unique<service::HeartbeatSender>(everyone, options.curve, session_, std::chrono::seconds(1), log);
+    startHeartbeat();
     try {
         try {
             configure();
@@ -163,8 +160,29 @@ void Launcher::configure() {
         if (transport_.now() + pause > giveUp)
             throw std::runtime_error(busy + (options_.wait.count() > 0 ? " (waited " + std::to_string(options_.wait.count()) + " s)" : ""));
         log_.info("%s; trying again in %lld ms", busy.c_str(), static_cast<long long>(pause.count()));
-        std::this_thread::sleep_for(pause);
+        waitUnconnected(pause);
     }
+}
+
+// A service keeps buffers for every peer connected to it (about 45 KiB a connection), so launchers
+// queued with --wait on a shared cluster would grow its memory with their number: while it waits,
+// this launcher holds no connection to any service, heartbeats included, and dials them again after.
+void Launcher::waitUnconnected(std::chrono::milliseconds pause) {
+    heartbeat_.reset();
+    for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
+        for (const Peer& p : *peers) transport_.hangUp(p.socket);
+    std::this_thread::sleep_for(pause);
+    for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
+        for (const Peer& p : *peers) transport_.connectAgain(p.socket);
+    startHeartbeat();
+}
+
+void Launcher::startHeartbeat() {
+    if (!zmq_) return;  // the simulation: a launcher that lives as long as its services
+    std::vector<std::string> everyone;
+    for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
+        for (const Peer& p : *peers) everyone.push_back(p.endpoint);
+    heartbeat_ = std::make_unique<service::HeartbeatSender>(everyone, options_.curve, session_, std::chrono::seconds(1), log_);
 }
 
 bool Launcher::trySetup(std::string& busy) {

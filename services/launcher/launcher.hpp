@@ -132,6 +132,8 @@ private:
     std::map<int, std::uint64_t> blocksLoadedByRenderer() const;
     // Sends every live service its setup for the current assignment and waits until all are ready.
     void configure();
+    void waitUnconnected(std::chrono::milliseconds pause);
+    void startHeartbeat();
     // Shutdown (or Release, as options.shutdownServices says) to every live service, without
     // blocking on one that is gone.
     void endServices();

@@ -98,6 +98,12 @@ public:
     // A watched DEALER whose peer was lost: whether its connection is up again (the peer restarted
     // on the same endpoint; ZeroMQ reconnects by itself). Reads that socket's connection events only.
     virtual bool reconnected(int socket) = 0;
+    // Drops a DEALER's connection but keeps the socket (and its index) for connectAgain: a peer keeps
+    // buffers for each connection, so a client that only waits should hold none. Messages already
+    // sent are still delivered within the linger. The simulation's channels hold nothing between
+    // messages: there both do nothing.
+    virtual void hangUp(int socket) { (void)socket; }
+    virtual void connectAgain(int socket) { (void)socket; }
 
     const TrafficByType& sent() const { return sent_; }
     const TrafficByType& received() const { return received_; }

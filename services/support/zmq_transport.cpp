@@ -161,6 +161,32 @@ bool ZmqTransport::reconnected(int socket) {
     return false;  // not watched: a loss could not have been seen
 }
 
+void ZmqTransport::hangUp(int socket) {
+    // The monitor must not report this disconnection as a lost peer: its pending events are read
+    // first (a connection made before must not count as up afterwards), then it counts as down.
+    for (std::size_t m = 0; m < monitors_.size(); ++m) {
+        if (monitors_[m].socket != socket) continue;
+        zmq::pollitem_t item{monitors_[m].pair.handle(), 0, ZMQ_POLLIN, 0};
+        while (zmq::poll(&item, 1, std::chrono::milliseconds(0)) > 0) (void)connectionLost(m);
+        monitors_[m].up = false;
+    }
+    const auto s = static_cast<std::size_t>(socket);
+    try {
+        sockets_[s].disconnect(endpoints_[s]);
+    } catch (const zmq::error_t&) {
+        // ENOENT: ZeroMQ had dropped the connection already; nothing is held.
+    }
+}
+
+void ZmqTransport::connectAgain(int socket) {
+    const auto s = static_cast<std::size_t>(socket);
+    try {
+        sockets_[s].connect(endpoints_[s]);
+    } catch (const zmq::error_t& e) {
+        throw std::runtime_error("cannot connect to " + endpoints_[s] + ": " + e.what());
+    }
+}
+
 bool ZmqTransport::connectionLost(std::size_t m) {
     Monitor& monitor = monitors_[m];
     // An event is two frames: u16 event and u32 value (native order), then the endpoint.

@@ -73,6 +73,8 @@ public:
     double cpuMilliseconds() const override { return service::cpuMilliseconds(); }
     const std::string& endpointOf(int socket) const override { return endpoints_[static_cast<std::size_t>(socket)]; }
     bool reconnected(int socket) override;
+    void hangUp(int socket) override;
+    void connectAgain(int socket) override;
 
 private:
     // False if the message could not be queued: a DEALER's queue full past the wait `flags` allow, or
