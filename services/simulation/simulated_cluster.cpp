@@ -7,6 +7,30 @@
 
 namespace ertvr::sim {
 
+void runServiceNode(VirtualNetwork& network, int node, bool renderer, service::Transport& transport, service::LogLevel level,
+                    std::vector<std::string>& failures) {
+    network.enter(node);
+    const std::string& name = network.nameOf(node);
+    service::ServiceOptions options;
+    options.bind = name;
+    options.announceEndpoint = false;
+    service::Logger log(name, level);
+    try {
+        int status = 1;
+        if (renderer) {
+            service::RendererService service(options, log, transport);
+            status = service.run();
+        } else {
+            service::CompositorService service(options, log, transport);
+            status = service.run();
+        }
+        if (status != 0) failures.push_back(name + ": exited with status " + std::to_string(status));
+    } catch (const std::exception& e) {
+        failures.push_back(name + ": " + e.what());
+    }
+    network.leave(node);
+}
+
 SimulatedCluster::SimulatedCluster(VirtualNetwork& network, int renderers, int compositors, service::LogLevel level)
     : network_(network) {
     const int launcher = network.addNode("sim://launcher");
@@ -22,27 +46,8 @@ SimulatedCluster::SimulatedCluster(VirtualNetwork& network, int renderers, int c
     launcher_ = std::make_unique<SimulatedTransport>(network, launcher);
     const auto start = [&](int node, bool renderer) {
         threads_.emplace_back([this, node, renderer, level] {
-            network_.enter(node);
-            const std::string& name = network_.nameOf(node);
-            service::ServiceOptions options;
-            options.bind = name;
-            options.announceEndpoint = false;
-            service::Logger log(name, level);
             SimulatedTransport transport(network_, node);
-            try {
-                int status = 1;
-                if (renderer) {
-                    service::RendererService service(options, log, transport);
-                    status = service.run();
-                } else {
-                    service::CompositorService service(options, log, transport);
-                    status = service.run();
-                }
-                if (status != 0) failures_.push_back(name + ": exited with status " + std::to_string(status));
-            } catch (const std::exception& e) {
-                failures_.push_back(name + ": " + e.what());
-            }
-            network_.leave(node);
+            runServiceNode(network_, node, renderer, transport, level, failures_);
         });
     };
     for (int node : compositorNodes_) start(node, false);

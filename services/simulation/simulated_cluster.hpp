@@ -15,6 +15,12 @@
 
 namespace ertvr::sim {
 
+// Runs one renderer or compositor on `node` over `transport` until it ends, as that node's thread
+// (entering and leaving the network around it); a failure or a non-zero exit is appended to
+// `failures` (the network runs one node at a time, so the vector needs no lock).
+void runServiceNode(VirtualNetwork& network, int node, bool renderer, service::Transport& transport, service::LogLevel level,
+                    std::vector<std::string>& failures);
+
 class SimulatedCluster {
 public:
     SimulatedCluster(VirtualNetwork& network, int renderers, int compositors, service::LogLevel level);

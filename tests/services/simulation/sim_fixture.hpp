@@ -10,6 +10,7 @@
 #include "renderer_service.hpp"
 #include "sequential_renderer.hpp"
 #include "strategy_names.hpp"
+#include "simulated_cluster.hpp"
 #include "simulated_transport.hpp"
 #include "virtual_network.hpp"
 #include "volume_source.hpp"
@@ -139,26 +140,7 @@ public:
             const auto [node, renderer] = nodes[n];
             TransportShim& transport = *shims_[n];
             threads_.emplace_back([this, node = node, renderer = renderer, &transport] {
-                network_.enter(node);
-                const std::string& name = network_.nameOf(node);
-                service::ServiceOptions options;
-                options.bind = name;
-                options.announceEndpoint = false;
-                service::Logger log(name, service::LogLevel::Error);
-                try {
-                    int status = 1;
-                    if (renderer) {
-                        service::RendererService service(options, log, transport);
-                        status = service.run();
-                    } else {
-                        service::CompositorService service(options, log, transport);
-                        status = service.run();
-                    }
-                    if (status != 0) failures_.push_back(name + ": exited with status " + std::to_string(status));
-                } catch (const std::exception& e) {
-                    failures_.push_back(name + ": " + e.what());
-                }
-                network_.leave(node);
+                sim::runServiceNode(network_, node, renderer, transport, service::LogLevel::Error, failures_);
             });
         }
     }
