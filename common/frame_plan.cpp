@@ -1,5 +1,7 @@
 #include "frame_plan.hpp"
 
+#include <algorithm>
+
 namespace ertvr {
 
 FramePlan FramePlan::make(const CameraSpec& cameraSpec, const ViewSpec& view, const ImageSpec& image,
@@ -20,6 +22,13 @@ std::vector<int> FramePlan::blocksOverlapping(const TileGrid& tiles, int tileId)
     for (int b : order)
         if (!TileGrid::intersect(footprints[static_cast<std::size_t>(b)], tile).isEmpty()) m.push_back(b);
     return m;
+}
+
+std::vector<int> FramePlan::renderList(const TileGrid& tiles, const std::vector<int>& held) const {
+    std::vector<int> l;
+    for (int b : order)
+        if (std::find(held.begin(), held.end(), b) != held.end() && !tilesOf(tiles, b).empty()) l.push_back(b);
+    return l;
 }
 
 std::vector<int> FramePlan::tilesOf(const TileGrid& tiles, int blockId) const {

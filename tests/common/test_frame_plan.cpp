@@ -34,6 +34,19 @@ struct BallGrid {
     }
 };
 
+// The ball's 4^3 blocks, their occupied boxes and 4 x 3 tiles over a 40 x 30 image.
+struct BallBlocks {
+    BallGrid ball{true};
+    BlockGrid blocks{ball.grid, ball.volume.spacing, {4, 4, 4}};
+    std::vector<CellBox> occupied;
+    Box volume = volumeBox(ball.volume.dims, ball.volume.spacing);
+    TileGrid tiles{40, 30, {4, 3}};
+
+    BallBlocks() {
+        for (const Block& b : blocks.blocks()) occupied.push_back(ball.grid.occupiedBox(b.cells));
+    }
+};
+
 CellBox bruteForceBox(const MacrocellGrid& grid, const CellBox& region) {
     CellBox box{region.lo, region.lo};
     bool any = false;
@@ -81,13 +94,13 @@ TEST_CASE("occupiedBox is the bounding box of the non-empty cells of a region", 
 }
 
 TEST_CASE("footprints of occupied cells hold every ray that crosses a non-empty cell", "[frame-plan]") {
-    const BallGrid ball(true);
+    const BallBlocks scene;
+    const BallGrid& ball = scene.ball;
     const MacrocellGrid& grid = ball.grid;
-    const BlockGrid blocks(grid, ball.volume.spacing, {4, 4, 4});
-    std::vector<CellBox> occupied;
-    for (const Block& b : blocks.blocks()) occupied.push_back(grid.occupiedBox(b.cells));
-    const Box volume = volumeBox(ball.volume.dims, ball.volume.spacing);
-    const TileGrid tiles(40, 30, {4, 3});
+    const BlockGrid& blocks = scene.blocks;
+    const std::vector<CellBox>& occupied = scene.occupied;
+    const Box& volume = scene.volume;
+    const TileGrid& tiles = scene.tiles;
     long long hits = 0, missing = 0;
     std::string firstMissing;
     for (const auto& [azimuth, elevation] : std::vector<std::pair<double, double>>{{0, 0}, {30, 20}, {135, -40}, {250, 75}}) {
@@ -140,4 +153,41 @@ TEST_CASE("footprints of occupied cells hold every ray that crosses a non-empty 
     INFO(firstMissing);
     CHECK(missing == 0);
     CHECK(hits > 1000);
+}
+
+TEST_CASE("list L holds a renderer's blocks with pieces to send, front to back along the view", "[frame-plan]") {
+    const BallBlocks scene;
+    const BlockGrid& blocks = scene.blocks;
+    const TileGrid& tiles = scene.tiles;
+    ImageSpec image;
+    image.width = 40;
+    image.height = 30;
+    // A block-cyclic share of the blocks, listed back to front so the order cannot come from `held`.
+    std::vector<int> held;
+    for (int b = blocks.count() - 1; b >= 0; --b)
+        if (b % 3 == 1) held.push_back(b);
+    int nonEmpty = 0;
+    for (const auto& [azimuth, elevation] : std::vector<std::pair<double, double>>{{0, 0}, {30, 20}, {135, -40}, {250, 75}}) {
+        CameraSpec spec;
+        spec.projection = Projection::Orthographic;
+        const FramePlan plan = FramePlan::make(spec, test::orbitView(azimuth, elevation), image, blocks, scene.volume, scene.occupied);
+        const std::vector<int> l = plan.renderList(tiles, held);
+        // Exactly the held blocks that are in some tile's list M.
+        for (int b = 0; b < blocks.count(); ++b) {
+            bool inM = false;
+            for (int t = 0; t < tiles.count(); ++t) {
+                const std::vector<int> m = plan.blocksOverlapping(tiles, t);
+                inM = inM || std::find(m.begin(), m.end(), b) != m.end();
+            }
+            const bool isHeld = std::find(held.begin(), held.end(), b) != held.end();
+            CHECK((std::count(l.begin(), l.end(), b) == 1) == (isHeld && inM));
+            CHECK(std::count(l.begin(), l.end(), b) <= 1);
+        }
+        // Front to back (orthographic): block centres at non-decreasing depth along the view.
+        for (std::size_t i = 1; i < l.size(); ++i)
+            CHECK(dot(blocks.block(l[i - 1]).world.center(), plan.camera.forward()) <=
+                  dot(blocks.block(l[i]).world.center(), plan.camera.forward()) + 1e-6);
+        nonEmpty += l.empty() ? 0 : 1;
+    }
+    CHECK(nonEmpty == 4);
 }
