@@ -14,8 +14,8 @@ bool RendererService::handle(Incoming& in) {
         onSetup(*s);
     } else if (auto* f = std::get_if<proto::FrameStart>(&in.message)) {
         try {
-            if (session_ && session_->setup.method != proto::Method::Cyclic) renderSrcFrame(*f);
-            else renderFrame(*f);
+            if (!strategy_) throw std::runtime_error("frame start before setup");
+            strategy_->renderFrame(*f);
         } catch (FrameInterrupted& interrupted) {
             log_.warn("frame %u abandoned: a new setup arrived (the launcher lost a service)", f->frameId);
             onSetup(interrupted.setup);
@@ -26,7 +26,7 @@ bool RendererService::handle(Incoming& in) {
     } else if (auto* restyle = std::get_if<proto::Restyle>(&in.message)) {
         onRestyle(*restyle);
     } else if (auto* piece = std::get_if<proto::SwapPiece>(&in.message)) {
-        swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);  // a partner ahead of us
+        if (strategy_) strategy_->onSwapPiece(std::move(*piece));  // a partner ahead of us
     } else if (std::holds_alternative<proto::Shutdown>(in.message)) {
         return false;
     } else {
@@ -63,16 +63,12 @@ void RendererService::onSetup(const proto::Setup& setup) {
     table_ = std::make_unique<TransferTable>(*function_, render.step);
     grid_ = std::make_unique<MacrocellGrid>(setup.volumeDims, setup.cellSize);
     const std::uint32_t loaded = loadHoldings(std::move(kept));
-    if (setup.method == proto::Method::Cyclic) {
+    if (setup.method == proto::Method::Cyclic)
         for (const std::string& endpoint : setup.compositorEndpoints)
             compositorSockets_.push_back(dealerTo(endpoint));
-    } else {
-        tree_ = std::make_unique<KdDecomposition>(session_->geometry, static_cast<int>(setup.renderers));
-        for (std::size_t i = 0; i < setup.peerEndpoints.size(); ++i)
-            peerSockets_.push_back(i == setup.rank ? -1 : dealerTo(setup.peerEndpoints[i]));
-    }
     grid_->classify(*table_, render.emptySpaceSkipping);
     caster_ = std::make_unique<RayCaster>(*grid_, *table_, render, setup.spacing);
+    strategy_ = makeFrameStrategy(*this, setup);  // SRC's: its decomposition and its peers' sockets
     std::size_t bytes = 0;
     for (const auto& b : owned_) bytes += b.brick.bytes();
     log_.info("setup: %zu blocks (%u read, the rest kept), %.1f MiB of voxels (ghost included)", owned_.size(), loaded,
@@ -89,15 +85,13 @@ proto::Ready RendererService::readyMessage(std::uint32_t blocksLoaded) const {
 }
 
 void RendererService::onSessionEnd() {
+    strategy_.reset();
     caster_.reset();
     grid_.reset();
     table_.reset();
     function_.reset();
-    tree_.reset();
     owned_.clear();
     compositorSockets_.clear();
-    peerSockets_.clear();
-    swapInbox_.clear();
     fetches_.clear();
     session_.reset();
 }
@@ -140,7 +134,6 @@ std::uint32_t RendererService::loadHoldings(std::vector<OwnedBlock> kept) {
         if (session_->setup.shipBlocks) receiveShippedRegions(boxes, take);
         else loadVoxelRegions(session_->scene.volume, boxes, take);
     }
-    if (session_->setup.method != proto::Method::Cyclic) holdings_ = holdings.front().cells;
     return total;
 }
 
@@ -195,182 +188,31 @@ void RendererService::receiveShippedRegions(const std::vector<VoxelBox>& boxes, 
     }
 }
 
-void RendererService::renderFrame(const proto::FrameStart& start) {
-    if (!caster_) throw std::runtime_error("frame start before setup");
+void RendererService::runCyclicFrame(const proto::FrameStart& start, const CyclicSchedule& schedule) {
     const auto begin = transport_.now();
     const TrafficByType sentBefore = transport_.sent();
     const double cpuBefore = transport_.cpuMilliseconds();
     const FramePlan plan = session_->plan(start.view);
-    const proto::ErtMode ert = session_->setup.ert;
 
-    // List L: this renderer's blocks in the frame's front-to-back order.
-    std::vector<const OwnedBlock*> list;
-    for (int id : plan.order)
-        for (const OwnedBlock& b : owned_)
-            if (b.id == id) list.push_back(&b);
-
-    // Blocks off screen are in no tile's list M: nothing to render or send.
+    // List L: this renderer's blocks front to back, those off screen left out (they are in no tile's
+    // list M: nothing to render or send).
+    std::vector<int> held;
+    for (const OwnedBlock& b : owned_) held.push_back(b.id);
     std::vector<Work> work;
-    for (const OwnedBlock* block : list) {
-        std::vector<int> tiles = plan.tilesOf(session_->tiles, block->id);
-        if (!tiles.empty()) work.push_back({block, plan.footprints[static_cast<std::size_t>(block->id)], std::move(tiles)});
+    for (int id : plan.renderList(session_->tiles, held)) {
+        const OwnedBlock& block = *std::find_if(owned_.begin(), owned_.end(), [id](const OwnedBlock& b) { return b.id == id; });
+        work.push_back({&block, plan.footprints[static_cast<std::size_t>(id)], plan.tilesOf(session_->tiles, id)});
     }
 
     FrameTotals totals;
     fetches_.clear();
-    if (ert == proto::ErtMode::Global && session_->setup.schedule == proto::Schedule::Ready) {
-        renderReady(start.frameId, work, plan, totals);
-    } else {
-        for (std::size_t i = 0; i < work.size(); ++i) {
-            const Work& w = work[i];
-            std::vector<float> tIn;
-            if (ert == proto::ErtMode::Global) {
-                if (!fetches_.count(w.block->id)) requestTransparency(start.frameId, w, false, totals);
-                tIn = awaitTransparency(start.frameId, w.block->id, totals);
-                if (session_->setup.prefetch && i + 1 < work.size())
-                    requestTransparency(start.frameId, work[i + 1], false, totals);
-            }
-            renderBlock(start.frameId, w, tIn, plan, totals);
-        }
-    }
+    schedule(plan, work, totals);
 
     const proto::RendererFinish finish = finishMessage(
         start.frameId, totals, std::chrono::duration<double, std::milli>(transport_.now() - begin).count(),
         sentBefore, cpuBefore);
     for (int socket : compositorSockets_) transport_.send(socket, finish);
     sendToLauncher(finish);
-}
-
-void RendererService::renderReady(std::uint32_t frameId, const std::vector<Work>& work, const FramePlan& plan,
-                                  FrameTotals& totals) {
-    // One held request per (block, tile), all at once: a compositor answers each the moment the
-    // blocks in front of that piece are composited there, so every held reply is exact. The unit of
-    // work is the piece (a block's footprint in one tile): pieces of one block become ready at
-    // different times, and each is rendered (same rays, same samples) and sent as soon as it is.
-    for (const Work& w : work) requestTransparency(frameId, w, true, totals);
-    struct Piece {
-        std::size_t work;
-        int tile;
-        PixelRect rect;
-    };
-    std::vector<Piece> pieces;  // list L, then tile id
-    for (std::size_t i = 0; i < work.size(); ++i)
-        for (int t : work[i].tiles)
-            pieces.push_back({i, t, TileGrid::intersect(work[i].footprint, session_->tiles.rect(t))});
-    struct BlockProgress {
-        std::size_t piecesLeft = 0;
-        bool rendered = false, exact = true;
-    };
-    std::vector<BlockProgress> progress(work.size());
-    for (const Piece& p : pieces) ++progress[p.work].piecesLeft;
-
-    std::map<std::pair<int, int>, std::size_t> pieceOf;  // (block, tile) -> index in pieces
-    for (std::size_t i = 0; i < pieces.size(); ++i) pieceOf[{work[pieces[i].work].block->id, pieces[i].tile}] = i;
-
-    const float eps = caster_->epsilon();
-    const std::chrono::milliseconds readyWait(session_->setup.readyWaitMs);
-    std::set<std::size_t> arrived;                 // pieces whose transparency is in, not yet done
-    std::vector<std::pair<int, int>> arrivals;     // (block, tile) of the replies receiveReply took
-    std::size_t left = pieces.size();
-    const auto fetchOf = [&](const Piece& p) -> TransparencyFetch& { return fetches_.at(work[p.work].block->id); };
-    // The piece's transparency, row by row.
-    const auto tInOf = [&](const Piece& p) {
-        const TransparencyFetch& f = fetchOf(p);
-        std::vector<float> t;
-        t.reserve(static_cast<std::size_t>(p.rect.area()));
-        for (int y = p.rect.y0; y < p.rect.y1; ++y) {
-            const float* row = &f.transparency[static_cast<std::size_t>(y - f.footprint.y0) * f.footprint.width() +
-                                               (p.rect.x0 - f.footprint.x0)];
-            t.insert(t.end(), row, row + p.rect.width());
-        }
-        return t;
-    };
-    const auto finishPiece = [&](std::size_t i, const std::vector<float>& tIn) {
-        const Piece& p = pieces[i];
-        const Work& w = work[p.work];
-        BlockProgress& b = progress[p.work];
-        b.exact = b.exact && fetchOf(p).arrived.at(p.tile);
-        const std::vector<int> tile{p.tile};
-        if (p.rect.isEmpty() || std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; })) {
-            totals.counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(p.rect.area());
-            sendPieces(frameId, w.block->id, p.rect, tile, nullptr);
-        } else {
-            if (!b.rendered) {
-                b.rendered = true;
-                delay_.beforeBlock();
-                fault_.countWork();
-            }
-            SubImage sub;
-            totals.counters += castRays(w.block->brick, session_->blocks.block(w.block->id).cells, plan.camera, p.rect,
-                                        tIn.data(), sub);
-            sendPieces(frameId, w.block->id, p.rect, tile, &sub);
-        }
-        arrived.erase(i);
-        --left;
-        if (--b.piecesLeft == 0) {
-            ++(b.rendered ? totals.blocksRendered : totals.blocksCulled);
-            ++(b.exact ? totals.blocksExact : totals.blocksStale);
-            fetches_.erase(w.block->id);
-        }
-    };
-    // New replies: a piece already opaque in front is sent as culled at once (it costs nothing here
-    // and lets the compositor move on); the others wait their turn.
-    const auto takeArrivals = [&] {
-        for (const auto& key : arrivals) {
-            const std::size_t i = pieceOf.at(key);
-            const std::vector<float> tIn = tInOf(pieces[i]);
-            arrived.insert(i);
-            if (std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; })) finishPiece(i, tIn);
-        }
-        arrivals.clear();
-    };
-    std::vector<bool> forced(work.size(), false);  // by block: its missing pieces were asked for at once
-    std::size_t front = 0;                          // every piece before it is done
-
-    while (left > 0) {
-        // The front-most piece whose transparency is in; none within readyWait: the front-most
-        // piece, with its transparency as it stands. (Replies are read only when no piece is known
-        // to be ready: a zero-timeout receive would poll for a whole millisecond.)
-        const auto deadline = transport_.now() + readyWait;
-        while (arrived.empty() && left > 0) {  // (the last pieces may all be culled on arrival)
-            const auto wait =
-                std::chrono::duration_cast<std::chrono::milliseconds>(deadline - transport_.now());
-            if (wait.count() <= 0 || !receiveReply(frameId, wait, totals, &arrivals)) break;
-            takeArrivals();
-        }
-        if (left == 0) break;
-        if (arrived.empty()) {
-            // The front-most block with a piece left: every piece of it still waiting is asked for
-            // again, to be answered at once (once per block, so a slow peer costs readyWait per block).
-            while (front < pieces.size() && (!fetches_.count(work[pieces[front].work].block->id) ||
-                                             fetchOf(pieces[front]).arrived.count(pieces[front].tile)))
-                ++front;
-            const std::size_t w = pieces[front].work;
-            const int block = work[w].block->id;
-            if (!forced[w]) {
-                forced[w] = true;
-                for (int t : std::vector<int>(fetches_.at(block).missing.begin(), fetches_.at(block).missing.end()))
-                    requestNow(frameId, block, t, totals);
-            }
-            // Until a piece can go, or the forced block's replies are all in (its pieces may all
-            // have been culled on arrival, the last pieces of the frame among them).
-            while (arrived.empty() && fetches_.count(block) && !fetches_.at(block).missing.empty())
-                if (receiveReply(frameId, options_.replyTimeout, totals, &arrivals)) takeArrivals();
-                else
-                    throw std::runtime_error("frame " + std::to_string(frameId) + ": no transparency reply for block " +
-                                             std::to_string(block) + " within " +
-                                             std::to_string(options_.replyTimeout.count() / 1000) +
-                                             " s; a compositor is gone");
-            if (arrived.empty()) continue;
-        }
-        // Replies already here may make a piece further front ready: take them before choosing (a
-        // zero timeout checks without waiting).
-        while (receiveReply(frameId, std::chrono::milliseconds(0), totals, &arrivals)) takeArrivals();
-        if (left == 0) break;
-        if (arrived.empty()) continue;
-        const std::size_t pick = *arrived.begin();
-        finishPiece(pick, tInOf(pieces[pick]));
-    }
 }
 
 void RendererService::renderBlock(std::uint32_t frameId, const Work& w, const std::vector<float>& tIn,

@@ -1,10 +1,12 @@
-// The rendering process (RP). With the paper's method (renderer_service.cpp), phases 1-6 of 3.3: it
+// The rendering process (RP): setup, holdings and the helpers every frame strategy uses (sending
+// pieces, transparency requests, block rendering); each frame goes to the FrameStrategy the setup
+// chose (frame_strategy.hpp). With the paper's method (renderer_paper.cpp), phases 1-6 of 3.3: it
 // holds only its own blocks (plus a ghost layer); per frame it orders them front to back (list L) and
 // for each block fetches the transparency of the block's footprint from the compositors that own
 // those tiles, casts the pixels not yet opaque from that transparency on (global ERT), sends the
 // subimage pieces to the tiles' owners, and finally reports that it has finished.
-// Schedule paper takes the blocks in list L and fetches each one's transparency at its turn (answered
-// at once, exact or not). Schedule ready asks for every block's transparency at the frame's start,
+// Schedule paper (renderer_paper.cpp) takes the blocks in list L and fetches each one's transparency at its turn (answered
+// at once, exact or not). Schedule ready (renderer_ready.cpp) asks for every block's transparency at the frame's start,
 // held by the compositors until exact, and renders the first block of L whose replies are all in;
 // when none is complete within readyWaitMs it fetches its front-most block's transparency as it stands.
 // With the baselines SRC and SRCLB (renderer_src.cpp): it holds one box of a block-block
@@ -18,6 +20,7 @@
 
 #include "brick.hpp"
 #include "fault_injection.hpp"
+#include "frame_strategy.hpp"
 #include "kd_decomposition.hpp"
 #include "log.hpp"
 #include "macrocell_grid.hpp"
@@ -29,6 +32,7 @@
 #include "volume_io.hpp"
 
 #include <chrono>
+#include <functional>
 #include <map>
 #include <memory>
 #include <set>
@@ -43,6 +47,9 @@ public:
         : Service(options, log, transport), fault_(proto::Role::Renderer) {}
 
 private:
+    friend class PaperSchedule;
+    friend class ReadySchedule;
+    friend class SrcSwap;
     bool handle(Incoming& in) override;
     // A setup that arrives while a frame is being rendered: the launcher lost a service and deals the
     // work again, so this frame is abandoned (its late messages carry an old frame id and are
@@ -84,10 +91,10 @@ private:
     // The launcher's BlockData pieces of `boxes` (setup with shipBlocks): each holding goes to take as
     // its last slab arrives.
     void receiveShippedRegions(const std::vector<VoxelBox>& boxes, const RegionSink& take);
-    void renderFrame(const proto::FrameStart& start);
-    // Global ERT, schedule ready: renders the pieces (block x tile) of `work` as their exact
-    // transparency arrives.
-    void renderReady(std::uint32_t frameId, const std::vector<Work>& work, const FramePlan& plan, FrameTotals& totals);
+    // The frame of the block-cyclic method around a schedule: the plan, the work of list L, and the
+    // finish to the compositors and the launcher once `schedule` has rendered and sent the work.
+    using CyclicSchedule = std::function<void(const FramePlan& plan, const std::vector<Work>& work, FrameTotals& totals)>;
+    void runCyclicFrame(const proto::FrameStart& start, const CyclicSchedule& schedule);
     // Culls the block (every pixel of tIn below epsilon) or renders it from tIn (empty: from T = 1)
     // and sends its pieces.
     void renderBlock(std::uint32_t frameId, const Work& w, const std::vector<float>& tIn, const FramePlan& plan,
@@ -111,9 +118,6 @@ private:
     // in the simulation).
     RenderCounters castRays(const Brick& brick, const CellBox& region, const Camera& camera, const PixelRect& rect,
                             const float* transparencyIn, SubImage& out);
-    // SRC and SRCLB.
-    void renderSrcFrame(const proto::FrameStart& start);
-    proto::SwapPiece awaitSwapPiece(std::uint32_t frameId, int round);
     void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
                     const SubImage* sub);
 
@@ -131,10 +135,7 @@ private:
         std::map<int, bool> arrived;  // tile -> whether its reply was exact
     };
     std::map<int, TransparencyFetch> fetches_;  // by block id, in the current frame
-    std::unique_ptr<KdDecomposition> tree_;     // SRC and SRCLB: the nominal decomposition
-    CellBox holdings_;                          // SRC and SRCLB: the cells this renderer holds
-    std::vector<int> peerSockets_;              // SRC and SRCLB: DEALER per renderer rank (-1: itself)
-    std::map<std::pair<std::uint32_t, int>, proto::SwapPiece> swapInbox_;  // by (frame, round): pieces that came early
+    std::unique_ptr<FrameStrategy> strategy_;   // the setup's, made once it is loaded
     std::unique_ptr<TransferFunction> function_;
     std::unique_ptr<TransferTable> table_;
     std::unique_ptr<MacrocellGrid> grid_;

@@ -11,27 +11,6 @@
 
 namespace ertvr::service {
 
-proto::SwapPiece RendererService::awaitSwapPiece(std::uint32_t frameId, int round) {
-    for (;;) {
-        const auto early = swapInbox_.find({frameId, round});
-        if (early != swapInbox_.end()) {
-            proto::SwapPiece piece = std::move(early->second);
-            swapInbox_.erase(early);
-            return piece;
-        }
-        auto in = transport_.receive(options_.replyTimeout);
-        if (!in)
-            throw std::runtime_error("frame " + std::to_string(frameId) + ": no binary-swap piece for round " +
-                                     std::to_string(round) + " within " +
-                                     std::to_string(options_.replyTimeout.count() / 1000) + " s; a renderer is gone");
-        if (auto* piece = std::get_if<proto::SwapPiece>(&in->message)) {
-            swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);
-        } else {
-            unexpectedDuringFrame(*in, " during binary swap");
-        }
-    }
-}
-
 namespace {
 
 std::vector<float> copyRect(const SubImage& image, const PixelRect& r) {
@@ -53,55 +32,118 @@ void compositeRect(SubImage& image, const PixelRect& r, const std::vector<float>
 
 }  // namespace
 
-void RendererService::renderSrcFrame(const proto::FrameStart& start) {
-    if (!caster_) throw std::runtime_error("frame start before setup");
-    const auto begin = transport_.now();
-    const TrafficByType sentBefore = transport_.sent();
-    const double cpuBefore = transport_.cpuMilliseconds();
-    const proto::Setup& setup = session_->setup;
-    const int rank = static_cast<int>(setup.rank);
-    const KdDecomposition tree = start.splits.empty() ? *tree_ : tree_->withSplits(start.splits);
-    const CellBox box = tree.box(rank);
+// Its state: the nominal decomposition, the cells it holds, its peers' sockets and the pieces that
+// came early.
+class SrcSwap : public FrameStrategy {
+public:
+    explicit SrcSwap(RendererService& renderer)
+        : r_(renderer),
+          tree_(r_.session_->geometry, static_cast<int>(r_.session_->setup.renderers)),
+          holdings_(r_.session_->holdings(static_cast<int>(r_.session_->setup.rank)).front().cells) {
+        const proto::Setup& setup = r_.session_->setup;
+        for (std::size_t i = 0; i < setup.peerEndpoints.size(); ++i)
+            peerSockets_.push_back(i == setup.rank ? -1 : r_.dealerTo(setup.peerEndpoints[i]));
+    }
+
+    void renderFrame(const proto::FrameStart& start) override;
+    void onSwapPiece(proto::SwapPiece&& piece) override {
+        swapInbox_[{piece.frameId, piece.round}] = std::move(piece);
+    }
+
+private:
+    // Checks that the frame's split planes keep this renderer's box within what it holds.
+    CellBox frameBox(const proto::FrameStart& start, const KdDecomposition& tree) const;
+    // Binary swap of `full` with the peers; returns the final piece's rectangle.
+    PixelRect swap(std::uint32_t frameId, const KdDecomposition& tree, const Camera& camera, SubImage& full);
+    proto::SwapPiece awaitSwapPiece(std::uint32_t frameId, int round);
+
+    RendererService& r_;
+    KdDecomposition tree_;             // the nominal decomposition
+    CellBox holdings_;                 // the cells this renderer holds
+    std::vector<int> peerSockets_;     // DEALER per renderer rank (-1: itself)
+    std::map<std::pair<std::uint32_t, int>, proto::SwapPiece> swapInbox_;  // by (frame, round): pieces that came early
+};
+
+proto::SwapPiece SrcSwap::awaitSwapPiece(std::uint32_t frameId, int round) {
+    for (;;) {
+        const auto early = swapInbox_.find({frameId, round});
+        if (early != swapInbox_.end()) {
+            proto::SwapPiece piece = std::move(early->second);
+            swapInbox_.erase(early);
+            return piece;
+        }
+        auto in = r_.transport_.receive(r_.options_.replyTimeout);
+        if (!in)
+            throw std::runtime_error("frame " + std::to_string(frameId) + ": no binary-swap piece for round " +
+                                     std::to_string(round) + " within " +
+                                     std::to_string(r_.options_.replyTimeout.count() / 1000) + " s; a renderer is gone");
+        if (auto* piece = std::get_if<proto::SwapPiece>(&in->message)) {
+            swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);
+        } else {
+            r_.unexpectedDuringFrame(*in, " during binary swap");
+        }
+    }
+}
+
+CellBox SrcSwap::frameBox(const proto::FrameStart& start, const KdDecomposition& tree) const {
+    const CellBox box = tree.box(static_cast<int>(r_.session_->setup.rank));
     for (int a = 0; a < 3; ++a)
         if (box.lo[a] < holdings_.lo[a] || box.hi[a] > holdings_.hi[a])
             throw std::runtime_error("frame " + std::to_string(start.frameId) +
                                      ": the split planes move this renderer's box beyond the margin it holds");
+    return box;
+}
 
-    const Camera camera = Camera::fromView(session_->scene.camera, start.view, session_->volume,
-                                           session_->scene.image.width, session_->scene.image.height);
-    const PixelRect image{0, 0, session_->scene.image.width, session_->scene.image.height};
+PixelRect SrcSwap::swap(std::uint32_t frameId, const KdDecomposition& tree, const Camera& camera, SubImage& full) {
+    const proto::Setup& setup = r_.session_->setup;
+    const SwapSchedule schedule = binarySwapSchedule(tree, static_cast<int>(setup.rank), camera, setup.spacing, full.rect);
+    for (const SwapStep& step : schedule.steps) {
+        const int socket = peerSockets_.at(static_cast<std::size_t>(step.partner));
+        if (step.kind != SwapStep::Kind::ReceiveAll)
+            r_.transport_.send(socket, proto::SwapPiece{frameId, step.round, step.send, copyRect(full, step.send)});
+        if (step.kind == SwapStep::Kind::SendAll) continue;
+        const proto::SwapPiece piece = awaitSwapPiece(frameId, step.round);
+        if (piece.rect.x0 != step.keep.x0 || piece.rect.y0 != step.keep.y0 || piece.rect.x1 != step.keep.x1 ||
+            piece.rect.y1 != step.keep.y1)
+            throw std::runtime_error("frame " + std::to_string(frameId) + ": binary-swap round " +
+                                     std::to_string(step.round) + " brought another rectangle than this renderer keeps");
+        compositeRect(full, step.keep, piece.pixels, step.partnerInFront);
+        r_.transport_.spent({0, 0, static_cast<std::uint64_t>(step.keep.area())});
+    }
+    return schedule.finalPiece;
+}
+
+void SrcSwap::renderFrame(const proto::FrameStart& start) {
+    const auto begin = r_.transport_.now();
+    const TrafficByType sentBefore = r_.transport_.sent();
+    const double cpuBefore = r_.transport_.cpuMilliseconds();
+    const Session& session = *r_.session_;
+    const KdDecomposition tree = start.splits.empty() ? tree_ : tree_.withSplits(start.splits);
+    const CellBox box = frameBox(start, tree);
+
+    const Camera camera = Camera::fromView(session.scene.camera, start.view, session.volume, session.scene.image.width,
+                                           session.scene.image.height);
+    const PixelRect image{0, 0, session.scene.image.width, session.scene.image.height};
     // Local ERT (every box starts at T = 1), the rays of the box's footprint; the rest stays blank.
     SubImage sub;
     const RenderCounters counters =
-        castRays(owned_.front().brick, box, camera, camera.footprint(session_->geometry.worldBox(box, setup.spacing)),
-                 nullptr, sub);
-    const double renderMs = std::chrono::duration<double, std::milli>(transport_.now() - begin).count();
+        r_.castRays(r_.owned_.front().brick, box, camera,
+                    camera.footprint(session.geometry.worldBox(box, session.setup.spacing)), nullptr, sub);
+    const double renderMs = std::chrono::duration<double, std::milli>(r_.transport_.now() - begin).count();
     SubImage full;
     full.reset(image);
     for (int y = sub.rect.y0; y < sub.rect.y1; ++y)
         std::copy_n(sub.at(sub.rect.x0, y), 4 * sub.rect.width(), full.at(sub.rect.x0, y));
 
-    const SwapSchedule schedule = binarySwapSchedule(tree, rank, camera, setup.spacing, image);
-    for (const SwapStep& step : schedule.steps) {
-        const int socket = peerSockets_.at(static_cast<std::size_t>(step.partner));
-        if (step.kind != SwapStep::Kind::ReceiveAll)
-            transport_.send(socket, proto::SwapPiece{start.frameId, step.round, step.send, copyRect(full, step.send)});
-        if (step.kind == SwapStep::Kind::SendAll) continue;
-        const proto::SwapPiece piece = awaitSwapPiece(start.frameId, step.round);
-        if (piece.rect.x0 != step.keep.x0 || piece.rect.y0 != step.keep.y0 || piece.rect.x1 != step.keep.x1 ||
-            piece.rect.y1 != step.keep.y1)
-            throw std::runtime_error("frame " + std::to_string(start.frameId) + ": binary-swap round " +
-                                     std::to_string(step.round) + " brought another rectangle than this renderer keeps");
-        compositeRect(full, step.keep, piece.pixels, step.partnerInFront);
-        transport_.spent({0, 0, static_cast<std::uint64_t>(step.keep.area())});
-    }
-    sendToLauncher(proto::TileResult{start.frameId, setup.rank, schedule.finalPiece, copyRect(full, schedule.finalPiece)});
+    const PixelRect finalPiece = swap(start.frameId, tree, camera, full);
+    r_.sendToLauncher(proto::TileResult{start.frameId, session.setup.rank, finalPiece, copyRect(full, finalPiece)});
 
-    FrameTotals totals;
+    RendererService::FrameTotals totals;
     totals.counters = counters;
     totals.blocksRendered = 1;
-    const proto::RendererFinish finish = finishMessage(start.frameId, totals, renderMs, sentBefore, cpuBefore);
-    sendToLauncher(finish);
+    r_.sendToLauncher(r_.finishMessage(start.frameId, totals, renderMs, sentBefore, cpuBefore));
 }
+
+std::unique_ptr<FrameStrategy> makeSrcSwap(RendererService& renderer) { return std::make_unique<SrcSwap>(renderer); }
 
 }  // namespace ertvr::service

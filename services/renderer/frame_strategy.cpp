@@ -1,0 +1,12 @@
+#include "frame_strategy.hpp"
+
+namespace ertvr::service {
+
+std::unique_ptr<FrameStrategy> makeFrameStrategy(RendererService& renderer, const proto::Setup& setup) {
+    if (setup.method != proto::Method::Cyclic) return makeSrcSwap(renderer);
+    if (setup.ert == proto::ErtMode::Global && setup.schedule == proto::Schedule::Ready)
+        return makeReadySchedule(renderer);
+    return makePaperSchedule(renderer);
+}
+
+}  // namespace ertvr::service

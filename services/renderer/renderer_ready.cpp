@@ -1,0 +1,195 @@
+// Global ERT, schedule ready: one held request per (block, tile), all at once; a compositor answers
+// each the moment the blocks in front of that piece are composited there, so every held reply is
+// exact. The unit of work is the piece (a block's footprint in one tile): pieces of one block become
+// ready at different times, and each is rendered (same rays, same samples) and sent as soon as it
+// is. When none is ready within readyWaitMs, the front-most block's missing pieces are asked for at
+// once, their transparency as it stands.
+#include "renderer_service.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace ertvr::service {
+
+class ReadySchedule : public FrameStrategy {
+public:
+    explicit ReadySchedule(RendererService& renderer) : r_(renderer) {}
+
+    void renderFrame(const proto::FrameStart& start) override {
+        r_.runCyclicFrame(start, [&](const FramePlan& plan, const std::vector<Work>& work,
+                                     RendererService::FrameTotals& totals) {
+            begin(start.frameId, plan, work, totals);
+            run();
+        });
+    }
+
+private:
+    using Work = RendererService::Work;
+    struct Piece {
+        std::size_t work;
+        int tile;
+        PixelRect rect;
+    };
+    struct BlockProgress {
+        std::size_t piecesLeft = 0;
+        bool rendered = false, exact = true;
+    };
+
+    // Asks for every piece's transparency, held, and lays out the frame's pieces.
+    void begin(std::uint32_t frameId, const FramePlan& plan, const std::vector<Work>& work,
+               RendererService::FrameTotals& totals) {
+        frameId_ = frameId;
+        plan_ = &plan;
+        work_ = &work;
+        totals_ = &totals;
+        for (const Work& w : work) r_.requestTransparency(frameId, w, true, totals);
+        pieces_.clear();
+        for (std::size_t i = 0; i < work.size(); ++i)
+            for (int t : work[i].tiles)
+                pieces_.push_back({i, t, TileGrid::intersect(work[i].footprint, r_.session_->tiles.rect(t))});
+        progress_.assign(work.size(), BlockProgress{});
+        for (const Piece& p : pieces_) ++progress_[p.work].piecesLeft;
+        pieceOf_.clear();
+        for (std::size_t i = 0; i < pieces_.size(); ++i) pieceOf_[{work[pieces_[i].work].block->id, pieces_[i].tile}] = i;
+        eps_ = r_.caster_->epsilon();
+        readyWait_ = std::chrono::milliseconds(r_.session_->setup.readyWaitMs);
+        arrived_.clear();
+        arrivals_.clear();
+        left_ = pieces_.size();
+        forced_.assign(work.size(), false);
+        front_ = 0;
+    }
+
+    void run() {
+        while (left_ > 0) {
+            // The front-most piece whose transparency is in; none within readyWait: the front-most
+            // piece, with its transparency as it stands. (Replies are read only when no piece is known
+            // to be ready: a zero-timeout receive would poll for a whole millisecond.)
+            const auto deadline = r_.transport_.now() + readyWait_;
+            while (arrived_.empty() && left_ > 0) {  // (the last pieces may all be culled on arrival)
+                const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - r_.transport_.now());
+                if (wait.count() <= 0 || !r_.receiveReply(frameId_, wait, *totals_, &arrivals_)) break;
+                takeArrivals();
+            }
+            if (left_ == 0) break;
+            if (arrived_.empty() && !forceFront()) continue;
+            // Replies already here may make a piece further front ready: take them before choosing (a
+            // zero timeout checks without waiting).
+            while (r_.receiveReply(frameId_, std::chrono::milliseconds(0), *totals_, &arrivals_)) takeArrivals();
+            if (left_ == 0) break;
+            if (arrived_.empty()) continue;
+            const std::size_t pick = *arrived_.begin();
+            finishPiece(pick, tInOf(pieces_[pick]));
+        }
+    }
+
+    // The front-most block with a piece left: every piece of it still waiting is asked for again, to
+    // be answered at once (once per block, so a slow peer costs readyWait per block). Returns whether
+    // a piece can go.
+    bool forceFront() {
+        while (front_ < pieces_.size() && (!r_.fetches_.count(blockOf(pieces_[front_])) ||
+                                           fetchOf(pieces_[front_]).arrived.count(pieces_[front_].tile)))
+            ++front_;
+        const std::size_t w = pieces_[front_].work;
+        const int block = (*work_)[w].block->id;
+        if (!forced_[w]) {
+            forced_[w] = true;
+            for (int t : std::vector<int>(r_.fetches_.at(block).missing.begin(), r_.fetches_.at(block).missing.end()))
+                r_.requestNow(frameId_, block, t, *totals_);
+        }
+        // Until a piece can go, or the forced block's replies are all in (its pieces may all have been
+        // culled on arrival, the last pieces of the frame among them).
+        while (arrived_.empty() && r_.fetches_.count(block) && !r_.fetches_.at(block).missing.empty())
+            if (r_.receiveReply(frameId_, r_.options_.replyTimeout, *totals_, &arrivals_)) takeArrivals();
+            else
+                throw std::runtime_error("frame " + std::to_string(frameId_) + ": no transparency reply for block " +
+                                         std::to_string(block) + " within " +
+                                         std::to_string(r_.options_.replyTimeout.count() / 1000) +
+                                         " s; a compositor is gone");
+        return !arrived_.empty();
+    }
+
+    // New replies: a piece already opaque in front is sent as culled at once (it costs nothing here
+    // and lets the compositor move on); the others wait their turn.
+    void takeArrivals() {
+        for (const auto& key : arrivals_) {
+            const std::size_t i = pieceOf_.at(key);
+            const std::vector<float> tIn = tInOf(pieces_[i]);
+            arrived_.insert(i);
+            if (allOpaque(tIn)) finishPiece(i, tIn);
+        }
+        arrivals_.clear();
+    }
+
+    void finishPiece(std::size_t i, const std::vector<float>& tIn) {
+        const Piece& p = pieces_[i];
+        const Work& w = (*work_)[p.work];
+        BlockProgress& b = progress_[p.work];
+        b.exact = b.exact && fetchOf(p).arrived.at(p.tile);
+        const std::vector<int> tile{p.tile};
+        if (p.rect.isEmpty() || allOpaque(tIn)) {
+            totals_->counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(p.rect.area());
+            r_.sendPieces(frameId_, w.block->id, p.rect, tile, nullptr);
+        } else {
+            if (!b.rendered) {
+                b.rendered = true;
+                r_.delay_.beforeBlock();
+                r_.fault_.countWork();
+            }
+            SubImage sub;
+            totals_->counters += r_.castRays(w.block->brick, r_.session_->blocks.block(w.block->id).cells,
+                                             plan_->camera, p.rect, tIn.data(), sub);
+            r_.sendPieces(frameId_, w.block->id, p.rect, tile, &sub);
+        }
+        arrived_.erase(i);
+        --left_;
+        if (--b.piecesLeft == 0) {
+            ++(b.rendered ? totals_->blocksRendered : totals_->blocksCulled);
+            ++(b.exact ? totals_->blocksExact : totals_->blocksStale);
+            r_.fetches_.erase(w.block->id);
+        }
+    }
+
+    // The piece's transparency, row by row.
+    std::vector<float> tInOf(const Piece& p) const {
+        const RendererService::TransparencyFetch& f = fetchOf(p);
+        std::vector<float> t;
+        t.reserve(static_cast<std::size_t>(p.rect.area()));
+        for (int y = p.rect.y0; y < p.rect.y1; ++y) {
+            const float* row = &f.transparency[static_cast<std::size_t>(y - f.footprint.y0) * f.footprint.width() +
+                                               (p.rect.x0 - f.footprint.x0)];
+            t.insert(t.end(), row, row + p.rect.width());
+        }
+        return t;
+    }
+
+    bool allOpaque(const std::vector<float>& tIn) const {
+        const float eps = eps_;
+        return std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; });
+    }
+    int blockOf(const Piece& p) const { return (*work_)[p.work].block->id; }
+    RendererService::TransparencyFetch& fetchOf(const Piece& p) const { return r_.fetches_.at(blockOf(p)); }
+
+    RendererService& r_;
+    // The current frame's.
+    std::uint32_t frameId_ = 0;
+    const FramePlan* plan_ = nullptr;
+    const std::vector<Work>* work_ = nullptr;
+    RendererService::FrameTotals* totals_ = nullptr;
+    std::vector<Piece> pieces_;                          // list L, then tile id
+    std::vector<BlockProgress> progress_;                // by index in work
+    std::map<std::pair<int, int>, std::size_t> pieceOf_;  // (block, tile) -> index in pieces_
+    float eps_ = 0;
+    std::chrono::milliseconds readyWait_{0};
+    std::set<std::size_t> arrived_;              // pieces whose transparency is in, not yet done
+    std::vector<std::pair<int, int>> arrivals_;  // (block, tile) of the replies receiveReply took
+    std::size_t left_ = 0;
+    std::vector<bool> forced_;  // by block: its missing pieces were asked for at once
+    std::size_t front_ = 0;     // every piece before it is done
+};
+
+std::unique_ptr<FrameStrategy> makeReadySchedule(RendererService& renderer) {
+    return std::make_unique<ReadySchedule>(renderer);
+}
+
+}  // namespace ertvr::service
