@@ -32,9 +32,14 @@ deploy=$root/deploy
 start_time=$SECONDS
 
 # The frame and the sequential render are both 8-bit sRGB PNGs of hydrogen.json, whose ERT threshold is
-# 0.99: the distributed frame is within epsilon = 0.01 of the sequential one (docs/design.md, "ERT modes"; the
-# bound tests/services/test_distributed.cpp uses). Measured here: one 8-bit step, 1/255 = 0.0039.
-max_error_bound=0.01
+# 0.99: the distributed frame is within epsilon = 0.01 of the sequential one in linear colour
+# (docs/design.md, "ERT modes"; the bound tests/services/test_distributed.cpp uses). So both are compared
+# back in linear colour (oiiotool --colorconvert sRGB linear), where one 8-bit sRGB step is at most
+# 2.275 / 255 = 0.0089 (the slope of sRGB's inverse at 1): bound 0.01 + 0.0089. In sRGB the same
+# bound would not hold: its slope magnifies a dark pixel's difference up to 12.92 times, and a loaded
+# machine, where the ready schedule forces stale transparency after its 20 ms wait, gave 3/255 there.
+# Measured with exact transparency (blocks_stale 0): 0.0078 in linear (one sRGB step).
+max_error_bound=0.0189
 
 project=ertvr-compose-test-$$
 work=$(mktemp -d /tmp/ertvr-compose-test-XXXXXX)
@@ -272,7 +277,8 @@ scene=hydrogen.json
 same_as_sequential() {
     local frame=$1 what=$2 stats max_error
     [ -s "$frame" ] || fail "$what: no frame at $frame"
-    stats=$(oiiotool "$work/sequential.png" "$frame" --absdiff --printstats 2>&1) || fail "$what: oiiotool --absdiff failed: $stats"
+    stats=$(oiiotool "$work/sequential.png" --colorconvert sRGB linear "$frame" --colorconvert sRGB linear --absdiff --printstats 2>&1) ||
+        fail "$what: oiiotool --absdiff failed: $stats"
     [ "$(oiiotool --info "$frame" | sed 's/^[^:]*: *//; s/,.*//')" = "$(oiiotool --info "$work/sequential.png" | sed 's/^[^:]*: *//; s/,.*//')" ] ||
         fail "$what: the frame's size differs from the sequential render's"
     max_error=$(awk '/Stats Max:/ {m = 0; for (i = 3; i <= NF; i++) if ($i + 0 > m) m = $i + 0; print m}' <<<"$stats")
