@@ -90,16 +90,16 @@ void fields(V& v, M& m) {
     v("blockOwner", m.blockOwner);
     v("tileOwner", m.tileOwner);
     v("compositorEndpoints", m.compositorEndpoints);
-    v("ert", m.ert);
+    v("ert", m.frame.ert);
     v("threads", m.threads);
-    v("prefetch", m.prefetch);
-    v("method", m.method);
+    v("prefetch", m.frame.prefetch);
+    v("method", m.frame.method);
     v("peerEndpoints", m.peerEndpoints);
     v("marginCells", m.marginCells);
     v("shipBlocks", m.shipBlocks);
     v("subimageEncoding", m.subimageEncoding);
-    v("schedule", m.schedule);
-    v("readyWaitMs", m.readyWaitMs);
+    v("schedule", m.frame.schedule);
+    v("readyWaitMs", m.frame.readyWaitMs);
     v("session", m.session);
 }
 

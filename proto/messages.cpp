@@ -445,7 +445,7 @@ void checkImageSize(std::string_view type, std::int32_t width, std::int32_t heig
 void check(const Setup& s) {
     constexpr std::string_view type = "setup";
     checkEnum(type, "role", s.role, Role::Compositor);
-    checkEnum(type, "ert", s.ert, ErtMode::None);
+    checkEnum(type, "ert", s.frame.ert, ErtMode::None);
     for (std::int32_t d : s.volumeDims) checkAtLeastOne(type, "volumeDims", d);
     for (double d : s.spacing) {
         checkFinite(type, "spacing", d);
@@ -458,11 +458,11 @@ void check(const Setup& s) {
     const std::uint32_t peers = s.role == Role::Renderer ? s.renderers : s.compositors;
     if (s.rank >= peers)
         fail(type, "rank", std::to_string(s.rank) + " out of range [0, " + std::to_string(peers) + ")");
-    checkEnum(type, "method", s.method, Method::Srclb);
+    checkEnum(type, "method", s.frame.method, Method::Srclb);
     checkEnum(type, "subimageEncoding", s.subimageEncoding, PixelEncoding::Unorm8);
-    checkEnum(type, "schedule", s.schedule, Schedule::Ready);
+    checkEnum(type, "schedule", s.frame.schedule, Schedule::Ready);
     if (s.marginCells < 0) fail(type, "marginCells", "must be >= 0, got " + std::to_string(s.marginCells));
-    if (s.method == Method::Cyclic) {
+    if (s.frame.method == Method::Cyclic) {
         checkOwners("blockOwner", s.blockOwner, gridSize(s.blockCounts), s.renderers);
         checkOwners("tileOwner", s.tileOwner, gridSize(s.tileCounts), s.compositors);
         // Renderers send to every compositor; a compositor only binds its own endpoint.

@@ -8,6 +8,7 @@
 // finds its own mistake and whatever encode produces, decode accepts.
 #pragma once
 
+#include "frame_options.hpp"
 #include "pixel_encoding.hpp"
 #include "macrocell_grid.hpp"   // CellBox
 #include "pixel_rect.hpp"
@@ -52,17 +53,6 @@ enum class MessageType : std::uint16_t {
     TileBatch
 };
 enum class Role : std::uint8_t { Renderer = 0, Compositor = 1 };
-// Which parallel method the services run: the paper's block-cyclic decomposition with compositors,
-// or the baselines SRC (block-block decomposition, binary-swap compositing among the renderers) and
-// SRCLB (SRC whose block boundaries move within a margin to balance the render times).
-enum class Method : std::uint8_t { Cyclic = 0, Src = 1, Srclb = 2 };
-enum class ErtMode : std::uint8_t { Global = 0, Local = 1, None = 2 };
-// In which order a renderer renders its blocks with global ERT. Paper: list L (its blocks front to
-// back), each block's transparency fetched at its turn and answered at once, exact or not. Ready:
-// every block's transparency is requested at the frame's start, held by the compositors until it is
-// exact, and the renderer renders the first block (in list L) whose transparency is all in; after
-// readyWaitMs with none complete it fetches its front-most block's transparency as it stands.
-enum class Schedule : std::uint8_t { Paper = 0, Ready = 1 };
 
 // Launcher -> every RP and CP, once before the first frame.
 struct Setup {
@@ -81,12 +71,10 @@ struct Setup {
     std::uint32_t renderers = 0, compositors = 0;
     std::vector<std::int32_t> blockOwner, tileOwner;
     std::vector<std::string> compositorEndpoints;
-    ErtMode ert = ErtMode::Global;
+    // The method, ERT mode, schedule and knobs (on the wire among the fields below, in the order
+    // message_fields.hpp lists them).
+    FrameOptions frame;
     std::uint32_t threads = 1;
-    // Renderers ask for the next block's transparency before rendering the current one: the request
-    // overlaps the rendering, at the price of transparency that misses the current block.
-    bool prefetch = false;
-    Method method = Method::Cyclic;
     // SRC and SRCLB (then compositors is 0 and the tile and block owner lists are empty): every
     // renderer's endpoint, for binary swap, and SRCLB's margin in macrocells.
     std::vector<std::string> peerEndpoints;
@@ -96,8 +84,6 @@ struct Setup {
     bool shipBlocks = false;
     // The precision of the subimages renderers send (the compositors composite in float either way).
     PixelEncoding subimageEncoding = PixelEncoding::Float32;
-    Schedule schedule = Schedule::Paper;
-    std::uint32_t readyWaitMs = 20;  // Schedule::Ready: how long a renderer waits for exact transparency
     // The launcher's session ("ID@HOST"): a service in another launcher's live session refuses this
     // setup (Error kErrorBusy); its heartbeats carry the same id.
     std::string session;

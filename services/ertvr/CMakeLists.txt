@@ -1,8 +1,8 @@
 # `ertvr`: the launcher and client for users (render, info, resample, keygen, serve). The measurement
 # harnesses are `ertvr-lab` (lab/), which `ertvr bench ...` and the others run from the same folder.
-add_library(ertvr_cli STATIC cli_parse.cpp)
+add_library(ertvr_cli STATIC cli_parse.cpp frame_options_cli.cpp)
 target_include_directories(ertvr_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ertvr_cli PUBLIC CLI11::CLI11)
+target_link_libraries(ertvr_cli PUBLIC CLI11::CLI11 ertvr_proto)
 
 add_executable(ertvr
   main.cpp

@@ -1,7 +1,7 @@
-#include "strategy_names.hpp"
 #include "cluster_options.hpp"
 
 #include "cli_checks.hpp"
+#include "frame_options_cli.hpp"
 #include "commands.hpp"
 #include "guideline.hpp"
 #include "tuning.hpp"
@@ -24,16 +24,12 @@ void checkEveryRendererHasABlock(const std::array<int, 3>& blocks, std::size_t r
 }  // namespace
 
 std::unique_ptr<launcher::Run> startDistributed(const ClusterOptions& o, const Scene& scene) {
-    const proto::Method method = o.method;
+    const proto::Method method = o.frame.method;
     launcher::Options d;
     d.blocks = parseDims(o.blocks, "--blocks");
     d.tiles = parseDimsPair(o.tiles, "--tiles");
-    d.ert = proto::parseName<proto::ErtMode>(o.ert).value();  // CLI11 checked the names
     d.serviceThreads = o.threads > 0 ? o.threads : 1;
     d.timeout = std::chrono::seconds(o.timeout);
-    d.prefetch = o.prefetch;
-    d.schedule = proto::parseName<proto::Schedule>(o.schedule).value();
-    d.readyWaitMs = o.readyWaitMs;
     d.shipBlocks = o.shipBlocks;
     d.subimageEncoding = proto::parsePixelEncoding(o.subimagePrecision);
     d.peerTimeout = std::chrono::milliseconds(static_cast<long long>(o.peerTimeout * 1000));
@@ -43,7 +39,7 @@ std::unique_ptr<launcher::Run> startDistributed(const ClusterOptions& o, const S
         const service::KeyPair pair = service::readKeyPair(o.curveKey);
         d.curve = service::CurveKeys{pair.publicKey, pair.secretKey, service::readPublicKey(o.curveServer), {}};
     }
-    d.method = method;
+    d.frame = o.frame;
     d.marginVoxels = o.marginVoxels;
     const service::Logger log("ertvr", service::parseLogLevel(o.logLevel));
     launcher::ClusterEndpoints endpoints;
@@ -107,10 +103,7 @@ void addClusterOptions(CLI::App& cmd, ClusterOptions& o) {
                  "Choose r, c, v and s with the paper's guideline for --processes p (default 4), as ertvr tune does");
     cmd.add_option("--blocks", o.blocks, "Volume blocks VXxVYxVZ, dealt cyclically to the renderers (default 4x4x4)");
     cmd.add_option("--tiles", o.tiles, "Screen tiles SXxSY, dealt to the compositors (default 8x8)");
-    cmd.add_option("--ert", o.ert,
-                   "Early ray termination: global (transparency shared through the compositors, the default), local "
-                   "(each block starts at T = 1) or none")
-        ->check(CLI::IsMember(proto::allNames<proto::ErtMode>()));
+    addFrameOptions(cmd, o.frame, FrameOptionSet::ModesAndKnobs);
     cmd.add_flag("--local", o.local, "Start the renderers and compositors here as child processes (the default)");
     cmd.add_option("--cluster", o.cluster,
                    "Use services already running at the endpoints of this file (deploy/cluster.example.json)");
@@ -122,19 +115,6 @@ void addClusterOptions(CLI::App& cmd, ClusterOptions& o) {
                    "With --cluster: when a service is busy with another launcher's session, retry for up to this many "
                    "seconds (default 0: fail at once with the busy message)")
         ->check(CLI::Range(0, 86400));
-    cmd.add_flag("--prefetch", o.prefetch,
-                 "Renderers request the next block's transparency before rendering the current one (overlaps "
-                 "communication with rendering; the transparency then misses the current block)");
-    cmd.add_option("--schedule", o.schedule,
-                   "Global ERT: the order renderers take their blocks in. paper: front to back, each block's "
-                   "transparency fetched at its turn as it stands; ready: every block's transparency asked for at "
-                   "once, held by the compositors until exact, and the first block whose transparency is all in "
-                   "rendered first (default ready)")
-        ->check(CLI::IsMember(proto::allNames<proto::Schedule>()));
-    cmd.add_option("--ready-wait", o.readyWaitMs,
-                   "Schedule ready: milliseconds a renderer waits for exact transparency before it renders its "
-                   "front-most block with the transparency as it stands (default 20)")
-        ->check(CLI::Range(0, 600000));
     cmd.add_flag("--ship-blocks", o.shipBlocks,
                  "Send every renderer its blocks from here at setup, so renderers need no access to the data (the "
                  "default in docker compose); otherwise each renderer reads its blocks from the scene's path");

@@ -118,7 +118,7 @@ void run(const RenderOptions& o) {
     const int threads = o.cluster.threads > 0 ? o.cluster.threads : defaultThreads();
     const bool distributed = !o.sequential && o.method != "sequential";
     const proto::Method method = distributed ? proto::parseName<proto::Method>(o.method).value() : proto::Method::Cyclic;
-    const proto::ErtMode ert = proto::parseName<proto::ErtMode>(o.cluster.ert).value();  // CLI11 checked the names
+    const proto::ErtMode ert = o.cluster.frame.ert;
 
     nlohmann::json stats;
     stats["ertvr_stats_version"] = kStatsVersion;
@@ -144,12 +144,12 @@ void run(const RenderOptions& o) {
     std::function<RenderedView(int)> renderView;
     if (distributed) {
         ClusterOptions c = o.cluster;
-        c.method = method;
+        c.frame.method = method;
         session = startDistributed(c, scene);
         launcher::Launcher* pipeline = &session->launcher();
         std::printf("%s", pipeline->assignmentText().c_str());
         stats["method"] = o.method;
-        stats["ert"] = o.cluster.ert;
+        stats["ert"] = proto::nameOf(ert);
         stats["cluster"] = pipeline->setupStats();
         stats["cluster"]["mode"] = o.cluster.cluster.empty() ? "local" : "cluster";
         renderView = [pipeline](int view) {
@@ -174,7 +174,7 @@ void run(const RenderOptions& o) {
     stats["setup_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - setupStart).count();
 
     // SRC and SRCLB never share transparency: their ERT is local unless it is off.
-    const std::string label = method == proto::Method::Cyclic ? o.cluster.ert
+    const std::string label = method == proto::Method::Cyclic ? std::string(proto::nameOf(ert))
                               : ert == proto::ErtMode::None     ? o.method + ", none"
                                                                 : o.method + ", local";
     std::vector<RenderedView> rendered =

@@ -7,6 +7,7 @@
 #include "cli_checks.hpp"
 #include "cluster_options.hpp"
 #include "live_session.hpp"
+#include "strategy_names.hpp"
 #include "viewer_server.hpp"
 #include "volume_overview.hpp"
 
@@ -86,8 +87,8 @@ void run(const ServeOptions& o) {
     LiveBase base{scene, renderer.ert(), renderer.schedule(), setup["tiles"].get<std::array<int, 2>>()};
     const nlohmann::json info = {{"scene", scene.echo},
                                  {"scene_file", scene.source.string()},
-                                 {"ert", o.cluster.ert},
-                                 {"schedule", o.cluster.schedule},
+                                 {"ert", proto::nameOf(o.cluster.frame.ert)},
+                                 {"schedule", proto::nameOf(o.cluster.frame.schedule)},
                                  {"renderers", setup["renderers"]},
                                  {"compositors", setup["compositors"]},
                                  {"blocks", setup["blocks"]},

@@ -71,18 +71,14 @@ Launcher::Launcher(const Scene& scene, const ClusterEndpoints& endpoints,
     const VolumeHeader header = describeVolume(scene.volume);
     volumeDims_ = header.dims;
     const CellGeometry geometry(header.dims, scene.render.macrocellSize);
-    const bool cyclic = options.method == proto::Method::Cyclic;
+    const bool cyclic = options.frame.method == proto::Method::Cyclic;
     if (!cyclic && c != 0) throw std::invalid_argument("SRC and SRCLB take no compositors");
 
     setup_ = sceneSetup(scene, header);
     proto::Setup& setup = setup_;
     setup.session = session_;
-    setup.ert = options.ert;
+    setup.frame = options.frame;
     setup.threads = static_cast<std::uint32_t>(options.serviceThreads);
-    setup.prefetch = options.prefetch;
-    setup.schedule = options.schedule;
-    setup.readyWaitMs = static_cast<std::uint32_t>(options.readyWaitMs);
-    setup.method = options.method;
     setup.subimageEncoding = options.subimageEncoding;
     setup.shipBlocks = options.shipBlocks;
     if (cyclic) {
@@ -99,14 +95,14 @@ Launcher::Launcher(const Scene& scene, const ClusterEndpoints& endpoints,
     } else {
         tree_ = std::make_unique<KdDecomposition>(geometry, r);
         // The margin in whole macrocells, since boxes move on cell planes.
-        marginCells_ = options.method == proto::Method::Srclb
+        marginCells_ = options.frame.method == proto::Method::Srclb
                            ? (options.marginVoxels + scene.render.macrocellSize - 1) / scene.render.macrocellSize
                            : 0;
         setup.blockCounts = {1, 1, 1};
         setup.tileCounts = {1, 1};
         setup.marginCells = marginCells_;
         expectedTiles_ = static_cast<std::size_t>(r);  // every renderer's final binary-swap piece
-        assignmentText_ = std::string(options.method == proto::Method::Src ? "SRC" : "SRCLB") + ": " +
+        assignmentText_ = std::string(options.frame.method == proto::Method::Src ? "SRC" : "SRCLB") + ": " +
                           std::to_string(r) + " boxes by recursive bisection, binary-swap compositing" +
                           (marginCells_ > 0 ? ", margin " + std::to_string(marginCells_) + " macrocells" : "") + "\n";
     }
@@ -262,15 +258,15 @@ bool Launcher::trySetup(std::string& busy) {
     }
     const bool cyclic = !tree_;
     if (cyclic) sendOccupancy();
-    setupStats_["method"] = proto::nameOf(options_.method);
+    setupStats_["method"] = proto::nameOf(options_.frame.method);
     setupStats_["renderers"] = r;
     setupStats_["compositors"] = c;
     setupStats_["blocks"] = options_.blocks;
     setupStats_["tiles"] = options_.tiles;
     setupStats_["margin_cells"] = marginCells_;
-    setupStats_["prefetch"] = options_.prefetch;
-    setupStats_["schedule"] = proto::nameOf(options_.schedule);
-    setupStats_["ready_wait_ms"] = options_.readyWaitMs;
+    setupStats_["prefetch"] = options_.frame.prefetch;
+    setupStats_["schedule"] = proto::nameOf(options_.frame.schedule);
+    setupStats_["ready_wait_ms"] = options_.frame.readyWaitMs;
     setupStats_["subimage_encoding"] = proto::pixelEncodingName(options_.subimageEncoding);
     setupStats_["block_owner"] = setup.blockOwner;
     setupStats_["tile_owner"] = setup.tileOwner;
@@ -514,8 +510,8 @@ std::uint64_t Launcher::restyle(const Scene& next) {
 }
 
 std::uint64_t Launcher::changeModes(proto::ErtMode ert, proto::Schedule schedule) {
-    options_.ert = setup_.ert = ert;
-    options_.schedule = setup_.schedule = schedule;
+    options_.frame.ert = setup_.frame.ert = ert;
+    options_.frame.schedule = setup_.frame.schedule = schedule;
     try {
         configure();
     } catch (const service::PeerLost& lost) {

@@ -36,19 +36,11 @@ namespace ertvr::launcher {
 proto::Setup sceneSetup(const Scene& scene, const VolumeHeader& header);
 
 struct Options {
-    proto::Method method = proto::Method::Cyclic;
+    proto::FrameOptions frame;  // the method, ERT mode, schedule and their knobs, sent in every Setup
     int marginVoxels = 0;  // SRCLB
     std::array<int, 3> blocks{4, 4, 4};
     std::array<int, 2> tiles{8, 8};
-    proto::ErtMode ert = proto::ErtMode::Global;
     int serviceThreads = 1;
-    bool prefetch = false;  // renderers request the next block's transparency before rendering this one
-    // Global ERT: the order renderers take their blocks in (proto::Schedule), and how long one waits
-    // for exact transparency before it renders its front-most block with what it can get. Ready is
-    // the default: N / N_s <= 1.004 against up to 1.28 with paper, at the same frame time here
-    // (bench/results/2026-12-14/schedule.md).
-    proto::Schedule schedule = proto::Schedule::Ready;
-    int readyWaitMs = 20;
     bool shipBlocks = false;  // send every renderer its voxels (paper phase 1) instead of letting it read them
     proto::PixelEncoding subimageEncoding = proto::PixelEncoding::Float32;  // precision of subimages on the wire
     std::chrono::seconds timeout{60};  // for every answer the launcher waits for
@@ -101,8 +93,8 @@ public:
     // Between frames: another ERT mode or schedule, a new setup of the same blocks (the renderers keep
     // their bricks unless blocks are shipped). Returns the blocks the renderers read for it.
     std::uint64_t changeModes(proto::ErtMode ert, proto::Schedule schedule);
-    proto::ErtMode ert() const { return options_.ert; }
-    proto::Schedule schedule() const { return options_.schedule; }
+    proto::ErtMode ert() const { return options_.frame.ert; }
+    proto::Schedule schedule() const { return options_.frame.schedule; }
     // The blocks the renderers read (or were shipped) for the last setup.
     std::uint64_t blocksLoaded() const;
     const Scene& scene() const { return scene_; }

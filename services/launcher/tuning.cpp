@@ -25,7 +25,7 @@ GridMeasurement measureFrames(const Scene& scene, const ProcessSplit& split, con
     Options options;
     options.blocks = blocks;
     options.tiles = tiles;
-    options.ert = proto::ErtMode::Global;
+    options.frame.ert = proto::ErtMode::Global;
 
     GridMeasurement m{blocks, tiles, {}, 0, 0};
     Run pipeline(scene, LocalServices{split.renderers, split.compositors, "warn", std::chrono::seconds(300)}, options,

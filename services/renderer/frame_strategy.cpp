@@ -3,8 +3,8 @@
 namespace ertvr::service {
 
 std::unique_ptr<FrameStrategy> makeFrameStrategy(RendererService& renderer, const proto::Setup& setup) {
-    if (setup.method != proto::Method::Cyclic) return makeSrcSwap(renderer);
-    if (setup.ert == proto::ErtMode::Global && setup.schedule == proto::Schedule::Ready)
+    if (setup.frame.method != proto::Method::Cyclic) return makeSrcSwap(renderer);
+    if (setup.frame.ert == proto::ErtMode::Global && setup.frame.schedule == proto::Schedule::Ready)
         return makeReadySchedule(renderer);
     return makePaperSchedule(renderer);
 }

@@ -18,14 +18,14 @@ public:
 private:
     void run(std::uint32_t frameId, const FramePlan& plan, const std::vector<RendererService::Work>& work,
              RendererService::FrameTotals& totals) {
-        const bool global = r_.session_->setup.ert == proto::ErtMode::Global;
+        const bool global = r_.session_->setup.frame.ert == proto::ErtMode::Global;
         for (std::size_t i = 0; i < work.size(); ++i) {
             const RendererService::Work& w = work[i];
             std::vector<float> tIn;
             if (global) {
                 if (!r_.fetches_.count(w.block->id)) r_.requestTransparency(frameId, w, false, totals);
                 tIn = r_.awaitTransparency(frameId, w.block->id, totals);
-                if (r_.session_->setup.prefetch && i + 1 < work.size())
+                if (r_.session_->setup.frame.prefetch && i + 1 < work.size())
                     r_.requestTransparency(frameId, work[i + 1], false, totals);
             }
             r_.renderBlock(frameId, w, tIn, plan, totals);

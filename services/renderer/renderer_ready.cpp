@@ -52,7 +52,7 @@ private:
         pieceOf_.clear();
         for (std::size_t i = 0; i < pieces_.size(); ++i) pieceOf_[{work[pieces_[i].work].block->id, pieces_[i].tile}] = i;
         eps_ = r_.caster_->epsilon();
-        readyWait_ = std::chrono::milliseconds(r_.session_->setup.readyWaitMs);
+        readyWait_ = std::chrono::milliseconds(r_.session_->setup.frame.readyWaitMs);
         arrived_.clear();
         arrivals_.clear();
         left_ = pieces_.size();

@@ -11,7 +11,7 @@ namespace ertvr::service {
 
 void RendererService::onRestyle(const proto::Restyle& restyle) {
     if (!caster_) throw std::runtime_error("restyle before setup");
-    if (session_->setup.method != proto::Method::Cyclic) throw std::runtime_error("restyle: only the block-cyclic method");
+    if (session_->setup.frame.method != proto::Method::Cyclic) throw std::runtime_error("restyle: only the block-cyclic method");
     proto::Setup setup = session_->setup;
     setup.sceneJson = restyle.sceneJson;
     setup.imageWidth = restyle.imageWidth;
@@ -26,7 +26,7 @@ void RendererService::onRestyle(const proto::Restyle& restyle) {
                                  " voxels, the bricks hold " + std::to_string(heldGhost) + "; that needs a new setup");
 
     RenderSpec render = session->scene.render;
-    if (setup.ert == proto::ErtMode::None) render.ertThreshold = 1.0;
+    if (setup.frame.ert == proto::ErtMode::None) render.ertThreshold = 1.0;
     auto function = std::make_unique<TransferFunction>(session->scene.transfer);
     auto table = std::make_unique<TransferTable>(*function, render.step);
     grid_->classify(*table, render.emptySpaceSkipping);

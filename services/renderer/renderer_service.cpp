@@ -53,17 +53,17 @@ void RendererService::onSetup(const proto::Setup& setup) {
     std::vector<OwnedBlock> kept;
     if (session_ && setup.session == session_->setup.session && setup.sceneJson == session_->setup.sceneJson &&
         setup.blockCounts == session_->setup.blockCounts && setup.cellSize == session_->setup.cellSize &&
-        setup.method == proto::Method::Cyclic && session_->setup.method == proto::Method::Cyclic && !setup.shipBlocks)
+        setup.frame.method == proto::Method::Cyclic && session_->setup.frame.method == proto::Method::Cyclic && !setup.shipBlocks)
         kept = std::move(owned_);
     onSessionEnd();
     session_ = std::make_unique<Session>(setup);
     RenderSpec render = session_->scene.render;
-    if (setup.ert == proto::ErtMode::None) render.ertThreshold = 1.0;
+    if (setup.frame.ert == proto::ErtMode::None) render.ertThreshold = 1.0;
     function_ = std::make_unique<TransferFunction>(session_->scene.transfer);
     table_ = std::make_unique<TransferTable>(*function_, render.step);
     grid_ = std::make_unique<MacrocellGrid>(setup.volumeDims, setup.cellSize);
     const std::uint32_t loaded = loadHoldings(std::move(kept));
-    if (setup.method == proto::Method::Cyclic)
+    if (setup.frame.method == proto::Method::Cyclic)
         for (const std::string& endpoint : setup.compositorEndpoints)
             compositorSockets_.push_back(dealerTo(endpoint));
     grid_->classify(*table_, render.emptySpaceSkipping);
@@ -78,7 +78,7 @@ void RendererService::onSetup(const proto::Setup& setup) {
 
 proto::Ready RendererService::readyMessage(std::uint32_t blocksLoaded) const {
     proto::Ready ready{proto::Role::Renderer, session_->setup.rank, peakRssBytes(), blocksLoaded, {}};
-    if (session_->setup.method == proto::Method::Cyclic)
+    if (session_->setup.frame.method == proto::Method::Cyclic)
         for (const OwnedBlock& b : owned_)
             ready.occupied.push_back({static_cast<std::uint32_t>(b.id), grid_->occupiedBox(session_->blocks.block(b.id).cells)});
     return ready;

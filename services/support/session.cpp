@@ -47,12 +47,12 @@ std::vector<Session::Holding> Session::holdings(int rank) const {
         const VoxelBox voxels = geometry.voxels(cells);
         out.push_back({id, cells, Brick::sourceBox(setup.volumeDims, voxels.lo, voxels.hi, ghost())});
     };
-    if (setup.method == proto::Method::Cyclic) {
+    if (setup.frame.method == proto::Method::Cyclic) {
         for (const Block& b : blocks.blocks())
             if (blockOwner(b.id) == rank) add(b.id, b.cells);
     } else {
         const KdDecomposition tree(geometry, static_cast<int>(setup.renderers));
-        add(rank, tree.holdings(rank, setup.method == proto::Method::Srclb ? setup.marginCells : 0));
+        add(rank, tree.holdings(rank, setup.frame.method == proto::Method::Srclb ? setup.marginCells : 0));
     }
     return out;
 }

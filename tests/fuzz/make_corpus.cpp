@@ -57,16 +57,17 @@ Setup cyclicSetup(Role role) {
     s.blockOwner = {0, 1, 1, 0};
     s.tileOwner = {0, 1};
     if (role == Role::Renderer) s.compositorEndpoints = {"tcp://10.0.0.1:5555", "ipc:///tmp/ertvr-cp1"};
-    s.ert = ErtMode::Local;
+    s.frame.ert = ErtMode::Local;
     s.threads = 2;
-    s.prefetch = true;
+    s.frame.prefetch = true;
+    s.frame.schedule = Schedule::Paper;  // not FrameOptions' default: the committed corpus was made with it
     s.shipBlocks = role == Role::Renderer;
     return s;
 }
 
 Setup srclbSetup() {
     Setup s = cyclicSetup(Role::Renderer);
-    s.method = Method::Srclb;
+    s.frame.method = Method::Srclb;
     s.compositors = 0;
     s.blockOwner.clear();
     s.tileOwner.clear();

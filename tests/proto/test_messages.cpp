@@ -48,8 +48,8 @@ bool same(const Setup& a, const Setup& b) {
     const auto fields = [](const Setup& s) {
         return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
                         s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
-                        s.tileOwner, s.compositorEndpoints, s.ert, s.threads, s.prefetch, s.method, s.peerEndpoints,
-                        s.marginCells, s.shipBlocks, s.subimageEncoding, s.schedule, s.readyWaitMs, s.session);
+                        s.tileOwner, s.compositorEndpoints, s.frame.ert, s.threads, s.frame.prefetch, s.frame.method, s.peerEndpoints,
+                        s.marginCells, s.shipBlocks, s.subimageEncoding, s.frame.schedule, s.frame.readyWaitMs, s.session);
     };
     return fields(a) == fields(b);
 }
@@ -158,11 +158,11 @@ Setup sampleSetup() {
     s.blockOwner = {0, 1, 1, 0};
     s.tileOwner = {0, 1, 2, 2, 1, 0};
     s.compositorEndpoints = {"tcp://10.0.0.1:5555", "tcp://10.0.0.2:5555", "ipc:///tmp/ertvr-cp2"};
-    s.ert = ErtMode::Local;
+    s.frame.ert = ErtMode::Local;
     s.threads = 2;
-    s.prefetch = true;
-    s.schedule = Schedule::Ready;
-    s.readyWaitMs = 35;
+    s.frame.prefetch = true;
+    s.frame.schedule = Schedule::Ready;
+    s.frame.readyWaitMs = 35;
     return s;
 }
 
@@ -215,12 +215,12 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         s.role = Role::Compositor;
         s.rank = 2;
         s.compositorEndpoints.clear();
-        s.ert = ErtMode::None;
+        s.frame.ert = ErtMode::None;
         CHECK(same(s, roundTrip(s)));
     }
     SECTION("setup for SRCLB: renderers only, peers and a margin") {
         Setup s = sampleSetup();
-        s.method = Method::Srclb;
+        s.frame.method = Method::Srclb;
         s.compositors = 0;
         s.tileOwner.clear();
         s.blockOwner.clear();

@@ -42,7 +42,7 @@ proto::Setup setupFor(bool shading, proto::Method method, int renderers, int ran
     s.imageWidth = 32;
     s.imageHeight = 24;
     s.renderers = static_cast<std::uint32_t>(renderers);
-    s.method = method;
+    s.frame.method = method;
     if (method == proto::Method::Cyclic) {
         s.blockCounts = {3, 3, 2};
         s.tileCounts = {2, 2};

@@ -487,7 +487,7 @@ void distributedKnobs(const AccuracyOptions& o, const Scene& scene, const Volume
     };
     const auto distributedVariant = [&](std::string setting, bool baseline, const launcher::Options& d) {
         launcher::Options withoutErt = d;
-        withoutErt.ert = proto::ErtMode::None;
+        withoutErt.frame.ert = proto::ErtMode::None;
         return Variant{std::move(setting), baseline, distributed(d), distributed(withoutErt), false};
     };
     Knob blocks{"blocks", "block count v (global ERT)", "distributed", {}};

@@ -5,6 +5,7 @@
 // (meta.json); bench/report.py turns them into table1.md, table2.md and plots.
 #include "strategy_names.hpp"
 #include "cli_checks.hpp"
+#include "frame_options_cli.hpp"
 #include "lab_commands.hpp"
 
 #include "bench_datasets.hpp"
@@ -39,7 +40,7 @@ struct BenchOptions {
     std::string outDir;
     std::string tiles = "16x16";
     std::vector<std::string> schedules = proto::allNames<proto::Schedule>();  // of the block-cyclic method with global ERT
-    int readyWaitMs = 20;
+    proto::FrameOptions frame;  // the knobs (--ready-wait, --prefetch); each pipeline sets the method and modes
     bool simulate = false;
     std::string parameters = "paper";
 };
@@ -73,10 +74,10 @@ std::vector<Pipeline> makePipelines(const BenchOptions& o, const Scene& scene, c
         Pipeline pipe;
         pipe.method = method;
         launcher::Options d;
-        d.method = m;
-        d.ert = ert;
-        d.schedule = schedule;
-        d.readyWaitMs = o.readyWaitMs;
+        d.frame = o.frame;
+        d.frame.method = m;
+        d.frame.ert = ert;
+        d.frame.schedule = schedule;
         d.marginVoxels = o.marginVoxels;
         if (m == proto::Method::Cyclic) {
             pipe.renderers = split.renderers;
@@ -93,7 +94,7 @@ std::vector<Pipeline> makePipelines(const BenchOptions& o, const Scene& scene, c
                                       {"compositors", pipe.compositors}, {"blocks", pipe.blocks},
                                       {"tiles", pipe.tiles}, {"margin_voxels", m == proto::Method::Srclb ? o.marginVoxels : 0},
                                       {"schedule", proto::nameOf(schedule)},
-                                      {"ready_wait_ms", o.readyWaitMs}});
+                                      {"ready_wait_ms", o.frame.readyWaitMs}});
         pipelines.push_back(std::move(pipe));
     };
     add("src", proto::Method::Src, proto::ErtMode::Local);
@@ -170,7 +171,7 @@ void run(const BenchOptions& o) {
     processes << "dataset,p,method,role,rank,peak_rss_bytes,volume_bytes\n";
     nlohmann::json meta{{"machine", machineJson()}, {"date", today()}, {"started", utcNow()}, {"commit", sourceCommit()},
                         {"views", views}, {"processes", ps}, {"quick", o.quick}, {"schedules", o.schedules},
-                        {"ready_wait_ms", o.readyWaitMs},
+                        {"ready_wait_ms", o.frame.readyWaitMs}, {"prefetch", o.frame.prefetch},
                         {"costs", {{"w1_seconds", costs.w1}, {"w2_seconds", costs.w2}}},
                         {"datasets", nlohmann::json::array()}, {"parameters", nlohmann::json::array()}};
     service::Logger log("ertvr-bench", service::LogLevel::Warn);
@@ -246,8 +247,7 @@ void addBenchCommand(CLI::App& app) {
                     "(method cyclic-global, the paper's) and/or ready (cyclic-ready) (default both)")
         ->delimiter(',')
         ->check(CLI::IsMember(proto::allNames<proto::Schedule>()));
-    cmd->add_option("--ready-wait", options->readyWaitMs, "Schedule ready: the bounded wait in ms (default 20)")
-        ->check(CLI::Range(0, 600000));
+    addFrameOptions(*cmd, options->frame, FrameOptionSet::Knobs);
     cmd->add_option("--out-dir", options->outDir, "Where to write (default bench/results/<date>)");
     cmd->add_flag("--simulate", options->simulate,
                   "Simulate (ertvr simulate) instead: p = 4..128 (to 1024 on big-head) for SRC, the paper's and the ready "
@@ -265,7 +265,7 @@ void addBenchCommand(CLI::App& app) {
         s.views = options->views == 24 ? 0 : options->views;
         s.quick = options->quick;
         s.outDir = options->outDir;
-        s.readyWaitMs = options->readyWaitMs;
+        s.frame = options->frame;
         s.parameters = options->parameters;
         runSimulatedBench(s);
     });

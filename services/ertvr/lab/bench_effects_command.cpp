@@ -200,7 +200,7 @@ proto::Setup rendererSetup(const Scene& scene, const VolumeHeader& header, proto
     s.role = proto::Role::Renderer;
     s.rank = static_cast<std::uint32_t>(rank);
     s.renderers = static_cast<std::uint32_t>(o.renderers);
-    s.method = method;
+    s.frame.method = method;
     if (method == proto::Method::Cyclic) {
         s.compositors = static_cast<std::uint32_t>(o.compositors);
         s.blockCounts = parseDims(o.blocks, "--blocks");

@@ -98,9 +98,9 @@ void calibrateAgainstRealRuns(const std::string& name, const Scene& scene, const
     const auto cells = CellGeometry(header.dims, scene.render.macrocellSize).cells();
     for (int p : {2, 3, 4}) {
         SimulationConfig config = base;
-        config.method = proto::Method::Cyclic;
-        config.ert = proto::ErtMode::Global;
-        config.schedule = proto::Schedule::Ready;
+        config.frame.method = proto::Method::Cyclic;
+        config.frame.ert = proto::ErtMode::Global;
+        config.frame.schedule = proto::Schedule::Ready;
         config.renderers = p - 1;
         config.compositors = 1;
         config.blocks = cyclicBlockGrid(config.renderers, cells);
@@ -112,8 +112,7 @@ void calibrateAgainstRealRuns(const std::string& name, const Scene& scene, const
         launcher::Options d;
         d.blocks = config.blocks;
         d.tiles = config.tiles;
-        d.schedule = config.schedule;
-        d.readyWaitMs = config.readyWaitMs;
+        d.frame = config.frame;
         launcher::Run real(scene, launcher::LocalServices{config.renderers, config.compositors}, d, log);
         (void)real->render(views.front());  // warm-up: page cache, first-touch allocations
         for (std::size_t i = 0; i < views.size(); ++i) {
@@ -217,7 +216,8 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
     calibration << "dataset,p,renderers,compositors,view,real_ms,real_renderer_cpu_ms,sim_ms,sim_renderer_busy_ms,real_samples,"
                    "sim_samples\n";
     nlohmann::json meta{{"machine", machineJson()}, {"date", today()}, {"started", utcNow()}, {"commit", sourceCommit()},
-                        {"quick", o.quick}, {"views", viewCount}, {"parameters", o.parameters}, {"ready_wait_ms", o.readyWaitMs},
+                        {"quick", o.quick}, {"views", viewCount}, {"parameters", o.parameters},
+                        {"ready_wait_ms", o.frame.readyWaitMs}, {"prefetch", o.frame.prefetch},
                         {"networks", nlohmann::json::object()}, {"cost_models", nlohmann::json::object()},
                         {"loopback_network", {{"latency_us", kLoopback.latencyUs}, {"bandwidth_gbps", kLoopback.bandwidthGBps}}}};
     for (const Network& n : networks)
@@ -237,7 +237,7 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
         const VolumeHeader header = describeVolume(scene.volume);
         const auto cells = CellGeometry(header.dims, scene.render.macrocellSize).cells();
         SimulationConfig base = calibratedBase(name, scene, cells, meta);
-        base.readyWaitMs = o.readyWaitMs;
+        base.frame = o.frame;  // the knobs; each method choice sets the method, ERT mode and schedule
 
         std::vector<FrameResult> reference;
         {
@@ -267,9 +267,9 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
                         continue;
                     }
                     SimulationConfig config = base;
-                    config.method = m.method;
-                    config.ert = m.ert;
-                    config.schedule = m.schedule;
+                    config.frame.method = m.method;
+                    config.frame.ert = m.ert;
+                    config.frame.schedule = m.schedule;
                     config.network = network.model;
                     chooseProcesses(scene, p, config);
                     if (m.method == proto::Method::Cyclic && o.parameters == "paper") paperParameters(dataset.paper, p, cells, config);

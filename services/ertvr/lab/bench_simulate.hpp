@@ -5,6 +5,8 @@
 // bench/simulate_report.py makes simulate.md and the plots.
 #pragma once
 
+#include "frame_options.hpp"
+
 #include <string>
 #include <vector>
 
@@ -16,7 +18,7 @@ struct SimulatedBenchOptions {
     int views = 0;                      // 0: 4 (--quick: 1)
     bool quick = false;
     std::string outDir;
-    int readyWaitMs = 20;
+    proto::FrameOptions frame;  // the knobs (--ready-wait, --prefetch); the method and modes are the bench's
     // The block-cyclic method's r, c, v, s: "paper" (the paper's Table 2 for the data set it stands
     // for, where it has the p) or "guideline" (equations 1 and 2 with the fitted costs, cyclicBlockGrid).
     std::string parameters = "paper";

@@ -5,6 +5,7 @@
 // simulation's: predicted frame time, per-process busy and idle time, compositor queues, traffic.
 #include "strategy_names.hpp"
 #include "cli_checks.hpp"
+#include "frame_options_cli.hpp"
 #include "lab_commands.hpp"
 
 #include "guideline.hpp"
@@ -28,8 +29,8 @@ struct SimulateOptions {
     int processes = 0, renderers = 0, compositors = 0;
     std::string blocks, tiles = "16x16";
     std::string network = "10,2";
-    std::string schedule = "ready", method = "cyclic", ert = "global";
-    int readyWaitMs = 20, views = 1, cores = 0, threads = 1, marginVoxels = 16;
+    proto::FrameOptions frame;
+    int views = 1, cores = 0, threads = 1, marginVoxels = 16;
     int dealerHighWaterMark = service::kDealerHighWaterMark;
     std::string cost;
     bool noReference = false;
@@ -39,11 +40,8 @@ struct SimulateOptions {
 // `calibration` says how) and the processes and grids.
 SimulationConfig configure(const SimulateOptions& o, const Scene& scene, nlohmann::json& calibration) {
     SimulationConfig config;
-    config.method = proto::parseName<proto::Method>(o.method).value();  // CLI11 checked the names
-    config.ert = proto::parseName<proto::ErtMode>(o.ert).value();
-    if (config.method != proto::Method::Cyclic) config.ert = proto::ErtMode::Local;  // SRC's own ERT is local
-    config.schedule = proto::parseName<proto::Schedule>(o.schedule).value();
-    config.readyWaitMs = o.readyWaitMs;
+    config.frame = o.frame;
+    if (config.frame.method != proto::Method::Cyclic) config.frame.ert = proto::ErtMode::Local;  // SRC's own ERT is local
     config.network = sim::NetworkModel::parse(o.network, "--network");
     config.cores = o.cores;
     config.threads = o.threads;
@@ -70,12 +68,12 @@ SimulationConfig configure(const SimulateOptions& o, const Scene& scene, nlohman
 
     if (o.processes > 0) chooseProcesses(scene, o.processes, config);
     if (o.renderers > 0) config.renderers = o.renderers;
-    if (o.compositors > 0) config.compositors = config.method == proto::Method::Cyclic ? o.compositors : 0;
-    if (config.method == proto::Method::Cyclic && o.processes == 0 && o.compositors == 0) config.compositors = 1;
+    if (o.compositors > 0) config.compositors = config.frame.method == proto::Method::Cyclic ? o.compositors : 0;
+    if (config.frame.method == proto::Method::Cyclic && o.processes == 0 && o.compositors == 0) config.compositors = 1;
     if (!o.blocks.empty()) config.blocks = parseDims(o.blocks, "--blocks");
     else if (o.processes == 0)
         config.blocks = cyclicBlockGrid(config.renderers, CellGeometry(header.dims, scene.render.macrocellSize).cells());
-    if (config.method == proto::Method::Cyclic) {
+    if (config.frame.method == proto::Method::Cyclic) {
         const long long v = 1LL * config.blocks[0] * config.blocks[1] * config.blocks[2];
         if (v < config.renderers)
             throw std::invalid_argument("--blocks: " + std::to_string(v) + " blocks for " +
@@ -94,14 +92,14 @@ void run(const SimulateOptions& o) {
     std::vector<int> views;
     for (int v = 0; v < viewCount; ++v) views.push_back(v);
     std::printf("simulating %d renderers and %d compositors (%s), blocks %dx%dx%d, tiles %dx%d, %d view(s)\n",
-                config.renderers, config.compositors, o.method.c_str(), config.blocks[0], config.blocks[1],
+                config.renderers, config.compositors, std::string(proto::nameOf(o.frame.method)).c_str(), config.blocks[0], config.blocks[1],
                 config.blocks[2], config.tiles[0], config.tiles[1], viewCount);
     double simSeconds = 0;
     const std::vector<SimulatedFrame> frames = simulateViews(scene, config, views, &simSeconds);
 
     // The sequential reference of each view: N_s and the image the simulated one must equal.
     Scene reference = scene;
-    if (config.ert == proto::ErtMode::None) reference.render.ertThreshold = 1.0;
+    if (config.frame.ert == proto::ErtMode::None) reference.render.ertThreshold = 1.0;
     std::unique_ptr<SequentialRenderer> sequential;
     if (!o.noReference) sequential = std::make_unique<SequentialRenderer>(reference, loadVolume(reference.volume), defaultThreads());
 
@@ -120,8 +118,8 @@ void run(const SimulateOptions& o) {
                                            {"pixel_ns", config.costs.pixelNs}}},
                            {"calibration", calibration},
                            {"cores", config.cores},
-                           {"method", o.method},
-                           {"schedule", o.schedule},
+                           {"method", proto::nameOf(o.frame.method)},
+                           {"schedule", proto::nameOf(o.frame.schedule)},
                            {"renderers", config.renderers},
                            {"compositors", config.compositors},
                            {"blocks", config.blocks},
@@ -177,14 +175,8 @@ void addSimulateCommand(CLI::App& app) {
     cmd->add_option("--tiles", options->tiles, "Screen tiles SXxSY (default 16x16, doubled until s >= c)");
     cmd->add_option("--network", options->network,
                     "LATENCY_US,BANDWIDTH_GBPS of every link (default 10,2: the paper's Myrinet class; 2,12.5 is 100 Gb/s)");
-    cmd->add_option("--schedule", options->schedule, "Global ERT: ready (default) or paper")
-        ->check(CLI::IsMember(proto::allNames<proto::Schedule>()));
-    cmd->add_option("--ready-wait", options->readyWaitMs, "Schedule ready: the bounded wait, in virtual ms (default 20)")
-        ->check(CLI::Range(0, 600000));
-    cmd->add_option("--method", options->method, "cyclic (default, the paper's), src or srclb")
-        ->check(CLI::IsMember(proto::allNames<proto::Method>()));
-    cmd->add_option("--ert", options->ert, "cyclic: global (default), local or none")
-        ->check(CLI::IsMember(proto::allNames<proto::ErtMode>()));
+    addNameOption(*cmd, "--method", options->frame.method, "cyclic (default, the paper's), src or srclb");
+    addFrameOptions(*cmd, options->frame, FrameOptionSet::ModesAndKnobs);
     cmd->add_option("--margin", options->marginVoxels, "srclb: the marginal region in voxels (default 16)");
     cmd->add_option("--views", options->views, "Simulate the first K views (default 1)")->check(service::integerAtLeast(1));
     cmd->add_option("--cost", options->cost,

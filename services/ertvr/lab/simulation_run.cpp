@@ -15,7 +15,7 @@ void chooseProcesses(const Scene& scene, int p, SimulationConfig& config) {
     const VolumeHeader header = describeVolume(scene.volume);
     // The model's costs stand for w1 and w2 (w2 at least 1e-3 ns: a free compositor would take no processes).
     const GuidelineCosts costs{config.costs.sampleNs * 1e-9, std::max(config.costs.pixelNs, 1e-3) * 1e-9};
-    const ProcessPlan plan = planProcesses({p, config.method == proto::Method::Cyclic, costs, header.dims,
+    const ProcessPlan plan = planProcesses({p, config.frame.method == proto::Method::Cyclic, costs, header.dims,
                                             scene.render.macrocellSize, {scene.image.width, scene.image.height},
                                             config.blocks, config.tiles},
                                            GridRule::Cyclic);
@@ -56,10 +56,7 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
     sim::SimulatedCluster cluster(network, config.renderers, config.compositors, service::LogLevel::Warn);
     service::Logger log("ertvr-simulate", service::LogLevel::Warn);
     launcher::Options d;
-    d.method = config.method;
-    d.ert = config.ert;
-    d.schedule = config.schedule;
-    d.readyWaitMs = config.readyWaitMs;
+    d.frame = config.frame;
     d.blocks = config.blocks;
     d.tiles = config.tiles;
     d.marginVoxels = config.marginVoxels;

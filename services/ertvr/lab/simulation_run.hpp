@@ -18,10 +18,7 @@
 namespace ertvr::cli {
 
 struct SimulationConfig {
-    proto::Method method = proto::Method::Cyclic;
-    proto::ErtMode ert = proto::ErtMode::Global;
-    proto::Schedule schedule = proto::Schedule::Ready;
-    int readyWaitMs = 20;
+    proto::FrameOptions frame;  // the method, ERT mode, schedule and knobs of every frame
     int renderers = 1, compositors = 1;  // compositors: 0 for SRC and SRCLB
     std::array<int, 3> blocks{4, 4, 4};
     std::array<int, 2> tiles{16, 16};

@@ -28,7 +28,7 @@ launcher::Frame simulatedFrame(const Scene& scene, int r, int c) {
     launcher::Options options;
     options.blocks = {2, 2, 2};
     options.tiles = {4, 4};
-    options.ert = proto::ErtMode::None;  // so the image is the sequential one without ERT, to rounding
+    options.frame.ert = proto::ErtMode::None;  // so the image is the sequential one without ERT, to rounding
     launcher::Frame frame;
     {
         launcher::Launcher pipeline(scene, launcher::simulatedEndpoints(cluster), options, log, cluster.launcherTransport());

@@ -219,9 +219,7 @@ struct Config {
     int renderers = 3, compositors = 2;
     std::array<int, 3> blocks{4, 4, 3};
     std::array<int, 2> tiles{6, 5};
-    proto::ErtMode ert = proto::ErtMode::Global;
-    proto::Schedule schedule = proto::Schedule::Ready;
-    int readyWaitMs = 20;
+    proto::FrameOptions frame;  // block-cyclic, global ERT, schedule ready, 20 ms
     // 20 ns a sample and 2 a composited pixel (the model's defaults), 10 us and 2 GB/s: blocks of
     // this scene take tens of microseconds, messages about as long.
     sim::CostModel costs{};
@@ -242,9 +240,7 @@ public:
         launcher_ = config.launcherShim ? config.launcherShim(cluster_.launcherTransport(), cluster_) : nullptr;
         if (!launcher_) launcher_ = std::make_unique<TransportShim>(cluster_.launcherTransport());
         launcher::Options d;
-        d.ert = config.ert;
-        d.schedule = config.schedule;
-        d.readyWaitMs = config.readyWaitMs;
+        d.frame = config.frame;
         d.blocks = config.blocks;
         d.tiles = config.tiles;
         renderer_ = std::make_unique<launcher::Launcher>(scene, cluster_.endpoints(), d, launcherLog_, *launcher_);

@@ -52,7 +52,7 @@ TEST_CASE("the compositor composites in list M order whatever order its subimage
     for (const proto::ErtMode ert : {proto::ErtMode::None, proto::ErtMode::Local}) {
         INFO("ERT " << proto::nameOf(ert));
         Config config;
-        config.ert = ert;
+        config.frame.ert = ert;
         Simulation inOrder(scene, config);
         const launcher::Frame plain = inOrder.render(0);
         CHECK(inOrder.stop().empty());

@@ -43,7 +43,7 @@ TEST_CASE("held requests: each (block, tile) gets one reply, answered when ready
     for (const int readyWaitMs : {1000, 0}) {
         INFO("--ready-wait " << readyWaitMs);
         Config config;
-        config.readyWaitMs = readyWaitMs;
+        config.frame.readyWaitMs = readyWaitMs;
         Simulation s(scene, config);
         const launcher::Frame frame = s.render(0);
         const auto traffic = pieceTraffic(s, config.renderers);
@@ -77,7 +77,7 @@ TEST_CASE("held requests: each (block, tile) gets one reply, answered when ready
             CHECK(replaced > 0);
             CHECK(static_cast<double>(frame.samples) >= 0.999 * static_cast<double>(seq.counters.samples));
         }
-        CHECK(maxDifference(frame.image, seq.image) <= bound(config.ert));
+        CHECK(maxDifference(frame.image, seq.image) <= bound(config.frame.ert));
         CHECK(s.stop().empty());
     }
 }

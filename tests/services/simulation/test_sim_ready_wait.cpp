@@ -17,8 +17,8 @@ launcher::Frame simulateFrame(const Scene& scene, int readyWaitMs) {
     sim::SimulatedCluster cluster(network, 3, 2, service::LogLevel::Error);
     service::Logger log("launcher", service::LogLevel::Error);
     launcher::Options d;
-    d.schedule = proto::Schedule::Ready;
-    d.readyWaitMs = readyWaitMs;
+    d.frame.schedule = proto::Schedule::Ready;
+    d.frame.readyWaitMs = static_cast<std::uint32_t>(readyWaitMs);
     d.blocks = {4, 4, 3};
     d.tiles = {6, 5};
     launcher::Frame frame;

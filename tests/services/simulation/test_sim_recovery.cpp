@@ -102,8 +102,8 @@ TEST_CASE("a renderer lost mid-frame: its blocks go to the others and the frame 
     for (const proto::ErtMode ert : {proto::ErtMode::Global, proto::ErtMode::None}) {
         INFO("ERT " << proto::nameOf(ert));
         Config config;
-        config.ert = ert;
-        config.readyWaitMs = 1000;
+        config.frame.ert = ert;
+        config.frame.readyWaitMs = 1000;
         // The same frames without a fault: what every block rendered or culled once adds up to.
         launcher::Frame unfaulted;
         {

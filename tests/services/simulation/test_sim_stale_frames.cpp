@@ -82,7 +82,7 @@ struct Outcome {
 Outcome run(const std::function<std::vector<proto::Message>(TestCluster&, const std::string&)>& make) {
     const Scene scene = noiseScene({30, 30});
     Config config;
-    config.readyWaitMs = 1000;  // every transparency exact: the frame does not depend on timing
+    config.frame.readyWaitMs = 1000;  // every transparency exact: the frame does not depend on timing
     Injector* injector = nullptr;
     config.launcherShim = [&](Transport& inner, TestCluster& cluster) {
         auto shim = std::make_unique<Injector>(inner, 1, [&make, &cluster](const std::string& endpoint) {
