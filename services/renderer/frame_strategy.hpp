@@ -4,16 +4,16 @@
 //   ReadySchedule (renderer_ready.cpp): global ERT, schedule ready, pieces rendered as their exact
 //     transparency arrives;
 //   SrcSwap (renderer_src.cpp): SRC and SRCLB, one box with local ERT and binary swap.
-// The shared helpers (sending pieces, transparency requests, block rendering) stay in RendererService.
+// Each sees its renderer only through FrameContext (frame_context.hpp): the shared steps (sending
+// pieces, transparency requests, block rendering) stay in RendererService, behind that interface.
 #pragma once
 
+#include "frame_context.hpp"
 #include "messages.hpp"
 
 #include <memory>
 
 namespace ertvr::service {
-
-class RendererService;
 
 class FrameStrategy {
 public:
@@ -26,11 +26,11 @@ public:
 };
 
 // The strategy of the renderer's current setup: its method, ERT mode and schedule.
-std::unique_ptr<FrameStrategy> makeFrameStrategy(RendererService& renderer, const proto::Setup& setup);
+std::unique_ptr<FrameStrategy> makeFrameStrategy(FrameContext& renderer, const proto::Setup& setup);
 
 // The implementations' makers, each beside its strategy.
-std::unique_ptr<FrameStrategy> makePaperSchedule(RendererService& renderer);
-std::unique_ptr<FrameStrategy> makeReadySchedule(RendererService& renderer);
-std::unique_ptr<FrameStrategy> makeSrcSwap(RendererService& renderer);
+std::unique_ptr<FrameStrategy> makePaperSchedule(FrameContext& renderer);
+std::unique_ptr<FrameStrategy> makeReadySchedule(FrameContext& renderer);
+std::unique_ptr<FrameStrategy> makeSrcSwap(FrameContext& renderer);
 
 }  // namespace ertvr::service

@@ -4,27 +4,29 @@
 // ready at different times, and each is rendered (same rays, same samples) and sent as soon as it
 // is. When none is ready within readyWaitMs, the front-most block's missing pieces are asked for at
 // once, their transparency as it stands.
-#include "renderer_service.hpp"
+#include "frame_strategy.hpp"
 
 #include <algorithm>
+#include <map>
+#include <set>
 #include <stdexcept>
 
 namespace ertvr::service {
 
 class ReadySchedule : public FrameStrategy {
 public:
-    explicit ReadySchedule(RendererService& renderer) : r_(renderer) {}
+    explicit ReadySchedule(FrameContext& renderer) : r_(renderer) {}
 
     void renderFrame(const proto::FrameStart& start) override {
         r_.runCyclicFrame(start, [&](const FramePlan& plan, const std::vector<Work>& work,
-                                     RendererService::FrameTotals& totals) {
+                                     FrameContext::FrameTotals& totals) {
             begin(start.frameId, plan, work, totals);
             run();
         });
     }
 
 private:
-    using Work = RendererService::Work;
+    using Work = FrameContext::Work;
     struct Piece {
         std::size_t work;
         int tile;
@@ -37,7 +39,7 @@ private:
 
     // Asks for every piece's transparency, held, and lays out the frame's pieces.
     void begin(std::uint32_t frameId, const FramePlan& plan, const std::vector<Work>& work,
-               RendererService::FrameTotals& totals) {
+               FrameContext::FrameTotals& totals) {
         frameId_ = frameId;
         plan_ = &plan;
         work_ = &work;
@@ -46,13 +48,13 @@ private:
         pieces_.clear();
         for (std::size_t i = 0; i < work.size(); ++i)
             for (int t : work[i].tiles)
-                pieces_.push_back({i, t, TileGrid::intersect(work[i].footprint, r_.session_->tiles.rect(t))});
+                pieces_.push_back({i, t, TileGrid::intersect(work[i].footprint, r_.session().tiles.rect(t))});
         progress_.assign(work.size(), BlockProgress{});
         for (const Piece& p : pieces_) ++progress_[p.work].piecesLeft;
         pieceOf_.clear();
         for (std::size_t i = 0; i < pieces_.size(); ++i) pieceOf_[{work[pieces_[i].work].block->id, pieces_[i].tile}] = i;
-        eps_ = r_.caster_->epsilon();
-        readyWait_ = std::chrono::milliseconds(r_.session_->setup.frame.readyWaitMs);
+        eps_ = r_.epsilon();
+        readyWait_ = std::chrono::milliseconds(r_.session().setup.frame.readyWaitMs);
         arrived_.clear();
         arrivals_.clear();
         left_ = pieces_.size();
@@ -65,9 +67,9 @@ private:
             // The front-most piece whose transparency is in; none within readyWait: the front-most
             // piece, with its transparency as it stands. (Replies are read only when no piece is known
             // to be ready: a zero-timeout receive would poll for a whole millisecond.)
-            const auto deadline = r_.transport_.now() + readyWait_;
+            const auto deadline = r_.transport().now() + readyWait_;
             while (arrived_.empty() && left_ > 0) {  // (the last pieces may all be culled on arrival)
-                const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - r_.transport_.now());
+                const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - r_.transport().now());
                 if (wait.count() <= 0 || !r_.receiveReply(frameId_, wait, *totals_, &arrivals_)) break;
                 takeArrivals();
             }
@@ -87,24 +89,24 @@ private:
     // be answered at once (once per block, so a slow peer costs readyWait per block). Returns whether
     // a piece can go.
     bool forceFront() {
-        while (front_ < pieces_.size() && (!r_.fetches_.count(blockOf(pieces_[front_])) ||
+        while (front_ < pieces_.size() && (!r_.fetching(blockOf(pieces_[front_])) ||
                                            fetchOf(pieces_[front_]).arrived.count(pieces_[front_].tile)))
             ++front_;
         const std::size_t w = pieces_[front_].work;
         const int block = (*work_)[w].block->id;
         if (!forced_[w]) {
             forced_[w] = true;
-            for (int t : std::vector<int>(r_.fetches_.at(block).missing.begin(), r_.fetches_.at(block).missing.end()))
+            for (int t : std::vector<int>(r_.fetch(block).missing.begin(), r_.fetch(block).missing.end()))
                 r_.requestNow(frameId_, block, t, *totals_);
         }
         // Until a piece can go, or the forced block's replies are all in (its pieces may all have been
         // culled on arrival, the last pieces of the frame among them).
-        while (arrived_.empty() && r_.fetches_.count(block) && !r_.fetches_.at(block).missing.empty())
-            if (r_.receiveReply(frameId_, r_.options_.replyTimeout, *totals_, &arrivals_)) takeArrivals();
+        while (arrived_.empty() && r_.fetching(block) && !r_.fetch(block).missing.empty())
+            if (r_.receiveReply(frameId_, r_.replyTimeout(), *totals_, &arrivals_)) takeArrivals();
             else
                 throw std::runtime_error("frame " + std::to_string(frameId_) + ": no transparency reply for block " +
                                          std::to_string(block) + " within " +
-                                         std::to_string(r_.options_.replyTimeout.count() / 1000) +
+                                         std::to_string(r_.replyTimeout().count() / 1000) +
                                          " s; a compositor is gone");
         return !arrived_.empty();
     }
@@ -133,11 +135,10 @@ private:
         } else {
             if (!b.rendered) {
                 b.rendered = true;
-                r_.delay_.beforeBlock();
-                r_.fault_.countWork();
+                r_.beforeBlockWork();
             }
             SubImage sub;
-            totals_->counters += r_.castRays(w.block->brick, r_.session_->blocks.block(w.block->id).cells,
+            totals_->counters += r_.castRays(w.block->brick, r_.session().blocks.block(w.block->id).cells,
                                              plan_->camera, p.rect, tIn.data(), sub);
             r_.sendPieces(frameId_, w.block->id, p.rect, tile, &sub);
         }
@@ -146,13 +147,13 @@ private:
         if (--b.piecesLeft == 0) {
             ++(b.rendered ? totals_->blocksRendered : totals_->blocksCulled);
             ++(b.exact ? totals_->blocksExact : totals_->blocksStale);
-            r_.fetches_.erase(w.block->id);
+            r_.endFetch(w.block->id);
         }
     }
 
     // The piece's transparency, row by row.
     std::vector<float> tInOf(const Piece& p) const {
-        const RendererService::TransparencyFetch& f = fetchOf(p);
+        const FrameContext::TransparencyFetch& f = fetchOf(p);
         std::vector<float> t;
         t.reserve(static_cast<std::size_t>(p.rect.area()));
         for (int y = p.rect.y0; y < p.rect.y1; ++y) {
@@ -168,14 +169,14 @@ private:
         return std::all_of(tIn.begin(), tIn.end(), [eps](float t) { return t < eps; });
     }
     int blockOf(const Piece& p) const { return (*work_)[p.work].block->id; }
-    RendererService::TransparencyFetch& fetchOf(const Piece& p) const { return r_.fetches_.at(blockOf(p)); }
+    FrameContext::TransparencyFetch& fetchOf(const Piece& p) const { return r_.fetch(blockOf(p)); }
 
-    RendererService& r_;
+    FrameContext& r_;
     // The current frame's.
     std::uint32_t frameId_ = 0;
     const FramePlan* plan_ = nullptr;
     const std::vector<Work>* work_ = nullptr;
-    RendererService::FrameTotals* totals_ = nullptr;
+    FrameContext::FrameTotals* totals_ = nullptr;
     std::vector<Piece> pieces_;                          // list L, then tile id
     std::vector<BlockProgress> progress_;                // by index in work
     std::map<std::pair<int, int>, std::size_t> pieceOf_;  // (block, tile) -> index in pieces_
@@ -188,7 +189,7 @@ private:
     std::size_t front_ = 0;     // every piece before it is done
 };
 
-std::unique_ptr<FrameStrategy> makeReadySchedule(RendererService& renderer) {
+std::unique_ptr<FrameStrategy> makeReadySchedule(FrameContext& renderer) {
     return std::make_unique<ReadySchedule>(renderer);
 }
 

@@ -20,6 +20,7 @@
 
 #include "brick.hpp"
 #include "fault_injection.hpp"
+#include "frame_context.hpp"
 #include "frame_strategy.hpp"
 #include "kd_decomposition.hpp"
 #include "log.hpp"
@@ -41,40 +42,20 @@
 
 namespace ertvr::service {
 
-class RendererService : public Service {
+// The strategies reach it only through FrameContext (privately inherited: the service hands itself
+// to makeFrameStrategy and to no one else).
+class RendererService : public Service, private FrameContext {
 public:
     RendererService(const ServiceOptions& options, Logger& log, Transport& transport)
         : Service(options, log, transport), fault_(proto::Role::Renderer) {}
 
 private:
-    friend class PaperSchedule;
-    friend class ReadySchedule;
-    friend class SrcSwap;
     bool handle(Incoming& in) override;
     // A setup that arrives while a frame is being rendered: the launcher lost a service and deals the
     // work again, so this frame is abandoned (its late messages carry an old frame id and are
     // dropped) and the new setup takes over.
     struct FrameInterrupted {
         proto::Setup setup;
-    };
-    // What a wait inside a frame does with a message that is not the one it waits for: throws
-    // FrameInterrupted for a setup, an error for a shutdown, otherwise logs and drops it.
-    void unexpectedDuringFrame(Incoming& in, const char* when);
-    struct OwnedBlock {
-        int id;
-        Brick brick;
-    };
-    struct FrameTotals {
-        RenderCounters counters;
-        std::uint32_t blocksRendered = 0, blocksCulled = 0, blocksExact = 0, blocksStale = 0;
-        std::uint64_t transparencyRequests = 0;
-        double idleMs = 0;  // waiting for transparency replies
-    };
-    // A block of list L that is on screen, and the tiles its footprint overlaps.
-    struct Work {
-        const OwnedBlock* block;
-        PixelRect footprint;
-        std::vector<int> tiles;
     };
 
     void onSetup(const proto::Setup& setup);
@@ -91,49 +72,43 @@ private:
     // The launcher's BlockData pieces of `boxes` (setup with shipBlocks): each holding goes to take as
     // its last slab arrives.
     void receiveShippedRegions(const std::vector<VoxelBox>& boxes, const RegionSink& take);
-    // The frame of the block-cyclic method around a schedule: the plan, the work of list L, and the
-    // finish to the compositors and the launcher once `schedule` has rendered and sent the work.
-    using CyclicSchedule = std::function<void(const FramePlan& plan, const std::vector<Work>& work, FrameTotals& totals)>;
-    void runCyclicFrame(const proto::FrameStart& start, const CyclicSchedule& schedule);
-    // Culls the block (every pixel of tIn below epsilon) or renders it from tIn (empty: from T = 1)
-    // and sends its pieces.
-    void renderBlock(std::uint32_t frameId, const Work& w, const std::vector<float>& tIn, const FramePlan& plan,
-                     FrameTotals& totals);
-    // Asks the owners of `tiles` for the transparency in front of `block` over its footprint; `hold`:
-    // to be answered once exact.
-    void requestTransparency(std::uint32_t frameId, const Work& w, bool hold, FrameTotals& totals);
-    // Asks again for `block`'s transparency in `tile`, to be answered at once (it replaces the held
-    // request, or finds its reply already on the way).
-    void requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals);
-    // Waits up to `timeout` for one message; a transparency reply goes to its block's fetch (and its
-    // (block, tile) to `arrivals` if given). Returns false when nothing came. The wait counts as idle.
-    bool receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,
-                      std::vector<std::pair<int, int>>* arrivals = nullptr);
-    // Waits for every reply to `block`'s requests (replies to other blocks' requests are kept for
-    // them) and returns the transparency, one value per pixel of its footprint.
-    std::vector<float> awaitTransparency(std::uint32_t frameId, int block, FrameTotals& totals);
     // The complete fetch of `block`, counted as exact or stale; the fetch is gone afterwards.
     std::vector<float> takeTransparency(int block, FrameTotals& totals);
-    // The ray caster on the session's threads, its work reported to the transport (which charges it
-    // in the simulation).
-    RenderCounters castRays(const Brick& brick, const CellBox& region, const Camera& camera, const PixelRect& rect,
-                            const float* transparencyIn, SubImage& out);
-    void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
-                    const SubImage* sub);
 
-    // The finish of a frame: its counters, its traffic since `sentBefore`, its CPU time since `cpuBefore`.
+    // FrameContext (frame_context.hpp says what each does).
+    const Session& session() const override { return *session_; }
+    Transport& transport() override { return transport_; }
+    std::chrono::milliseconds replyTimeout() const override { return options_.replyTimeout; }
+    const std::vector<OwnedBlock>& ownedBlocks() const override { return owned_; }
+    float epsilon() const override { return caster_->epsilon(); }
+    void runCyclicFrame(const proto::FrameStart& start, const CyclicSchedule& schedule) override;
+    void renderBlock(std::uint32_t frameId, const Work& w, const std::vector<float>& tIn, const FramePlan& plan,
+                     FrameTotals& totals) override;
+    void requestTransparency(std::uint32_t frameId, const Work& w, bool hold, FrameTotals& totals) override;
+    void requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals) override;
+    bool receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,
+                      std::vector<std::pair<int, int>>* arrivals = nullptr) override;
+    std::vector<float> awaitTransparency(std::uint32_t frameId, int block, FrameTotals& totals) override;
+    bool fetching(int block) const override { return fetches_.count(block) > 0; }
+    TransparencyFetch& fetch(int block) override { return fetches_.at(block); }
+    void endFetch(int block) override { fetches_.erase(block); }
+    void beforeBlockWork() override {
+        delay_.beforeBlock();
+        fault_.countWork();
+    }
+    RenderCounters castRays(const Brick& brick, const CellBox& region, const Camera& camera, const PixelRect& rect,
+                            const float* transparencyIn, SubImage& out) override;
+    void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
+                    const SubImage* sub) override;
+    int dealerTo(const std::string& endpoint) override { return Service::dealerTo(endpoint); }
+    void unexpectedDuringFrame(Incoming& in, const char* when) override;
+    void sendToLauncher(const proto::Message& message) override { Service::sendToLauncher(message); }
     proto::RendererFinish finishMessage(std::uint32_t frameId, const FrameTotals& totals, double renderMs,
-                                        const TrafficByType& sentBefore, double cpuBefore) const;
+                                        const TrafficByType& sentBefore, double cpuBefore) const override;
 
     std::unique_ptr<Session> session_;
     std::vector<int> compositorSockets_;  // DEALER per compositor rank
     std::vector<OwnedBlock> owned_;
-    struct TransparencyFetch {
-        PixelRect footprint;
-        std::vector<float> transparency;
-        std::set<int> missing;       // tiles whose reply has not come
-        std::map<int, bool> arrived;  // tile -> whether its reply was exact
-    };
     std::map<int, TransparencyFetch> fetches_;  // by block id, in the current frame
     std::unique_ptr<FrameStrategy> strategy_;   // the setup's, made once it is loaded
     std::unique_ptr<TransferFunction> function_;

@@ -2,9 +2,10 @@
 // decomposition, local ERT, and binary-swap compositing among the renderers, then the final piece
 // goes to the launcher. SRCLB holds a margin around its box, so the launcher can move the split
 // planes per viewpoint within it.
-#include "renderer_service.hpp"
+#include "frame_strategy.hpp"
 
 #include "compositing.hpp"
+#include "kd_decomposition.hpp"
 #include "process_stats.hpp"
 
 #include <stdexcept>
@@ -36,11 +37,11 @@ void compositeRect(SubImage& image, const PixelRect& r, const std::vector<float>
 // came early.
 class SrcSwap : public FrameStrategy {
 public:
-    explicit SrcSwap(RendererService& renderer)
+    explicit SrcSwap(FrameContext& renderer)
         : r_(renderer),
-          tree_(r_.session_->geometry, static_cast<int>(r_.session_->setup.renderers)),
-          holdings_(r_.session_->holdings(static_cast<int>(r_.session_->setup.rank)).front().cells) {
-        const proto::Setup& setup = r_.session_->setup;
+          tree_(r_.session().geometry, static_cast<int>(r_.session().setup.renderers)),
+          holdings_(r_.session().holdings(static_cast<int>(r_.session().setup.rank)).front().cells) {
+        const proto::Setup& setup = r_.session().setup;
         for (std::size_t i = 0; i < setup.peerEndpoints.size(); ++i)
             peerSockets_.push_back(i == setup.rank ? -1 : r_.dealerTo(setup.peerEndpoints[i]));
     }
@@ -57,7 +58,7 @@ private:
     PixelRect swap(std::uint32_t frameId, const KdDecomposition& tree, const Camera& camera, SubImage& full);
     proto::SwapPiece awaitSwapPiece(std::uint32_t frameId, int round);
 
-    RendererService& r_;
+    FrameContext& r_;
     KdDecomposition tree_;             // the nominal decomposition
     CellBox holdings_;                 // the cells this renderer holds
     std::vector<int> peerSockets_;     // DEALER per renderer rank (-1: itself)
@@ -72,11 +73,11 @@ proto::SwapPiece SrcSwap::awaitSwapPiece(std::uint32_t frameId, int round) {
             swapInbox_.erase(early);
             return piece;
         }
-        auto in = r_.transport_.receive(r_.options_.replyTimeout);
+        auto in = r_.transport().receive(r_.replyTimeout());
         if (!in)
             throw std::runtime_error("frame " + std::to_string(frameId) + ": no binary-swap piece for round " +
                                      std::to_string(round) + " within " +
-                                     std::to_string(r_.options_.replyTimeout.count() / 1000) + " s; a renderer is gone");
+                                     std::to_string(r_.replyTimeout().count() / 1000) + " s; a renderer is gone");
         if (auto* piece = std::get_if<proto::SwapPiece>(&in->message)) {
             swapInbox_[{piece->frameId, piece->round}] = std::move(*piece);
         } else {
@@ -86,7 +87,7 @@ proto::SwapPiece SrcSwap::awaitSwapPiece(std::uint32_t frameId, int round) {
 }
 
 CellBox SrcSwap::frameBox(const proto::FrameStart& start, const KdDecomposition& tree) const {
-    const CellBox box = tree.box(static_cast<int>(r_.session_->setup.rank));
+    const CellBox box = tree.box(static_cast<int>(r_.session().setup.rank));
     for (int a = 0; a < 3; ++a)
         if (box.lo[a] < holdings_.lo[a] || box.hi[a] > holdings_.hi[a])
             throw std::runtime_error("frame " + std::to_string(start.frameId) +
@@ -95,12 +96,12 @@ CellBox SrcSwap::frameBox(const proto::FrameStart& start, const KdDecomposition&
 }
 
 PixelRect SrcSwap::swap(std::uint32_t frameId, const KdDecomposition& tree, const Camera& camera, SubImage& full) {
-    const proto::Setup& setup = r_.session_->setup;
+    const proto::Setup& setup = r_.session().setup;
     const SwapSchedule schedule = binarySwapSchedule(tree, static_cast<int>(setup.rank), camera, setup.spacing, full.rect);
     for (const SwapStep& step : schedule.steps) {
         const int socket = peerSockets_.at(static_cast<std::size_t>(step.partner));
         if (step.kind != SwapStep::Kind::ReceiveAll)
-            r_.transport_.send(socket, proto::SwapPiece{frameId, step.round, step.send, copyRect(full, step.send)});
+            r_.transport().send(socket, proto::SwapPiece{frameId, step.round, step.send, copyRect(full, step.send)});
         if (step.kind == SwapStep::Kind::SendAll) continue;
         const proto::SwapPiece piece = awaitSwapPiece(frameId, step.round);
         if (piece.rect.x0 != step.keep.x0 || piece.rect.y0 != step.keep.y0 || piece.rect.x1 != step.keep.x1 ||
@@ -108,16 +109,16 @@ PixelRect SrcSwap::swap(std::uint32_t frameId, const KdDecomposition& tree, cons
             throw std::runtime_error("frame " + std::to_string(frameId) + ": binary-swap round " +
                                      std::to_string(step.round) + " brought another rectangle than this renderer keeps");
         compositeRect(full, step.keep, piece.pixels, step.partnerInFront);
-        r_.transport_.spent({0, 0, static_cast<std::uint64_t>(step.keep.area())});
+        r_.transport().spent({0, 0, static_cast<std::uint64_t>(step.keep.area())});
     }
     return schedule.finalPiece;
 }
 
 void SrcSwap::renderFrame(const proto::FrameStart& start) {
-    const auto begin = r_.transport_.now();
-    const TrafficByType sentBefore = r_.transport_.sent();
-    const double cpuBefore = r_.transport_.cpuMilliseconds();
-    const Session& session = *r_.session_;
+    const auto begin = r_.transport().now();
+    const TrafficByType sentBefore = r_.transport().sent();
+    const double cpuBefore = r_.transport().cpuMilliseconds();
+    const Session& session = r_.session();
     const KdDecomposition tree = start.splits.empty() ? tree_ : tree_.withSplits(start.splits);
     const CellBox box = frameBox(start, tree);
 
@@ -127,9 +128,9 @@ void SrcSwap::renderFrame(const proto::FrameStart& start) {
     // Local ERT (every box starts at T = 1), the rays of the box's footprint; the rest stays blank.
     SubImage sub;
     const RenderCounters counters =
-        r_.castRays(r_.owned_.front().brick, box, camera,
+        r_.castRays(r_.ownedBlocks().front().brick, box, camera,
                     camera.footprint(session.geometry.worldBox(box, session.setup.spacing)), nullptr, sub);
-    const double renderMs = std::chrono::duration<double, std::milli>(r_.transport_.now() - begin).count();
+    const double renderMs = std::chrono::duration<double, std::milli>(r_.transport().now() - begin).count();
     SubImage full;
     full.reset(image);
     for (int y = sub.rect.y0; y < sub.rect.y1; ++y)
@@ -138,12 +139,12 @@ void SrcSwap::renderFrame(const proto::FrameStart& start) {
     const PixelRect finalPiece = swap(start.frameId, tree, camera, full);
     r_.sendToLauncher(proto::TileResult{start.frameId, session.setup.rank, finalPiece, copyRect(full, finalPiece)});
 
-    RendererService::FrameTotals totals;
+    FrameContext::FrameTotals totals;
     totals.counters = counters;
     totals.blocksRendered = 1;
     r_.sendToLauncher(r_.finishMessage(start.frameId, totals, renderMs, sentBefore, cpuBefore));
 }
 
-std::unique_ptr<FrameStrategy> makeSrcSwap(RendererService& renderer) { return std::make_unique<SrcSwap>(renderer); }
+std::unique_ptr<FrameStrategy> makeSrcSwap(FrameContext& renderer) { return std::make_unique<SrcSwap>(renderer); }
 
 }  // namespace ertvr::service
