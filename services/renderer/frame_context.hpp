@@ -74,6 +74,10 @@ public:
     // (block, tile) to `arrivals` if given). Returns false when nothing came. The wait counts as idle.
     virtual bool receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,
                               std::vector<std::pair<int, int>>* arrivals = nullptr) = 0;
+    // receiveReply with the reply timeout, for a wait on `block`'s replies: nothing within it throws,
+    // naming the block (a compositor is gone).
+    virtual void awaitReply(std::uint32_t frameId, int block, FrameTotals& totals,
+                            std::vector<std::pair<int, int>>* arrivals = nullptr) = 0;
     // Waits for every reply to `block`'s requests (replies to other blocks' requests are kept for
     // them) and returns the transparency, one value per pixel of its footprint.
     virtual std::vector<float> awaitTransparency(std::uint32_t frameId, int block, FrameTotals& totals) = 0;

@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <map>
 #include <set>
-#include <stdexcept>
 
 namespace ertvr::service {
 
@@ -101,13 +100,10 @@ private:
         }
         // Until a piece can go, or the forced block's replies are all in (its pieces may all have been
         // culled on arrival, the last pieces of the frame among them).
-        while (arrived_.empty() && r_.fetching(block) && !r_.fetch(block).missing.empty())
-            if (r_.receiveReply(frameId_, r_.replyTimeout(), *totals_, &arrivals_)) takeArrivals();
-            else
-                throw std::runtime_error("frame " + std::to_string(frameId_) + ": no transparency reply for block " +
-                                         std::to_string(block) + " within " +
-                                         std::to_string(r_.replyTimeout().count() / 1000) +
-                                         " s; a compositor is gone");
+        while (arrived_.empty() && r_.fetching(block) && !r_.fetch(block).missing.empty()) {
+            r_.awaitReply(frameId_, block, *totals_, &arrivals_);
+            takeArrivals();
+        }
         return !arrived_.empty();
     }
 

@@ -324,12 +324,16 @@ bool RendererService::receiveReply(std::uint32_t frameId, std::chrono::milliseco
     return true;
 }
 
+void RendererService::awaitReply(std::uint32_t frameId, int block, FrameTotals& totals,
+                                 std::vector<std::pair<int, int>>* arrivals) {
+    if (!receiveReply(frameId, options_.replyTimeout, totals, arrivals))
+        throw std::runtime_error("frame " + std::to_string(frameId) + ": no transparency reply for block " +
+                                 std::to_string(block) + " within " +
+                                 std::to_string(options_.replyTimeout.count() / 1000) + " s; a compositor is gone");
+}
+
 std::vector<float> RendererService::awaitTransparency(std::uint32_t frameId, int block, FrameTotals& totals) {
-    while (!fetches_.at(block).missing.empty())
-        if (!receiveReply(frameId, options_.replyTimeout, totals))
-            throw std::runtime_error("frame " + std::to_string(frameId) + ": no transparency reply for block " +
-                                     std::to_string(block) + " within " +
-                                     std::to_string(options_.replyTimeout.count() / 1000) + " s; a compositor is gone");
+    while (!fetches_.at(block).missing.empty()) awaitReply(frameId, block, totals);
     return takeTransparency(block, totals);
 }
 

@@ -88,6 +88,8 @@ private:
     void requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals) override;
     bool receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,
                       std::vector<std::pair<int, int>>* arrivals = nullptr) override;
+    void awaitReply(std::uint32_t frameId, int block, FrameTotals& totals,
+                    std::vector<std::pair<int, int>>* arrivals = nullptr) override;
     std::vector<float> awaitTransparency(std::uint32_t frameId, int block, FrameTotals& totals) override;
     bool fetching(int block) const override { return fetches_.count(block) > 0; }
     TransparencyFetch& fetch(int block) override { return fetches_.at(block); }
