@@ -51,7 +51,8 @@ struct KernelContext {
     // finds a position's voxel in the brick.
     std::ptrdiff_t strideY, strideZ, originIndex;
     CellBox region;  // the occupied cells of the region render() was given: where rays walk
-    PixelRect rect;
+    PixelRect rect;  // the pixels of `out`
+    PixelRect cast;  // those of them whose rays can reach the region: the only ones walked
     const float* transparencyIn;
     SubImage* out;
     std::array<double, 3> spacing;
@@ -683,9 +684,9 @@ private:
 
 template <class V, bool kShaded, Interpolation kInterp, class Accum, bool kSkipping>
 void renderRows(const KernelContext& c, std::atomic<int>& nextRow, RenderCounters& n) {
-    for (int y = nextRow.fetch_add(1); y < c.rect.y1; y = nextRow.fetch_add(1)) {
+    for (int y = nextRow.fetch_add(1); y < c.cast.y1; y = nextRow.fetch_add(1)) {
         const std::size_t row = static_cast<std::size_t>(y - c.rect.y0) * c.rect.width();
-        for (int x = c.rect.x0; x < c.rect.x1; ++x) {
+        for (int x = c.cast.x0; x < c.cast.x1; ++x) {
             const std::size_t at = row + (x - c.rect.x0);
             const float tIn = c.transparencyIn ? c.transparencyIn[at] : 1.0f;
             if (tIn < c.epsilon) {
@@ -763,6 +764,23 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     c.originIndex = shift(0) + c.strideY * shift(1) + c.strideZ * shift(2);
     c.region = grid_.occupiedBox(region);
     c.rect = rect;
+    // A pixel outside the region's footprint has a ray that misses the region: begin() would reject
+    // it after the camera ray and a clip, counting nothing, so it is not visited at all (it keeps
+    // the transparent pixel reset() wrote). In a sequential frame most of the image is such pixels.
+    const PixelRect footprint = camera.footprint(grid_.worldBox(region, spacing_));
+    c.cast = {std::max(rect.x0, footprint.x0), std::max(rect.y0, footprint.y0), std::min(rect.x1, footprint.x1),
+              std::min(rect.y1, footprint.y1)};
+    if (c.cast.isEmpty()) c.cast = {rect.x0, rect.y0, rect.x0, rect.y0};
+    // The pixels left out still count as skipped when they were opaque already, as in the walk.
+    if (transparencyIn) {
+        for (int y = rect.y0; y < rect.y1; ++y)
+            for (int x = rect.x0; x < rect.x1; ++x) {
+                const bool walked = y >= c.cast.y0 && y < c.cast.y1 && x >= c.cast.x0 && x < c.cast.x1;
+                const std::size_t at = static_cast<std::size_t>(y - rect.y0) * rect.width() + (x - rect.x0);
+                if (!walked && transparencyIn[at] < epsilon_) ++total.pixelsSkippedOpaque;
+            }
+    }
+    if (c.cast.isEmpty()) return total;
     c.transparencyIn = transparencyIn;
     c.out = &out;
     c.spacing = spacing_;
@@ -800,8 +818,8 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     const RowKernel kernel = withVoxelType(brick.type(), [&](auto tag) {
         return selectKernel<typename decltype(tag)::type>(spec_);
     });
-    std::atomic<int> nextRow{rect.y0};
-    threads = std::clamp(threads, 1, std::max(1, rect.height()));
+    std::atomic<int> nextRow{c.cast.y0};
+    threads = std::clamp(threads, 1, std::max(1, c.cast.height()));
     std::vector<RenderCounters> counters(static_cast<std::size_t>(threads));
     std::vector<std::thread> workers;
     for (int i = 1; i < threads; ++i)
