@@ -2,7 +2,9 @@
 // documented little-endian layout, and decode turns every kind of malformed input (truncation,
 // forged counts, bad enums, inconsistent fields, random noise) into a ProtocolError naming the
 // message and the field, never a crash or a huge allocation.
+#include "message_compare.hpp"
 #include "messages.hpp"
+#include "sample_messages.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -12,111 +14,29 @@
 #include <limits>
 #include <random>
 #include <string>
-#include <tuple>
 #include <vector>
 
 using namespace ertvr::proto;
 using ertvr::PixelRect;
-using ertvr::RenderCounters;
-using ertvr::Vec3;
-using ertvr::ViewSpec;
 using Bytes = std::vector<std::uint8_t>;
 using Catch::Matchers::Contains;
+using ertvr::test::compositorSetup;
+using ertvr::test::differences;
+using ertvr::test::fieldValues;
+using ertvr::test::sampleFrameStart;
+using ertvr::test::sampleSetup;
+using ertvr::test::sampleSubimage;
+using ertvr::test::srclbSetup;
 
 namespace {
 
-// ---- Field-by-field equality; floats compare bit for bit so NaN payloads count too.
-
-bool same(const PixelRect& a, const PixelRect& b) {
-    return std::tie(a.x0, a.y0, a.x1, a.y1) == std::tie(b.x0, b.y0, b.x1, b.y1);
+// Field by field, as message_compare.hpp walks them; floats bit for bit so NaN payloads count too.
+template <class M>
+bool same(const M& a, const M& b) {
+    const std::string differ = differences(fieldValues(a), fieldValues(b));
+    if (!differ.empty()) UNSCOPED_INFO(differ);
+    return differ.empty();
 }
-bool same(const std::vector<float>& a, const std::vector<float>& b) {
-    return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
-}
-bool same(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
-bool same(const ViewSpec& a, const ViewSpec& b) {
-    return a.kind == b.kind && a.azimuthDeg == b.azimuthDeg && a.elevationDeg == b.elevationDeg &&
-           a.distance == b.distance && same(a.eye, b.eye) && same(a.center, b.center);
-}
-bool same(const RenderCounters& a, const RenderCounters& b) {
-    return std::tie(a.samples, a.samplesSkippedEmpty, a.raysCast, a.raysTerminatedEarly, a.pixelsSkippedOpaque,
-                    a.gradientEvaluations) == std::tie(b.samples, b.samplesSkippedEmpty, b.raysCast,
-                                                       b.raysTerminatedEarly, b.pixelsSkippedOpaque,
-                                                       b.gradientEvaluations);
-}
-bool same(const Setup& a, const Setup& b) {
-    const auto fields = [](const Setup& s) {
-        return std::tie(s.role, s.rank, s.sceneJson, s.sceneDir, s.volumeDims, s.spacing, s.cellSize, s.blockCounts,
-                        s.tileCounts, s.imageWidth, s.imageHeight, s.renderers, s.compositors, s.blockOwner,
-                        s.tileOwner, s.compositorEndpoints, s.frame.ert, s.threads, s.frame.prefetch, s.frame.method, s.peerEndpoints,
-                        s.marginCells, s.shipBlocks, s.subimageEncoding, s.frame.schedule, s.frame.readyWaitMs, s.session);
-    };
-    return fields(a) == fields(b);
-}
-bool same(const ertvr::CellBox& a, const ertvr::CellBox& b) { return a.lo == b.lo && a.hi == b.hi; }
-bool same(const Ready& a, const Ready& b) {
-    bool occupied = a.occupied.size() == b.occupied.size();
-    for (std::size_t i = 0; occupied && i < a.occupied.size(); ++i)
-        occupied = a.occupied[i].block == b.occupied[i].block && same(a.occupied[i].cells, b.occupied[i].cells);
-    return occupied && std::tie(a.role, a.rank, a.peakRssBytes, a.blocksLoaded) == std::tie(b.role, b.rank, b.peakRssBytes, b.blocksLoaded);
-}
-bool same(const Occupancy& a, const Occupancy& b) {
-    bool equal = a.cells.size() == b.cells.size();
-    for (std::size_t i = 0; equal && i < a.cells.size(); ++i) equal = same(a.cells[i], b.cells[i]);
-    return equal;
-}
-bool same(const FrameStart& a, const FrameStart& b) {
-    return a.frameId == b.frameId && same(a.view, b.view) && a.splits == b.splits;
-}
-bool same(const SwapPiece& a, const SwapPiece& b) {
-    return a.frameId == b.frameId && a.round == b.round && same(a.rect, b.rect) && same(a.pixels, b.pixels);
-}
-bool same(const TransparencyRequest& a, const TransparencyRequest& b) {
-    return std::tie(a.frameId, a.blockId, a.tileId, a.holdUntilReady) == std::tie(b.frameId, b.blockId, b.tileId, b.holdUntilReady) &&
-           same(a.rect, b.rect);
-}
-bool same(const TransparencyReply& a, const TransparencyReply& b) {
-    return std::tie(a.frameId, a.blockId, a.tileId) == std::tie(b.frameId, b.blockId, b.tileId) &&
-           same(a.rect, b.rect) && same(a.transparency, b.transparency) && a.exact == b.exact;
-}
-bool same(const Subimage& a, const Subimage& b) {
-    return std::tie(a.frameId, a.blockId, a.tileId, a.culled, a.encoding) == std::tie(b.frameId, b.blockId, b.tileId, b.culled, b.encoding) &&
-           same(a.rect, b.rect) && same(a.pixels, b.pixels);
-}
-bool same(const std::vector<TrafficEntry>& a, const std::vector<TrafficEntry>& b) {
-    if (a.size() != b.size()) return false;
-    for (std::size_t i = 0; i < a.size(); ++i)
-        if (std::tie(a[i].type, a[i].messages, a[i].bytes) != std::tie(b[i].type, b[i].messages, b[i].bytes)) return false;
-    return true;
-}
-bool same(const RendererFinish& a, const RendererFinish& b) {
-    const auto fields = [](const RendererFinish& m) {
-        return std::tie(m.frameId, m.rank, m.renderMs, m.blocksRendered, m.blocksCulled, m.transparencyRequests,
-                        m.messagesSent, m.bytesSent, m.peakRssBytes, m.blocksExact, m.blocksStale, m.idleMs);
-    };
-    return fields(a) == fields(b) && same(a.counters, b.counters) && same(a.traffic, b.traffic) && a.cpuMs == b.cpuMs;
-}
-bool same(const TileResult& a, const TileResult& b) {
-    return std::tie(a.frameId, a.tileId) == std::tie(b.frameId, b.tileId) && same(a.rect, b.rect) &&
-           same(a.pixels, b.pixels);
-}
-bool same(const TileBatch& a, const TileBatch& b) {
-    bool tiles = a.frameId == b.frameId && a.tiles.size() == b.tiles.size();
-    for (std::size_t i = 0; tiles && i < a.tiles.size(); ++i)
-        tiles = a.tiles[i].tileId == b.tiles[i].tileId && same(a.tiles[i].rect, b.tiles[i].rect) &&
-                same(a.tiles[i].pixels, b.tiles[i].pixels);
-    return tiles;
-}
-bool same(const CompositorFinish& a, const CompositorFinish& b) {
-    const auto fields = [](const CompositorFinish& m) {
-        return std::tie(m.frameId, m.rank, m.subimagesComposited, m.subimagesBufferedEarly,
-                        m.transparencyRequestsServed, m.messagesReceived, m.bytesReceived, m.peakRssBytes,
-                        m.stalenessServedSum, m.stalenessExactSum, m.stalenessCount, m.requestsHeld);
-    };
-    return fields(a) == fields(b) && same(a.traffic, b.traffic) && a.cpuMs == b.cpuMs;
-}
-bool same(const Error& a, const Error& b) { return a.code == b.code && a.text == b.text; }
-bool same(const Shutdown&, const Shutdown&) { return true; }
 
 template <typename T>
 T roundTrip(const T& message) {
@@ -138,96 +58,26 @@ void putF64(Bytes& bytes, std::size_t offset, double value) {
     for (int i = 0; i < 8; ++i) bytes[offset + i] = static_cast<std::uint8_t>(bits >> (8 * i));
 }
 
-// ---- Sample messages: every field away from its default.
-
-Setup sampleSetup() {
-    Setup s;
-    s.role = Role::Renderer;
-    s.rank = 1;
-    s.sceneJson = R"({"volume": {"generator": {"kind": "sphere"}}, "name": "k\u00e4se"})";
-    s.sceneDir = std::string("/data/scenes\0odd", 16);
-    s.volumeDims = {64, 32, 16};
-    s.spacing = {1.0, 0.5, 2.25};
-    s.cellSize = 8;
-    s.blockCounts = {2, 2, 1};
-    s.tileCounts = {3, 2};
-    s.imageWidth = 640;
-    s.imageHeight = 480;
-    s.renderers = 2;
-    s.compositors = 3;
-    s.blockOwner = {0, 1, 1, 0};
-    s.tileOwner = {0, 1, 2, 2, 1, 0};
-    s.compositorEndpoints = {"tcp://10.0.0.1:5555", "tcp://10.0.0.2:5555", "ipc:///tmp/ertvr-cp2"};
-    s.frame.ert = ErtMode::Local;
-    s.threads = 2;
-    s.frame.prefetch = true;
-    s.frame.schedule = Schedule::Ready;
-    s.frame.readyWaitMs = 35;
-    return s;
-}
-
 // Byte offset of blockOwner's first element in the encoding of `s`: header, role, rank, the two
 // strings, volumeDims, spacing, cellSize, blockCounts, tileCounts, image size, process counts, count.
 std::size_t firstBlockOwnerOffset(const Setup& s) {
     return 8 + 1 + 4 + (4 + s.sceneJson.size()) + (4 + s.sceneDir.size()) + 12 + 24 + 4 + 12 + 8 + 8 + 8 + 4;
 }
 
-FrameStart sampleFrameStart() {
-    FrameStart f;
-    f.frameId = 42;
-    f.view.kind = ViewSpec::Kind::LookAt;
-    f.view.azimuthDeg = -37.5;
-    f.view.elevationDeg = 12.25;
-    f.view.distance = 321.0;
-    f.view.eye = {1.5, -2.5, 3.5};
-    f.view.center = {-0.125, 0.0, 1e-300};
-    return f;
-}
-
-// rect 4x6 at (4, 6), 96 floats including values a renderer should never produce but must not
-// crash on: NaN, infinity, negative zero.
-Subimage sampleSubimage() {
-    Subimage s;
-    s.frameId = 7;
-    s.blockId = 3;
-    s.tileId = 5;
-    s.culled = true;
-    s.rect = {4, 6, 8, 12};
-    for (int i = 0; i < 96; ++i) s.pixels.push_back(0.25f * static_cast<float>(i) - 3.0f);
-    s.pixels[10] = std::numeric_limits<float>::quiet_NaN();
-    s.pixels[11] = std::numeric_limits<float>::infinity();
-    s.pixels[12] = -0.0f;
-    return s;
+// Offset of the byte `back` bytes before the session in the encoding of sampleSetup(): its last fields
+// are ert u8, threads u32, prefetch, method, an empty peerEndpoints u32, marginCells i32, shipBlocks,
+// subimageEncoding, schedule u8, readyWaitMs u32, then the session (u32 count and its bytes).
+std::size_t beforeSession(const Bytes& bytes, std::size_t back) {
+    return bytes.size() - (4 + sampleSetup().session.size()) - back;
 }
 
 }  // namespace
 
+// Every sample of sample_messages.hpp survives the round trip field for field (test_sample_messages.cpp);
+// here the rules between fields, and the values that need more than a field-by-field comparison.
 TEST_CASE("every message type survives a round trip", "[proto]") {
-    SECTION("setup") {
-        const Setup s = sampleSetup();
-        CHECK(same(s, roundTrip(s)));
-        Setup named = s;
-        named.session = "5e1f0a2c@render-host";
-        CHECK(same(named, roundTrip(named)));
-    }
-    SECTION("setup for a compositor without endpoints") {
-        Setup s = sampleSetup();
-        s.role = Role::Compositor;
-        s.rank = 2;
-        s.compositorEndpoints.clear();
-        s.frame.ert = ErtMode::None;
-        CHECK(same(s, roundTrip(s)));
-    }
     SECTION("setup for SRCLB: renderers only, peers and a margin") {
-        Setup s = sampleSetup();
-        s.frame.method = Method::Srclb;
-        s.compositors = 0;
-        s.tileOwner.clear();
-        s.blockOwner.clear();
-        s.compositorEndpoints.clear();
-        s.peerEndpoints.assign(s.renderers, "tcp://10.0.0.1:7000");
-        s.marginCells = 5;
-        CHECK(same(s, roundTrip(s)));
+        const Setup s = srclbSetup();
         Setup withCompositors = s;
         withCompositors.compositors = 1;
         CHECK_THROWS_WITH(encode(withCompositors), Contains("setup: method"));
@@ -239,128 +89,44 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK_THROWS_WITH(encode(negativeMargin), Contains("setup: marginCells"));
     }
     SECTION("swap_piece") {
-        SwapPiece piece{8, -1, {2, 3, 4, 4}, {}};
-        for (int i = 0; i < 8; ++i) piece.pixels.push_back(0.125f * i);
-        CHECK(same(piece, roundTrip(piece)));
+        SwapPiece piece = ertvr::test::sampleOf<SwapPiece>();
         piece.pixels.pop_back();
         CHECK_THROWS_WITH(encode(piece), Contains("swap_piece: pixels"));
     }
     SECTION("block_data") {
-        BlockData block{4, {1, 2, 3}, {3, 3, 5}, ertvr::VoxelType::UInt8, std::vector<float>{}};
-        for (int i = 0; i < 4; ++i) std::get<std::vector<float>>(block.values).push_back(0.5f * i);
-        Message back = roundTrip(block);
-        CHECK(std::get<BlockData>(back).values == block.values);
-        CHECK(std::get<BlockData>(back).hi == block.hi);
-        CHECK(std::get<BlockData>(back).holding == 4);
-        CHECK(std::get<BlockData>(back).sourceType == ertvr::VoxelType::UInt8);
         // In the file's type: a byte a voxel for uint8, two for int16 (sign kept), bit for bit.
         const BlockData bytes{1, {0, 0, 0}, {2, 2, 1}, ertvr::VoxelType::UInt8, std::vector<std::uint8_t>{0, 1, 200, 255}};
         const Bytes wire = encode(bytes);
         CHECK(wire.size() == 8 + 4 + 24 + 1 + 1 + 4 + 4);
         CHECK(std::get<BlockData>(decode(wire.data(), wire.size())).values == bytes.values);
-        const BlockData shorts{1, {0, 0, 0}, {3, 1, 1}, ertvr::VoxelType::Int16, std::vector<std::int16_t>{-32768, -1, 32767}};
-        CHECK(roundTrip(shorts).values == shorts.values);
-        const BlockData words{1, {0, 0, 0}, {2, 1, 1}, ertvr::VoxelType::UInt16, std::vector<std::uint16_t>{0, 65535}};
-        CHECK(roundTrip(words).values == words.values);
         Bytes badType = wire;
         badType[8 + 4 + 24 + 1] = 4;  // the values' type: no such voxel type
         CHECK_THROWS_WITH(decode(badType.data(), badType.size()), Contains("block_data: values: voxel type 4"));
         Bytes badSource = wire;
         badSource[8 + 4 + 24] = 9;
         CHECK_THROWS_WITH(decode(badSource.data(), badSource.size()), Contains("block_data: sourceType"));
+        BlockData block = ertvr::test::sampleOf<BlockData>();
         std::get<std::vector<float>>(block.values).pop_back();
         CHECK_THROWS_WITH(encode(block), Contains("block_data: values: expected 4 values"));
         BlockData empty{0, {2, 2, 2}, {2, 3, 3}, ertvr::VoxelType::Float32, std::vector<float>{}};
         CHECK_THROWS_WITH(encode(empty), Contains("block_data: box"));
     }
-    SECTION("frame_start with SRCLB splits") {
-        FrameStart f = sampleFrameStart();
-        f.splits = {4, 9, 2};
-        CHECK(same(f, roundTrip(f)));
-    }
-    SECTION("ready") {
-        const Ready r{Role::Renderer, 3, 0x0123456789abcdefULL, 17, {{4, {{0, 8, 2}, {3, 9, 5}}}, {7, {{1, 1, 1}, {1, 1, 1}}}}};
-        CHECK(same(r, roundTrip(r)));
+    SECTION("ready and frame_start with their defaults") {
         CHECK(same(Ready{}, roundTrip(Ready{})));
-    }
-    SECTION("occupancy") {
-        const Occupancy o{{{{0, 0, 0}, {2, 3, 4}}, {{5, 5, 5}, {5, 5, 5}}, {{8, 0, 1}, {16, 1, 2}}}};
-        CHECK(same(o, roundTrip(o)));
+        CHECK_FALSE(roundTrip(ertvr::test::orbitFrameStart()).view.distance.has_value());
     }
     SECTION("occupancy and ready: a box must have 0 <= lo <= hi") {
         CHECK_THROWS_WITH(encode(Occupancy{{{{0, 3, 0}, {1, 2, 1}}}}), Contains("occupancy: cells"));
         CHECK_THROWS_WITH(encode(Occupancy{{{{-1, 0, 0}, {1, 2, 1}}}}), Contains("occupancy: cells"));
         CHECK_THROWS_WITH(encode(Ready{Role::Renderer, 0, 0, 0, {{0, {{2, 0, 0}, {1, 1, 1}}}}}), Contains("ready: occupied"));
     }
-    SECTION("frame_start, look-at") {
-        const FrameStart f = sampleFrameStart();
-        CHECK(same(f, roundTrip(f)));
-    }
-    SECTION("frame_start, orbit without distance") {
-        FrameStart f = sampleFrameStart();
-        f.view.kind = ViewSpec::Kind::Orbit;
-        f.view.distance.reset();
-        const FrameStart back = roundTrip(f);
-        CHECK(same(f, back));
-        CHECK_FALSE(back.view.distance.has_value());
-    }
-    SECTION("transparency_request") {
-        for (bool hold : {false, true}) {
-            const TransparencyRequest t{9, 8, 7, {1, 2, 65536, 65536}, hold};
-            const TransparencyRequest back = roundTrip(t);
-            CHECK(same(t, back));
-            CHECK(back.holdUntilReady == hold);
-        }
-    }
-    SECTION("transparency_reply") {
-        for (bool exact : {false, true}) {
-            TransparencyReply t{1, 2, 3, {10, 20, 13, 22}, {}, exact};
-            for (int i = 0; i < 6; ++i) t.transparency.push_back(1.0f / static_cast<float>(i + 1));
-            const TransparencyReply back = roundTrip(t);
-            CHECK(same(t, back));
-            CHECK(back.exact == exact);
-        }
-    }
     SECTION("transparency_request: holdUntilReady must be 0 or 1") {
         Bytes bytes = encode(TransparencyRequest{1, 2, 3, {1, 2, 3, 4}, true});
         bytes.back() = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("holdUntilReady"));
     }
-    SECTION("subimage") {
-        const Subimage s = sampleSubimage();
-        const Subimage back = roundTrip(s);
-        CHECK(same(s, back));
-        CHECK(std::isnan(back.pixels[10]));
-    }
-    SECTION("renderer_finish") {
-        RendererFinish r;
-        r.frameId = 5;
-        r.rank = 6;
-        r.counters = {1, 2, 3, 4, 5, 0xffffffffffffffffULL};
-        r.renderMs = 12.375;
-        r.blocksRendered = 17;
-        r.blocksCulled = 4;
-        r.transparencyRequests = 100;
-        r.messagesSent = 200;
-        r.bytesSent = 1ULL << 40;
-        r.peakRssBytes = 123456789;
-        r.traffic = {{MessageType::Subimage, 40, 1 << 20}, {MessageType::TransparencyRequest, 41, 1100}};
-        r.cpuMs = 12.5;
-        r.blocksExact = 13;
-        r.blocksStale = 8;
-        r.idleMs = 3.75;
-        CHECK(same(r, roundTrip(r)));
-    }
-    SECTION("tile_result") {
-        TileResult t{11, 12, {0, 0, 3, 1}, {}};
-        for (int i = 0; i < 12; ++i) t.pixels.push_back(static_cast<float>(i) * 1e-3f);
-        CHECK(same(t, roundTrip(t)));
-    }
-    SECTION("tile_batch") {
-        TileBatch t{11, {{12, {0, 0, 3, 1}, {}}, {13, {3, 0, 4, 2}, {}}, {14, {4, 4, 4, 4}, {}}}};
-        for (int i = 0; i < 12; ++i) t.tiles[0].pixels.push_back(static_cast<float>(i) * 1e-3f);
-        for (int i = 0; i < 8; ++i) t.tiles[1].pixels.push_back(static_cast<float>(-i));
-        CHECK(same(t, roundTrip(t)));
+    SECTION("subimage: NaN pixels stay NaN") {
+        CHECK(std::isnan(roundTrip(sampleSubimage()).pixels[10]));
     }
     SECTION("tile_batch: at least one tile, each with its rect's pixels") {
         CHECK_THROWS_WITH(encode(TileBatch{1, {}}), Contains("tile_batch: tiles: no tile"));
@@ -374,39 +140,12 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         putU32(forged, 12, 0xffffffffu);
         CHECK_THROWS_WITH(decodeBytes(forged), Contains("tile_batch: tiles: count 4294967295"));
     }
-    SECTION("compositor_finish") {
-        const CompositorFinish c{1, 2, 3, 4, 5, 6, 7, 8, {{MessageType::RendererFinish, 3, 300}}, 4.25, 10.5, 9.25, 11, 12};
-        CHECK(same(c, roundTrip(c)));
-        CompositorFinish bad = c;
+    SECTION("compositor_finish: traffic of known message types only") {
+        CompositorFinish bad = ertvr::test::sampleOf<CompositorFinish>();
         bad.traffic[0].type = static_cast<MessageType>(99);
-        CHECK_THROWS_WITH(encode(bad), Catch::Contains("traffic"));
+        CHECK_THROWS_WITH(encode(bad), Contains("traffic"));
     }
-    SECTION("error") {
-        const Error e{17, "renderer 3: out of memory\nwhile loading block 12"};
-        CHECK(same(e, roundTrip(e)));
-    }
-    SECTION("shutdown") { CHECK(same(Shutdown{}, roundTrip(Shutdown{}))); }
-    SECTION("heartbeat") {
-        const Bytes bytes = encode(Heartbeat{"9c0d@host-a"});
-        const Message m = decode(bytes.data(), bytes.size());
-        REQUIRE(std::holds_alternative<Heartbeat>(m));
-        CHECK(std::get<Heartbeat>(m).session == "9c0d@host-a");
-    }
-    SECTION("release") {
-        const Bytes bytes = encode(Release{"9c0d@host-a"});
-        const Message m = decode(bytes.data(), bytes.size());
-        REQUIRE(std::holds_alternative<Release>(m));
-        CHECK(std::get<Release>(m).session == "9c0d@host-a");
-    }
-    SECTION("restyle") {
-        const Restyle sent{R"({"render": {"step": 0.5}})", 320, 200};
-        const Bytes bytes = encode(sent);
-        const Message m = decode(bytes.data(), bytes.size());
-        REQUIRE(std::holds_alternative<Restyle>(m));
-        const auto& got = std::get<Restyle>(m);
-        CHECK(got.sceneJson == sent.sceneJson);
-        CHECK(got.imageWidth == 320);
-        CHECK(got.imageHeight == 200);
+    SECTION("restyle: an image size in range") {
         CHECK_THROWS_WITH(encode(Restyle{"{}", 0, 200}), Contains("restyle: imageWidth"));
         CHECK_THROWS_WITH(encode(Restyle{"{}", 70000, 200}), Contains("restyle: imageWidth") && Contains("exceeds"));
     }
@@ -641,27 +380,27 @@ TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
     }
     SECTION("ert mode 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 26] = 3;  // ert, then threads, prefetch, method, peerEndpoints (empty), marginCells, shipBlocks, subimageEncoding, schedule, readyWaitMs, session (empty)
+        bytes[beforeSession(bytes, 22)] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: ert"));
     }
     SECTION("prefetch byte 2") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 21] = 2;
+        bytes[beforeSession(bytes, 17)] = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: prefetch: invalid bool byte 2"));
     }
     SECTION("method 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 20] = 3;
+        bytes[beforeSession(bytes, 16)] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: method"));
     }
     SECTION("subimage encoding 3") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 10] = 3;
+        bytes[beforeSession(bytes, 6)] = 3;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: subimageEncoding"));
     }
     SECTION("schedule 2") {
         Bytes bytes = encode(sampleSetup());
-        bytes[bytes.size() - 9] = 2;
+        bytes[beforeSession(bytes, 5)] = 2;
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: schedule"));
     }
     SECTION("exact byte 2") {
