@@ -31,5 +31,7 @@ ertvr_add_fuzzer(volume_raw fuzz_volume_raw.cpp ertvr_common ZLIB::ZLIB)
 # Writes the generated part of the seed corpus: encoded messages, small volumes, raw-reader inputs.
 add_executable(fuzz_make_corpus make_corpus.cpp)
 target_link_libraries(fuzz_make_corpus PRIVATE ertvr_proto)
+# The messages are the tests' shared samples (tests/proto/sample_messages.hpp).
+target_include_directories(fuzz_make_corpus PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../proto)
 
 add_custom_target(fuzzers DEPENDS ${ERTVR_FUZZERS} fuzz_make_corpus)

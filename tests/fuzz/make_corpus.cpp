@@ -5,8 +5,11 @@
 //   DIR/proto_decode/   the same messages whole, header included
 //   DIR/volume_nrrd/, DIR/volume_nifti/   small volumes written by ertvr's own writers
 //   DIR/volume_raw/     the raw harness's 22-byte layout followed by a file of that layout
-// Fails when a message type has no sample, so a new type gets seeds (and, by run.sh, a harness).
+// The messages are the shared samples of tests/proto/sample_messages.hpp, every one of them (seed
+// <type>-<n> is the n-th sample of that type). Fails when a message type has no sample, so a new type
+// gets seeds (and, by run.sh, a harness).
 #include "messages.hpp"
+#include "sample_messages.hpp"  // tests/proto
 #include "volume_io.hpp"
 
 #include <array>
@@ -33,110 +36,8 @@ void writeBytes(const fs::path& file, const void* data, std::size_t size) {
     if (!out) throw std::runtime_error("cannot write " + file.string());
 }
 
-std::vector<float> ramp(std::size_t n) {
-    std::vector<float> values(n);
-    for (std::size_t i = 0; i < n; ++i) values[i] = static_cast<float>(i % 17) / 16.0f;
-    return values;
-}
-
-Setup cyclicSetup(Role role) {
-    Setup s;
-    s.role = role;
-    s.rank = 1;
-    s.sceneJson = R"({"volume":{"generator":"hydrogen","size":[32,32,32]}})";
-    s.sceneDir = "/scenes";
-    s.volumeDims = {32, 32, 32};
-    s.spacing = {1.0, 1.0, 1.5};
-    s.cellSize = 8;
-    s.blockCounts = {2, 2, 1};
-    s.tileCounts = {2, 1};
-    s.imageWidth = 64;
-    s.imageHeight = 48;
-    s.renderers = 2;
-    s.compositors = 2;
-    s.blockOwner = {0, 1, 1, 0};
-    s.tileOwner = {0, 1};
-    if (role == Role::Renderer) s.compositorEndpoints = {"tcp://10.0.0.1:5555", "ipc:///tmp/ertvr-cp1"};
-    s.frame.ert = ErtMode::Local;
-    s.threads = 2;
-    s.frame.prefetch = true;
-    s.frame.schedule = Schedule::Paper;  // not FrameOptions' default: the committed corpus was made with it
-    s.shipBlocks = role == Role::Renderer;
-    return s;
-}
-
-Setup srclbSetup() {
-    Setup s = cyclicSetup(Role::Renderer);
-    s.frame.method = Method::Srclb;
-    s.compositors = 0;
-    s.blockOwner.clear();
-    s.tileOwner.clear();
-    s.compositorEndpoints.clear();
-    s.peerEndpoints = {"tcp://a:1", "tcp://b:2"};
-    s.marginCells = 2;
-    return s;
-}
-
-std::vector<Message> samples() {
-    const PixelRect rect{2, 3, 5, 5};  // 3 x 2 pixels
-    ViewSpec orbit;
-    orbit.azimuthDeg = 30;
-    orbit.elevationDeg = -15;
-    orbit.distance = 250;
-    ViewSpec lookAt;
-    lookAt.kind = ViewSpec::Kind::LookAt;
-    lookAt.eye = {100, -50, 20};
-    lookAt.center = {16, 16, 16};
-    std::vector<Message> out;
-    out.push_back(cyclicSetup(Role::Renderer));
-    out.push_back(cyclicSetup(Role::Compositor));
-    out.push_back(srclbSetup());
-    out.push_back(Ready{Role::Compositor, 1, 123456789, 0, {}});
-    out.push_back(Ready{Role::Renderer, 0, 987654321, 2, {{0, {{0, 0, 0}, {4, 4, 2}}}, {6, {{8, 8, 8}, {8, 8, 8}}}}});
-    out.push_back(FrameStart{7, orbit, {}});
-    out.push_back(FrameStart{8, lookAt, {10, 20, 16}});
-    out.push_back(TransparencyRequest{7, 3, 1, rect});
-    out.push_back(TransparencyReply{7, 3, 1, rect, ramp(6)});
-    for (const PixelEncoding encoding : {PixelEncoding::Float32, PixelEncoding::Half, PixelEncoding::Unorm8}) {
-        Subimage m{7, 3, 1, false, rect, encoding, ramp(24)};
-        out.push_back(m);
-    }
-    out.push_back(Subimage{7, 4, 1, true, PixelRect{}, PixelEncoding::Float32, {}});
-    RendererFinish rf;
-    rf.frameId = 7;
-    rf.rank = 1;
-    rf.counters.samples = 1000;
-    rf.counters.raysCast = 64;
-    rf.renderMs = 12.5;
-    rf.blocksRendered = 2;
-    rf.traffic = {{MessageType::Subimage, 4, 4096}, {MessageType::TransparencyRequest, 2, 72}};
-    rf.cpuMs = 20.25;
-    out.push_back(rf);
-    out.push_back(TileResult{7, 1, rect, ramp(24)});
-    CompositorFinish cf;
-    cf.frameId = 7;
-    cf.rank = 0;
-    cf.subimagesComposited = 4;
-    cf.traffic = {{MessageType::Subimage, 4, 4096}};
-    cf.cpuMs = 3.5;
-    out.push_back(cf);
-    out.push_back(Error{2, "renderer 1: cannot read /data/ct-head.nhdr"});
-    out.push_back(Shutdown{});
-    out.push_back(SwapPiece{7, 0, rect, ramp(24)});
-    out.push_back(SwapPiece{7, -1, PixelRect{}, {}});
-    out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, VoxelType::Float32, ramp(12)});
-    out.push_back(BlockData{1, {0, 0, 8}, {2, 3, 10}, VoxelType::UInt8, std::vector<std::uint8_t>(12, 7)});
-    out.push_back(Heartbeat{"5e1f0a2c@render-host"});
-    out.push_back(Release{"5e1f0a2c@render-host"});
-    out.push_back(Occupancy{{{{0, 0, 0}, {4, 4, 2}}, {{4, 0, 0}, {4, 0, 0}}, {{0, 4, 2}, {3, 8, 4}}}});
-    out.push_back(Restyle{R"({"transfer_function": {"points": [{"value": 1, "color": [1, 0, 0], "opacity": 0.1}]}})", 32, 16});
-    out.push_back(SetupProgress{1, 3, 8});
-    out.push_back(TileBatch{7, {{1, rect, ramp(24)}, {2, PixelRect{}, {}}}});
-    return out;
-}
-
 void writeMessages(const fs::path& dir) {
-    const std::vector<Message> messages = samples();
+    const std::vector<Message> messages = test::everySample();
     std::vector<int> perType(std::variant_size_v<Message>, 0);
     for (const Message& m : messages) {
         const Bytes bytes = encode(m);
@@ -149,7 +50,7 @@ void writeMessages(const fs::path& dir) {
         if (perType[i] == 0)
             throw std::runtime_error("no sample of message type " +
                                      std::string(typeName(static_cast<MessageType>(i + 1))) +
-                                     "; add one to make_corpus.cpp");
+                                     "; add one to tests/proto/sample_messages.hpp");
 }
 
 Volume smallVolume(std::array<int, 3> dims, std::array<double, 3> spacing) {
