@@ -12,11 +12,11 @@
 #include "messages.hpp"
 
 #include <algorithm>
-#include <array>
 #include <bit>
 #include <cstdint>
 #include <cstdio>
 #include <optional>
+#include <ranges>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -29,15 +29,6 @@ namespace ertvr::test {
 using FieldValues = std::vector<std::pair<std::string, std::string>>;
 
 namespace detail {
-
-template <class T>
-struct IsVector : std::false_type {};
-template <class T>
-struct IsVector<std::vector<T>> : std::true_type {};
-template <class T>
-struct IsArray : std::false_type {};
-template <class T, std::size_t N>
-struct IsArray<std::array<T, N>> : std::true_type {};
 
 template <class T>
 concept HasFields = requires(T& m, void (*v)(std::string_view, int)) { proto::fields(v, m); };
@@ -65,7 +56,7 @@ public:
         else if constexpr (std::is_same_v<T, std::string>) return quoted(value);
         else if constexpr (std::is_same_v<T, VoxelRegion::Values>)
             return "type " + std::to_string(value.index()) + " " + std::visit([](const auto& v) { return of(v); }, value);
-        else if constexpr (IsVector<T>::value || IsArray<T>::value) {
+        else if constexpr (std::ranges::range<T>) {  // a vector or an array
             std::string text = "[";
             for (const auto& element : value) text += (text.size() > 1 ? ", " : "") + of(element);
             return text + "]";
