@@ -20,7 +20,7 @@ std::vector<int> FramePlan::blocksOverlapping(const TileGrid& tiles, int tileId)
     const PixelRect tile = tiles.rect(tileId);
     std::vector<int> m;
     for (int b : order)
-        if (!TileGrid::intersect(footprints[static_cast<std::size_t>(b)], tile).isEmpty()) m.push_back(b);
+        if (!intersect(footprints[static_cast<std::size_t>(b)], tile).isEmpty()) m.push_back(b);
     return m;
 }
 

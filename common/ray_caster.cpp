@@ -767,17 +767,13 @@ RenderCounters RayCaster::render(const Brick& brick, const CellBox& region, cons
     // A pixel outside the region's footprint has a ray that misses the region: begin() would reject
     // it after the camera ray and a clip, counting nothing, so it is not visited at all (it keeps
     // the transparent pixel reset() wrote). In a sequential frame most of the image is such pixels.
-    const PixelRect footprint = camera.footprint(grid_.worldBox(region, spacing_));
-    c.cast = {std::max(rect.x0, footprint.x0), std::max(rect.y0, footprint.y0), std::min(rect.x1, footprint.x1),
-              std::min(rect.y1, footprint.y1)};
-    if (c.cast.isEmpty()) c.cast = {rect.x0, rect.y0, rect.x0, rect.y0};
+    c.cast = intersect(rect, camera.footprint(grid_.worldBox(region, spacing_)));
     // The pixels left out still count as skipped when they were opaque already, as in the walk.
     if (transparencyIn) {
         for (int y = rect.y0; y < rect.y1; ++y)
             for (int x = rect.x0; x < rect.x1; ++x) {
-                const bool walked = y >= c.cast.y0 && y < c.cast.y1 && x >= c.cast.x0 && x < c.cast.x1;
                 const std::size_t at = static_cast<std::size_t>(y - rect.y0) * rect.width() + (x - rect.x0);
-                if (!walked && transparencyIn[at] < epsilon_) ++total.pixelsSkippedOpaque;
+                if (!c.cast.contains(x, y) && transparencyIn[at] < epsilon_) ++total.pixelsSkippedOpaque;
             }
     }
     if (c.cast.isEmpty()) return total;

@@ -50,7 +50,7 @@ void TileCompositor::reset(const std::vector<int>& order, const std::vector<Pixe
     pieces_.clear();
     for (std::size_t i = 0; i < n; ++i) {
         position_[static_cast<std::size_t>(order_[i])] = i;
-        pieces_.push_back(pieces.empty() ? rect_ : TileGrid::intersect(pieces[i], rect_));
+        pieces_.push_back(pieces.empty() ? rect_ : intersect(pieces[i], rect_));
     }
     if (behind_.size() < n) behind_.resize(n);
     if (pending_.size() < n) pending_.resize(n);

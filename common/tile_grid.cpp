@@ -44,11 +44,6 @@ std::vector<int> TileGrid::overlapping(const PixelRect& r) const {
     return ids;
 }
 
-PixelRect TileGrid::intersect(const PixelRect& a, const PixelRect& b) {
-    const PixelRect r{std::max(a.x0, b.x0), std::max(a.y0, b.y0), std::min(a.x1, b.x1), std::min(a.y1, b.y1)};
-    return r.isEmpty() ? PixelRect{} : r;
-}
-
 TileAssignment::TileAssignment(const TileGrid& tiles, int compositors) : compositors_(compositors) {
     if (compositors < 1)
         throw std::invalid_argument("--tiles: " + std::to_string(compositors) + " compositors; need at least 1");

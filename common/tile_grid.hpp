@@ -24,8 +24,6 @@ public:
 
     // Tiles whose rect meets r (non-empty intersection), in id order.
     std::vector<int> overlapping(const PixelRect& r) const;
-    // The common pixels of a and b; an empty result is PixelRect{}.
-    static PixelRect intersect(const PixelRect& a, const PixelRect& b);
 
 private:
     int width_, height_;

@@ -128,7 +128,7 @@ TileCompositor* CompositorService::tile(std::uint32_t frameId, std::uint32_t til
 void CompositorService::onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request) {
     TileCompositor* t = tile(request.frameId, request.tileId, "transparency request");
     if (!t) return;
-    const PixelRect clipped = TileGrid::intersect(request.rect, t->rect());
+    const PixelRect clipped = intersect(request.rect, t->rect());
     if (clipped.x0 != request.rect.x0 || clipped.y0 != request.rect.y0 || clipped.x1 != request.rect.x1 ||
         clipped.y1 != request.rect.y1) {
         log_.warn("dropped a transparency request whose rectangle leaves tile %u", request.tileId);

@@ -47,7 +47,7 @@ private:
         pieces_.clear();
         for (std::size_t i = 0; i < work.size(); ++i)
             for (int t : work[i].tiles)
-                pieces_.push_back({i, t, TileGrid::intersect(work[i].footprint, r_.session().tiles.rect(t))});
+                pieces_.push_back({i, t, intersect(work[i].footprint, r_.session().tiles.rect(t))});
         progress_.assign(work.size(), BlockProgress{});
         for (const Piece& p : pieces_) ++progress_[p.work].piecesLeft;
         pieceOf_.clear();

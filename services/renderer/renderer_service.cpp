@@ -273,7 +273,7 @@ void RendererService::requestTransparency(std::uint32_t frameId, const Work& w, 
     fetch.missing = std::set<int>(w.tiles.begin(), w.tiles.end());
     fetch.arrived.clear();
     for (int t : w.tiles) {
-        const PixelRect piece = TileGrid::intersect(w.footprint, session_->tiles.rect(t));
+        const PixelRect piece = intersect(w.footprint, session_->tiles.rect(t));
         transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))],
                         proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(w.block->id),
                                                    static_cast<std::uint32_t>(t), piece, hold});
@@ -283,7 +283,7 @@ void RendererService::requestTransparency(std::uint32_t frameId, const Work& w, 
 
 void RendererService::requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals) {
     const TransparencyFetch& fetch = fetches_.at(block);
-    const PixelRect piece = TileGrid::intersect(fetch.footprint, session_->tiles.rect(tile));
+    const PixelRect piece = intersect(fetch.footprint, session_->tiles.rect(tile));
     transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(tile))],
                     proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(block), static_cast<std::uint32_t>(tile),
                                                piece, false});
@@ -305,7 +305,7 @@ bool RendererService::receiveReply(std::uint32_t frameId, std::chrono::milliseco
     const PixelRect& r = reply->rect;
     if (reply->frameId != frameId || found == fetches_.end() ||
         !found->second.missing.count(static_cast<int>(reply->tileId)) ||
-        TileGrid::intersect(r, found->second.footprint).area() != r.area()) {
+        intersect(r, found->second.footprint).area() != r.area()) {
         if (reply->frameId < frameId)  // from a frame abandoned at a new setup
             log_.debug("ignored a transparency reply of earlier frame %u", reply->frameId);
         else
@@ -357,7 +357,7 @@ void RendererService::sendPieces(std::uint32_t frameId, int block, const PixelRe
         piece.encoding = session_->setup.subimageEncoding;
         if (sub) {
             // Only the bounding rectangle of the non-blank pixels travels (paper phase 5).
-            const PixelRect area = TileGrid::intersect(footprint, session_->tiles.rect(t));
+            const PixelRect area = intersect(footprint, session_->tiles.rect(t));
             PixelRect box{area.x1, area.y1, area.x0, area.y0};
             for (int y = area.y0; y < area.y1; ++y)
                 for (int x = area.x0; x < area.x1; ++x) {

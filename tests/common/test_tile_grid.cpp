@@ -91,14 +91,14 @@ TEST_CASE("overlapping lists exactly the tiles sharing a pixel with the rectangl
 }
 
 TEST_CASE("intersect gives the common pixels or an empty rectangle", "[decomposition]") {
-    const PixelRect r = TileGrid::intersect({0, 0, 10, 8}, {5, -2, 20, 4});
+    const PixelRect r = intersect({0, 0, 10, 8}, {5, -2, 20, 4});
     CHECK(r.x0 == 5);
     CHECK(r.y0 == 0);
     CHECK(r.x1 == 10);
     CHECK(r.y1 == 4);
-    CHECK(TileGrid::intersect({0, 0, 10, 8}, {10, 0, 20, 8}).isEmpty());
-    CHECK(TileGrid::intersect({0, 0, 10, 8}, {12, 9, 20, 18}).area() == 0);
-    CHECK(TileGrid::intersect({0, 0, 4, 4}, {0, 0, 0, 0}).isEmpty());
+    CHECK(intersect({0, 0, 10, 8}, {10, 0, 20, 8}).isEmpty());
+    CHECK(intersect({0, 0, 10, 8}, {12, 9, 20, 18}).area() == 0);
+    CHECK(intersect({0, 0, 4, 4}, {0, 0, 0, 0}).isEmpty());
 }
 
 TEST_CASE("tiles go to compositors by (tx + ty) mod c and each compositor gets tiles", "[decomposition]") {
