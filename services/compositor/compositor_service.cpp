@@ -51,6 +51,7 @@ void CompositorService::onSetup(const proto::Setup& setup) {
 void CompositorService::onOccupancy(const proto::Occupancy& o) {
     if (!session_) throw std::runtime_error("occupancy before setup");
     session_->setOccupancy(o);
+    sendToLauncher(proto::Ready{proto::Role::Compositor, session_->setup.rank, peakRssBytes(), 0, {}});
 }
 
 void CompositorService::onRestyle(const proto::Restyle& restyle) {

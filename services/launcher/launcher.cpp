@@ -288,7 +288,10 @@ void Launcher::takeOccupied(const proto::Ready& ready, int socket) {
 
 void Launcher::sendOccupancy() {
     // Every process cuts its footprints to the occupied cells, so all must have the same boxes before
-    // the next frame; the connection that carries this carries the frame start after it.
+    // the next frame. A renderer plans only its own blocks, whose cells it reported itself; the
+    // compositors plan every block, so only they get all the boxes (at 872 renderers and 9,261 blocks
+    // sending them to everyone was 227 MB through the launcher's link). Each acknowledges, so the
+    // setup, not the first frame, pays for the transfer.
     proto::Occupancy occupancy;
     long long cells = 0, blocks = 0;
     for (std::size_t b = 0; b < occupied_.size(); ++b) {
@@ -297,8 +300,11 @@ void Launcher::sendOccupancy() {
         cells += occupied_[b]->cellCount();
         blocks += occupied_[b]->cellCount() > 0;
     }
-    for (const std::vector<Peer>* peers : {&compositors_, &renderers_})
-        for (const Peer& p : *peers) transport_.send(p.socket, occupancy);
+    for (const Peer& p : compositors_) transport_.send(p.socket, occupancy);
+    for (std::size_t acked = 0; acked < compositors_.size();) {
+        const service::Incoming in = receiveOrThrow("the compositors to take the occupied cells");
+        if (std::holds_alternative<proto::Ready>(in.message)) ++acked;
+    }
     setupStats_["blocks_occupied"] = blocks;
     setupStats_["occupied_cells"] = cells;
 }

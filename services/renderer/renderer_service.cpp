@@ -20,9 +20,6 @@ bool RendererService::handle(Incoming& in) {
             log_.warn("frame %u abandoned: a new setup arrived (the launcher lost a service)", f->frameId);
             onSetup(interrupted.setup);
         }
-    } else if (auto* o = std::get_if<proto::Occupancy>(&in.message)) {
-        if (!session_) throw std::runtime_error("occupancy before setup");
-        session_->setOccupancy(*o);
     } else if (auto* restyle = std::get_if<proto::Restyle>(&in.message)) {
         onRestyle(*restyle);
     } else if (auto* piece = std::get_if<proto::SwapPiece>(&in.message)) {
@@ -76,11 +73,14 @@ void RendererService::onSetup(const proto::Setup& setup) {
     sendToLauncher(readyMessage(loaded));
 }
 
-proto::Ready RendererService::readyMessage(std::uint32_t blocksLoaded) const {
+proto::Ready RendererService::readyMessage(std::uint32_t blocksLoaded) {
     proto::Ready ready{proto::Role::Renderer, session_->setup.rank, peakRssBytes(), blocksLoaded, {}};
     if (session_->setup.frame.method == proto::Method::Cyclic)
-        for (const OwnedBlock& b : owned_)
-            ready.occupied.push_back({static_cast<std::uint32_t>(b.id), grid_->occupiedBox(session_->blocks.block(b.id).cells)});
+        for (const OwnedBlock& b : owned_) {
+            const CellBox occupied = grid_->occupiedBox(session_->blocks.block(b.id).cells);
+            session_->occupied[static_cast<std::size_t>(b.id)] = occupied;
+            ready.occupied.push_back({static_cast<std::uint32_t>(b.id), occupied});
+        }
     return ready;
 }
 

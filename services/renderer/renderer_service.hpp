@@ -64,8 +64,9 @@ private:
     void onRestyle(const proto::Restyle& restyle);
     void onSessionEnd() override;
     // The Ready of a setup or a restyle: its blocks' occupied cells (paper's method), from the
-    // classification.
-    proto::Ready readyMessage(std::uint32_t blocksLoaded) const;
+    // classification. They are also this renderer's frame plans' from then on: it plans only its own
+    // blocks, so it needs no one else's (only the compositors get the launcher's occupancy).
+    proto::Ready readyMessage(std::uint32_t blocksLoaded);
     // Reads (or receives) the voxels this renderer holds and builds its bricks and macrocell ranges;
     // the bricks of `kept` it still holds are used as they are. Returns how many blocks it read.
     std::uint32_t loadHoldings(std::vector<OwnedBlock> kept);
