@@ -349,7 +349,8 @@ def write_header(s, lines):
                  "The paper's numbers are from 2004 hardware (" + str(s.paper.get("hardware") or DASH) + "): compare "
                  "the ratios (R_T, R_N, N / N_s), not the times.")
     lines.append("- Columns: r+c = renderers + compositors of the cyclic methods (SRC uses p renderers), v = volume "
-                 "blocks, s = screen tiles; T = predicted ms per frame, N = samples in millions, means over the views; "
+                 "blocks, s = screen tiles (two values: the paper schedule's, then the ready schedule's, raised by "
+                 "readyScheduleTiles in common/guideline.hpp); T = predicted ms per frame, N = samples in millions, means over the views; "
                  "N / N_s = mean N over mean N of the sequential renderer with ERT; R_T = T_SRC / T_paper-schedule, "
                  "R_N = N_SRC / N_paper-schedule; paper R_T, R_N = the paper's Table 1 row for the same p "
                  "(`~` = reconstructed there); share = compositors' part of all busy time and imbalance = max / mean "

@@ -27,7 +27,7 @@ namespace {
 struct SimulateOptions {
     std::string scene, out, stats;
     int processes = 0, renderers = 0, compositors = 0;
-    std::string blocks, tiles = "16x16";
+    std::string blocks, tiles;  // tiles empty: 16x16, raised by readyScheduleTiles for the ready schedule
     std::string network = "10,2";
     proto::FrameOptions frame;
     int views = 1, cores = 0, threads = 1, marginVoxels = 16;
@@ -47,7 +47,7 @@ SimulationConfig configure(const SimulateOptions& o, const Scene& scene, nlohman
     config.threads = o.threads;
     config.marginVoxels = o.marginVoxels;
     config.dealerHighWaterMark = o.dealerHighWaterMark;
-    config.tiles = parseDimsPair(o.tiles, "--tiles");
+    config.tiles = parseDimsPair(o.tiles.empty() ? "16x16" : o.tiles, "--tiles");
 
     const VolumeHeader header = describeVolume(scene.volume);
     if (!o.cost.empty()) {
@@ -73,6 +73,9 @@ SimulationConfig configure(const SimulateOptions& o, const Scene& scene, nlohman
     if (!o.blocks.empty()) config.blocks = parseDims(o.blocks, "--blocks");
     else if (o.processes == 0)
         config.blocks = cyclicBlockGrid(config.renderers, CellGeometry(header.dims, scene.render.macrocellSize).cells());
+    if (o.tiles.empty() && config.frame.method == proto::Method::Cyclic && config.frame.ert == proto::ErtMode::Global &&
+        config.frame.schedule == proto::Schedule::Ready)
+        config.tiles = readyScheduleTiles(config.tiles, config.blocks, {scene.image.width, scene.image.height});
     if (config.frame.method == proto::Method::Cyclic) {
         const long long v = 1LL * config.blocks[0] * config.blocks[1] * config.blocks[2];
         if (v < config.renderers)
@@ -172,7 +175,7 @@ void addSimulateCommand(CLI::App& app) {
     cmd->add_option("--renderers", options->renderers, "r (overrides the split)")->check(service::integerAtLeast(1));
     cmd->add_option("--compositors", options->compositors, "c (overrides the split)")->check(service::integerAtLeast(1));
     cmd->add_option("--blocks", options->blocks, "Volume blocks VXxVYxVZ (default: the smallest cube with 8 per renderer)");
-    cmd->add_option("--tiles", options->tiles, "Screen tiles SXxSY (default 16x16, doubled until s >= c)");
+    cmd->add_option("--tiles", options->tiles, "Screen tiles SXxSY (default 16x16, doubled until s >= c; for the ready schedule raised to 6 per block per axis, tiles of at least 8 pixels)");
     cmd->add_option("--network", options->network,
                     "LATENCY_US,BANDWIDTH_GBPS of every link (default 10,2: the paper's Myrinet class; 2,12.5 is 100 Gb/s)");
     addNameOption(*cmd, "--method", options->frame.method, "cyclic (default, the paper's), src or srclb");
