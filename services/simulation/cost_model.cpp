@@ -7,6 +7,7 @@
 #include "tile_compositor.hpp"
 #include "transfer_function.hpp"
 #include "volume_source.hpp"
+#include "zmq_transport.hpp"
 
 #include <time.h>
 
@@ -15,38 +16,46 @@
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 
 namespace ertvr::sim {
 
 std::int64_t CostModel::chargeNs(const service::WorkDone& work) const {
     return std::llround(sampleNs * static_cast<double>(work.samples) + rayNs * static_cast<double>(work.rays) +
-                        pixelNs * static_cast<double>(work.pixelsComposited));
+                        pixelNs * static_cast<double>(work.pixelsComposited) +
+                        messageNs * static_cast<double>(work.messages));
 }
 
 CostModel CostModel::parse(const std::string& text, const std::string& option) {
     CostModel model;
     char rest = 0;
-    if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &model.sampleNs, &model.rayNs, &model.pixelNs, &rest) != 3 ||
-        !std::isfinite(model.sampleNs) || !std::isfinite(model.rayNs) || !std::isfinite(model.pixelNs) ||
-        model.sampleNs < 0 || model.rayNs < 0 || model.pixelNs < 0)
-        throw std::invalid_argument(option + ": expected SAMPLE_NS,RAY_NS,PIXEL_NS (each >= 0), got '" + text + "'");
+    const int read = std::sscanf(text.c_str(), "%lf,%lf,%lf,%lf%c", &model.sampleNs, &model.rayNs, &model.pixelNs,
+                                 &model.messageNs, &rest);
+    const auto bad = [](double v) { return !std::isfinite(v) || v < 0; };
+    // Three values and a fourth that failed to parse leave a comma behind: count them.
+    const bool fourGiven = std::count(text.begin(), text.end(), ',') == 3;
+    if ((read != 3 && read != 4) || (read == 3 && fourGiven) || bad(model.sampleNs) || bad(model.rayNs) ||
+        bad(model.pixelNs) || bad(model.messageNs))
+        throw std::invalid_argument(option + ": expected SAMPLE_NS,RAY_NS,PIXEL_NS[,MESSAGE_NS] (each >= 0), got '" +
+                                    text + "'");
     return model;
 }
 
 std::string CostModel::describe() const {
-    char text[128];
-    std::snprintf(text, sizeof text, "%.2f ns per sample, %.1f ns per ray, %.2f ns per composited pixel", sampleNs, rayNs,
-                  pixelNs);
+    char text[160];
+    std::snprintf(text, sizeof text, "%.2f ns per sample, %.1f ns per ray, %.2f ns per composited pixel, %.0f ns per message",
+                  sampleNs, rayNs, pixelNs, messageNs);
     return text;
 }
 
 namespace {
 
-double threadCpuNs() {
+double cpuNs(clockid_t clock) {
     timespec t{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    clock_gettime(clock, &t);
     return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
 }
+double threadCpuNs() { return cpuNs(CLOCK_THREAD_CPUTIME_ID); }
 
 }  // namespace
 
@@ -133,6 +142,39 @@ Calibration calibrate(const Scene& scene, std::array<int, 3> blocks, int repeats
     }
     model.pixelNs = std::isfinite(bestPixelNs) ? bestPixelNs : 0;
     return result;
+}
+
+double calibrateMessageNs(int messages, int repeats) {
+    const service::Logger log("ertvr-calibrate", service::LogLevel::Warn);
+    service::ZmqTransport server(log), client(log);
+    std::string bound;
+    (void)server.bindRouter("tcp://127.0.0.1:*", bound);
+    const int dealer = client.connectDealer(bound);
+    const PixelRect rect{0, 0, 16, 16};
+    const std::vector<proto::Message> piece{
+        proto::TransparencyRequest{1, 2, 3, rect, true},
+        proto::TransparencyReply{1, 2, 3, rect, std::vector<float>(256, 0.5f), true},
+        proto::Subimage{1, 2, 3, false, rect, proto::PixelEncoding::Float32, std::vector<float>(4 * 256, 0.25f)},
+    };
+    const auto exchange = [&](int count) {
+        std::thread sender([&] {
+            for (int i = 0; i < count; ++i) client.send(dealer, piece[static_cast<std::size_t>(i) % piece.size()]);
+        });
+        int received = 0;
+        while (received < count && server.receive(std::chrono::seconds(10))) ++received;
+        sender.join();
+        if (received < count)
+            throw std::runtime_error("message calibration: " + std::to_string(received) + " of " + std::to_string(count) +
+                                     " messages arrived over loopback within 10 s of each other");
+    };
+    exchange(100);  // the connection's handshake and first allocations
+    double best = std::numeric_limits<double>::infinity();
+    for (int r = 0; r < std::max(1, repeats); ++r) {
+        const double before = cpuNs(CLOCK_PROCESS_CPUTIME_ID);
+        exchange(messages);
+        best = std::min(best, (cpuNs(CLOCK_PROCESS_CPUTIME_ID) - before) / (2.0 * messages));
+    }
+    return best;
 }
 
 }  // namespace ertvr::sim

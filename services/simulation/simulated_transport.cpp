@@ -11,6 +11,10 @@ std::string peerId(int node, int socket) { return std::to_string(node) + ":" + s
 
 }  // namespace
 
+void SimulatedTransport::chargeMessage() {
+    if (network_.costs().messageNs > 0) network_.charge(node_, {0, 0, 0, 1});
+}
+
 const SimulatedTransport::Socket& SimulatedTransport::socketAt(int socket, bool router) const {
     if (socket < 0 || static_cast<std::size_t>(socket) >= sockets_.size() || sockets_[static_cast<std::size_t>(socket)].router != router)
         throw std::logic_error("simulated transport: socket " + std::to_string(socket) + " is not a " +
@@ -37,6 +41,7 @@ int SimulatedTransport::connectDealer(const std::string& endpoint) {
 
 bool SimulatedTransport::postFromDealer(int socket, const proto::Message& message, sim::AtMark atMark) {
     const Socket& s = socketAt(socket, false);
+    chargeMessage();
     std::vector<std::uint8_t> bytes = proto::encode(message);
     const std::size_t size = bytes.size();
     // Every service's ROUTER is its first socket (bound before it connects anywhere).
@@ -58,6 +63,7 @@ bool SimulatedTransport::sendTo(int socket, const std::string& peer, const proto
     const auto colon = peer.find(':');
     if (colon == std::string::npos) throw std::logic_error("simulated transport: malformed peer id '" + peer + "'");
     const int node = std::stoi(peer.substr(0, colon)), dealer = std::stoi(peer.substr(colon + 1));
+    chargeMessage();
     std::vector<std::uint8_t> bytes = proto::encode(message);
     sent_.add(proto::typeOf(message), bytes.size());
     network_.post(node_, node, {dealer, "", std::move(bytes)});
@@ -69,6 +75,7 @@ std::optional<service::Incoming> SimulatedTransport::receive(std::chrono::millis
     for (;;) {
         auto envelope = network_.receive(node_, std::max<SimTime>(0, deadline - network_.now(node_)));
         if (!envelope) return std::nullopt;
+        chargeMessage();
         try {
             service::Incoming in{envelope->socket, std::move(envelope->peer),
                                  proto::decode(envelope->bytes.data(), envelope->bytes.size())};

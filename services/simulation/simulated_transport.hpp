@@ -44,6 +44,8 @@ private:
     const Socket& socketAt(int socket, bool router) const;
     // A DEALER's send, which meets its peer's high-water mark as `atMark` says; false if given up.
     bool postFromDealer(int socket, const proto::Message& message, AtMark atMark);
+    // The cost model's CPU for one message sent or received, on this process's clock.
+    void chargeMessage();
 
     VirtualNetwork& network_;
     int node_;

@@ -60,6 +60,7 @@ struct WorkDone {
     std::uint64_t samples = 0;           // ray-casting samples (RenderCounters::samples)
     std::uint64_t rays = 0;              // rays set up (RenderCounters::raysCast)
     std::uint64_t pixelsComposited = 0;  // subimage pixels composited into a tile
+    std::uint64_t messages = 0;          // messages sent or received (encoding or decoding, the socket call)
 };
 
 class Transport {

@@ -126,7 +126,7 @@ bad_input(simulate-network-malformed "ertvr simulate --network 10 (no bandwidth)
   ${ertvr} simulate ${slab} --renderers 2 --network 10 --out @OUT@/s.png)
 bad_input(simulate-network-zero-bandwidth "ertvr simulate --network 10,0" "--network: expected LATENCY_US,BANDWIDTH_GBPS .latency >= 0, bandwidth > 0., got '10,0'"
   ${ertvr} simulate ${slab} --renderers 2 --network 10,0 --out @OUT@/s.png)
-bad_input(simulate-cost-malformed "ertvr simulate --cost 1,2 (two of three costs)" "--cost: expected SAMPLE_NS,RAY_NS,PIXEL_NS .each >= 0., got '1,2'"
+bad_input(simulate-cost-malformed "ertvr simulate --cost 1,2 (two of three costs)" "--cost: expected SAMPLE_NS,RAY_NS,PIXEL_NS.,MESSAGE_NS. .each >= 0., got '1,2'"
   ${ertvr} simulate ${slab} --renderers 2 --cost 1,2 --out @OUT@/s.png)
 bad_input(simulate-without-processes "ertvr simulate without --processes or --renderers" "--processes or --renderers: how many processes to simulate"
   ${ertvr} simulate ${slab} --cost 1,0,1 --out @OUT@/s.png)

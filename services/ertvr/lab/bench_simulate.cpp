@@ -172,17 +172,19 @@ std::pair<double, double> writeRows(std::ofstream& csv, const SimulatedRow& row,
 }
 
 // A data set's base configuration: the cost model calibrated on this machine (block renders at
-// view 0), also recorded in meta["cost_models"].
+// view 0, ZeroMQ messages over loopback), also recorded in meta["cost_models"].
 SimulationConfig calibratedBase(const std::string& name, const Scene& scene, const std::array<int, 3>& cells, nlohmann::json& meta) {
     SimulationConfig base;
     std::printf("%s: calibrating the cost model (block renders at view 0)...\n", name.c_str());
     const sim::Calibration fitted = sim::calibrate(scene, cyclicBlockGrid(8, cells));
     base.costs = fitted.model;
+    base.costs.messageNs = sim::calibrateMessageNs();
     std::printf("%s: %s (fit over %d block renders: total %+.1f %%, time-weighted RMS %.1f %%)\n", name.c_str(),
                 base.costs.describe().c_str(), fitted.blockRenders, 100 * fitted.fitErrorTotal,
                 100 * fitted.fitErrorWeighted);
     meta["cost_models"][name] = {{"sample_ns", base.costs.sampleNs}, {"ray_ns", base.costs.rayNs},
-                                 {"pixel_ns", base.costs.pixelNs}, {"fit_error_total", fitted.fitErrorTotal},
+                                 {"pixel_ns", base.costs.pixelNs}, {"message_ns", base.costs.messageNs},
+                                 {"fit_error_total", fitted.fitErrorTotal},
                                  {"fit_error_weighted", fitted.fitErrorWeighted},
                                  {"block_renders", fitted.blockRenders}};
     return base;

@@ -54,9 +54,10 @@ SimulationConfig configure(const SimulateOptions& o, const Scene& scene, nlohman
         config.costs = sim::CostModel::parse(o.cost, "--cost");
         calibration = {{"given", true}};
     } else {
-        std::printf("calibrating the cost model on this machine (timing each block of 4x4x4 at view 0)...\n");
+        std::printf("calibrating the cost model on this machine (timing each block of 4x4x4 at view 0, and ZeroMQ messages)...\n");
         const sim::Calibration c = sim::calibrate(scene, cyclicBlockGrid(8, CellGeometry(header.dims, scene.render.macrocellSize).cells()));
         config.costs = c.model;
+        config.costs.messageNs = sim::calibrateMessageNs();
         std::printf("fit over %d block renders: total %+.1f %%, time-weighted RMS %.1f %%\n", c.blockRenders,
                     100 * c.fitErrorTotal, 100 * c.fitErrorWeighted);
         calibration = {{"given", false}, {"block_renders", c.blockRenders}, {"fit_error_total", c.fitErrorTotal}, {"fit_error_weighted", c.fitErrorWeighted},
@@ -118,7 +119,8 @@ void run(const SimulateOptions& o) {
                          {"simulation",
                           {{"network", {{"latency_us", config.network.latencyUs}, {"bandwidth_gbps", config.network.bandwidthGBps}}},
                            {"cost_model", {{"sample_ns", config.costs.sampleNs}, {"ray_ns", config.costs.rayNs},
-                                           {"pixel_ns", config.costs.pixelNs}}},
+                                           {"pixel_ns", config.costs.pixelNs},
+                                           {"message_ns", config.costs.messageNs}}},
                            {"calibration", calibration},
                            {"cores", config.cores},
                            {"method", proto::nameOf(o.frame.method)},
@@ -183,8 +185,8 @@ void addSimulateCommand(CLI::App& app) {
     cmd->add_option("--margin", options->marginVoxels, "srclb: the marginal region in voxels (default 16)");
     cmd->add_option("--views", options->views, "Simulate the first K views (default 1)")->check(service::integerAtLeast(1));
     cmd->add_option("--cost", options->cost,
-                    "SAMPLE_NS,RAY_NS,PIXEL_NS: the cost model, instead of calibrating it here (a given model makes the "
-                    "run repeatable)");
+                    "SAMPLE_NS,RAY_NS,PIXEL_NS[,MESSAGE_NS]: the cost model, instead of calibrating it here (a given model "
+                    "makes the run repeatable; MESSAGE_NS, the CPU of a message at each end, defaults to 0)");
     cmd->add_option("--cores", options->cores,
                     "The processes share this many cores (default 0: one each), to compare with a run on this machine")
         ->check(CLI::NonNegativeNumber);

@@ -133,6 +133,54 @@ TEST_CASE("simulated transports carry protocol messages, a reply reaching the DE
     server.join();
 }
 
+TEST_CASE("each end of a message pays the model's CPU per message, on its own clock", "[simulation]") {
+    // 300 ns per message: the request leaves a at 300 and arrives at 300 + 1000 + its bytes; b pays
+    // 300 to take it and 300 to send the reply, which a pays 300 to take.
+    CostModel costs = kCosts;
+    costs.messageNs = 300;
+    CHECK(costs.chargeNs({0, 0, 0, 2}) == 600);
+    VirtualNetwork net(kNetwork, costs);
+    const int a = net.addNode("sim://a"), b = net.addNode("sim://b");
+    net.enter(a);
+    SimulatedTransport client(net, a);
+    const proto::TransparencyRequest request{3, 4, 5, PixelRect{0, 0, 1, 1}, false};
+    const proto::TransparencyReply replyMessage{3, 4, 5, PixelRect{0, 0, 1, 1}, {0.5f}, true};
+    const auto requestBytes = static_cast<SimTime>(proto::encode(request).size());
+    const auto replyBytes = static_cast<SimTime>(proto::encode(replyMessage).size());
+    SimTime served = -1;
+    std::thread server([&] {
+        net.enter(b);
+        SimulatedTransport transport(net, b);
+        std::string bound;
+        const int router = transport.bindRouter("sim://b", bound);
+        if (auto in = transport.receive(std::chrono::milliseconds(100))) {
+            served = net.now(b);
+            transport.sendTo(router, in->peer, replyMessage);
+        }
+        net.leave(b);
+    });
+    client.send(client.connectDealer("sim://b"), request);
+    REQUIRE(client.receive(std::chrono::milliseconds(100)));
+    const SimTime requestIn = 300 + 1000 + requestBytes;
+    CHECK(served == requestIn + 300);
+    CHECK(net.now(a) == requestIn + 300 + 300 + 1000 + replyBytes + 300);
+    CHECK(net.stats(a).busyMs == Approx(600 / 1e6));
+    REQUIRE(net.awaitOthers(a));
+    server.join();
+    CHECK(net.stats(b).busyMs == Approx(600 / 1e6));
+}
+
+TEST_CASE("a cost model is parsed from three or four values", "[simulation]") {
+    const CostModel three = CostModel::parse("1,2,3", "--cost");
+    CHECK(three.sampleNs == 1);
+    CHECK(three.pixelNs == 3);
+    CHECK(three.messageNs == 0);
+    CHECK(CostModel::parse("1,2,3,1500", "--cost").messageNs == 1500);
+    for (const char* bad : {"1,2", "1,2,3,", "1,2,3,x", "1,2,3,4,5", "1,-2,3", "1,2,3,-4", "1,2,3,4x"})
+        CHECK_THROWS_WITH(CostModel::parse(bad, "--cost"),
+                          Catch::Contains("--cost: expected SAMPLE_NS,RAY_NS,PIXEL_NS[,MESSAGE_NS]") && Catch::Contains(bad));
+}
+
 TEST_CASE("a DEALER's send waits at the high-water mark until its peer takes a message", "[simulation]") {
     // a sends 5 messages of about 1000 bytes to b, which spends 10 us on each, then one to c. With a
     // mark of 2 the third send waits for b's first take (when the first arrives, at 2 us), the fourth
