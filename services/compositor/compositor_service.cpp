@@ -69,6 +69,7 @@ void CompositorService::onRestyle(const proto::Restyle& restyle) {
 void CompositorService::buildTiles() {
     tiles_.clear();
     batches_.clear();
+    batchOf_.clear();
     std::size_t batchBytes = 0;
     for (int t = 0; t < session_->tiles.count(); ++t) {
         if (session_->tileOwner(t) != static_cast<int>(session_->setup.rank)) continue;
@@ -82,6 +83,7 @@ void CompositorService::buildTiles() {
             batchBytes = 0;
         }
         std::get<proto::TileBatch>(batches_.back()).tiles.push_back({static_cast<std::uint32_t>(t), rect, {}});
+        batchOf_[t] = batches_.size() - 1;
         batchBytes += bytes;
     }
 }
@@ -92,11 +94,14 @@ void CompositorService::onFrameStart(const proto::FrameStart& start) {
     held_.clear();
     answeredHeld_.clear();
     disconnected_.clear();
+    batchTilesLeft_.assign(batches_.size(), 0);
+    batchSent_.assign(batches_.size(), false);
     for (auto& [t, tile] : tiles_) {
         const std::vector<int> order = plan.blocksOverlapping(session_->tiles, t);
         pieces_.clear();
         for (int block : order) pieces_.push_back(plan.footprints[static_cast<std::size_t>(block)]);
         tile.reset(order, pieces_);
+        if (!tile.complete()) ++batchTilesLeft_[batchOf_.at(t)];
     }
     frame_ = start.frameId;
     renderersFinished_ = 0;
@@ -184,9 +189,12 @@ void CompositorService::onSubimage(const proto::Subimage& sub) {
     TileCompositor* t = tile(sub.frameId, sub.tileId, "subimage");
     if (!t) return;
     try {
+        const bool wasComplete = t->complete();
         t->accept(static_cast<int>(sub.blockId), sub.rect, sub.pixels.data());
         transport_.spent({0, 0, static_cast<std::uint64_t>(sub.rect.area())});
         fault_.countWork();
+        const std::size_t b = batchOf_.at(t->tileId());
+        if (!wasComplete && t->complete() && --batchTilesLeft_[b] == 0) sendBatch(b);
     } catch (const std::invalid_argument& e) {
         log_.warn("dropped a subimage: %s", e.what());
     }
@@ -200,6 +208,16 @@ void CompositorService::onRendererFinish(const proto::RendererFinish& finish) {
     if (++renderersFinished_ == session_->setup.renderers) finishFrame();
 }
 
+void CompositorService::sendBatch(std::size_t b) {
+    // The pixels are swapped into the batch, not copied: the frame is done with its complete tiles,
+    // and a copy of every tile was a frame's largest transient allocation.
+    auto& batch = std::get<proto::TileBatch>(batches_[b]);
+    batch.frameId = *frame_;
+    for (auto& entry : batch.tiles) tiles_.at(static_cast<int>(entry.tileId)).swapPixels(entry.pixels);
+    sendToLauncher(batches_[b]);
+    batchSent_[b] = true;
+}
+
 void CompositorService::finishFrame() {
     // Every renderer sends its finish after its last subimage on the same connection, so by now every
     // subimage of the frame has arrived: an incomplete tile means one was lost or refused.
@@ -211,14 +229,8 @@ void CompositorService::finishFrame() {
         composited += t.composited();
         early += t.bufferedEarly();
     }
-    // The pixels are swapped into the batches, not copied: the frame is done with them, and a copy
-    // of every tile was a frame's largest transient allocation.
-    for (proto::Message& message : batches_) {
-        auto& batch = std::get<proto::TileBatch>(message);
-        batch.frameId = *frame_;
-        for (auto& entry : batch.tiles) tiles_.at(static_cast<int>(entry.tileId)).swapPixels(entry.pixels);
-        sendToLauncher(message);
-    }
+    for (std::size_t b = 0; b < batches_.size(); ++b)
+        if (!batchSent_[b]) sendBatch(b);
     const TrafficByType received = transport_.received().since(receivedBefore_);
     proto::CompositorFinish finish{*frame_, session_->setup.rank, composited, early, requestsServed_,
                                    received.total().messages, received.total().bytes, peakRssBytes(),

@@ -43,6 +43,8 @@ private:
     void onSubimage(const proto::Subimage& sub);
     void onRendererFinish(const proto::RendererFinish& finish);
     void finishFrame();
+    // Sends batch `b` to the launcher, its tiles' pixels swapped in (once per frame).
+    void sendBatch(std::size_t b);
     // The session's tiles and batches, built once per session (setup, restyle) and reused by every
     // frame: built anew each frame, they (with the reply) were a third of a frame's allocations.
     void buildTiles();
@@ -59,6 +61,13 @@ private:
     // are swapped with the tiles' at the frame's end. Kept as messages: sending a TileBatch made a
     // proto::Message of it, a copy of every pixel.
     std::vector<proto::Message> batches_;
+    // A batch goes as soon as its last tile is complete, so the image's transfer to the launcher
+    // overlaps the rest of the frame (at p = 128 on a 2 GB/s link it was 2 ms after the last
+    // subimage); batches of tiles with nothing to composite wait for the frame's end. By tile id:
+    // its batch; by batch: its tiles not yet complete this frame, and whether it has gone.
+    std::map<int, std::size_t> batchOf_;
+    std::vector<std::size_t> batchTilesLeft_;
+    std::vector<bool> batchSent_;
     // The transparency reply being sent, its buffer kept for the next: as a TransparencyReply, each
     // was allocated and then copied into a proto::Message.
     proto::Message reply_ = proto::TransparencyReply{};
