@@ -161,7 +161,7 @@ std::array<int, 2> tilesForCompositors(std::array<int, 2> tiles, int compositors
 }
 
 std::array<int, 2> readyScheduleTiles(std::array<int, 2> tiles, std::array<int, 3> blocks, std::array<int, 2> pixels) {
-    const int want = kReadyTilesPerBlock * std::max({blocks[0], blocks[1], blocks[2]});
+    const int want = static_cast<int>(std::ceil(kReadyTilesPerBlock * std::max({blocks[0], blocks[1], blocks[2]})));
     for (int a = 0; a < 2; ++a) tiles[a] = std::max(tiles[a], std::min(want, std::max(1, pixels[a] / kReadyMinTilePixels)));
     return tiles;
 }

@@ -80,16 +80,17 @@ GuidelineCosts measureCosts(const CostProbe& probe = {});
 std::array<int, 2> tilesForCompositors(std::array<int, 2> tiles, int compositors);
 
 // The ready schedule's tiles at scale: `tiles`, raised along each axis to at least
-// kReadyTilesPerBlock times the most blocks along any axis of `blocks`, but never to tiles narrower
-// than kReadyMinTilePixels of `pixels`. Why: ready renders a block's piece of a tile once every block
-// in front of it there is composited, so a tile's pieces are a chain in depth, each link a render,
-// a subimage and a reply. The paper's s (chosen for its own schedule, which never waits) gives a
-// block's footprint one to three tiles per axis; from p = 64 in the simulation that chain held more
-// work than the paper schedule's whole frame (CT head p = 128: 11.2 against 6.5 ms). Pieces of a
-// sixth of a block's width pipeline it: renderers behind start as the first rows of pieces in front
-// are composited (5.9 ms there). The paper schedule gains nothing from the finer tiles (6.5 ms).
+// kReadyTilesPerBlock times the most blocks along any axis of `blocks` (rounded up), but never to
+// tiles narrower than kReadyMinTilePixels of `pixels`. Why: ready renders a block's piece of a tile
+// once every block in front of it there is composited, so a tile's pieces are a chain in depth, each
+// link a render, a subimage and a reply. The paper's s (chosen for its own schedule, which never
+// waits) gives a block's footprint one to three tiles per axis; from p = 64 in the simulation that
+// chain held more work than the paper schedule's whole frame (CT head p = 128: 11.2 against 6.5 ms).
+// Smaller pieces pipeline it, but each costs three messages, and a message costs CPU at both ends
+// (CostModel::messageNs): with that charged, 3.5 tiles per block per axis was the fastest of 2 to 6
+// at p = 32 to 128 on the CT head (p = 128, 2 GB/s: 4.48 ms at 28x28, 5.11 at 18x18, 4.84 at 42x42).
 std::array<int, 2> readyScheduleTiles(std::array<int, 2> tiles, std::array<int, 3> blocks, std::array<int, 2> pixels);
-inline constexpr int kReadyTilesPerBlock = 6;
+inline constexpr double kReadyTilesPerBlock = 3.5;
 inline constexpr int kReadyMinTilePixels = 8;
 
 // The search's limits: at most this many grids per search (with early stopping a p = 4 run on the

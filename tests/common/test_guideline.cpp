@@ -174,17 +174,18 @@ TEST_CASE("tile candidates start at c tiles and grow alternately", "[guideline]"
     }
     CHECK_THROWS_AS(tileCandidates(5, {2, 2}, 6), std::invalid_argument);
 }
-TEST_CASE("the ready schedule's tiles: six per block per axis, never under eight pixels, never fewer", "[guideline]") {
+TEST_CASE("the ready schedule's tiles: 3.5 per block per axis, never under eight pixels, never fewer", "[guideline]") {
     using S = std::array<int, 2>;
     // The paper's Table 2 rows for D1 at p = 4 and 128 (512x512 screen): v 2^3 keeps s = 23x23,
-    // v 8^3 raises 14x14 to 48x48.
+    // v 8^3 raises 14x14 to 28x28; 7 blocks per axis round 24.5 up.
     CHECK(readyScheduleTiles({23, 23}, {2, 2, 2}, {512, 512}) == S{23, 23});
-    CHECK(readyScheduleTiles({14, 14}, {8, 8, 8}, {512, 512}) == S{48, 48});
+    CHECK(readyScheduleTiles({14, 14}, {8, 8, 8}, {512, 512}) == S{28, 28});
+    CHECK(readyScheduleTiles({22, 22}, {7, 7, 7}, {512, 512}) == S{25, 25});
     // The longest axis of a non-cubic block grid decides; each screen axis is capped at 8-pixel tiles.
-    CHECK(readyScheduleTiles({8, 8}, {4, 4, 16}, {512, 256}) == S{64, 32});
-    CHECK(readyScheduleTiles({20, 20}, {21, 21, 21}, {1024, 1024}) == S{126, 126});
+    CHECK(readyScheduleTiles({8, 8}, {4, 4, 16}, {512, 256}) == S{56, 32});
+    CHECK(readyScheduleTiles({20, 20}, {20, 20, 20}, {1024, 1024}) == S{70, 70});
     // A grid already finer than the cap stays as it is.
-    CHECK(readyScheduleTiles({100, 3}, {2, 2, 2}, {512, 512}) == S{100, 12});
+    CHECK(readyScheduleTiles({100, 3}, {2, 2, 2}, {512, 512}) == S{100, 7});
     CHECK(readyScheduleTiles({4, 4}, {8, 8, 8}, {16, 4}) == S{4, 4});
 }
 

@@ -177,7 +177,7 @@ void addSimulateCommand(CLI::App& app) {
     cmd->add_option("--renderers", options->renderers, "r (overrides the split)")->check(service::integerAtLeast(1));
     cmd->add_option("--compositors", options->compositors, "c (overrides the split)")->check(service::integerAtLeast(1));
     cmd->add_option("--blocks", options->blocks, "Volume blocks VXxVYxVZ (default: the smallest cube with 8 per renderer)");
-    cmd->add_option("--tiles", options->tiles, "Screen tiles SXxSY (default 16x16, doubled until s >= c; for the ready schedule raised to 6 per block per axis, tiles of at least 8 pixels)");
+    cmd->add_option("--tiles", options->tiles, "Screen tiles SXxSY (default 16x16, doubled until s >= c; for the ready schedule raised to 3.5 per block per axis, tiles of at least 8 pixels)");
     cmd->add_option("--network", options->network,
                     "LATENCY_US,BANDWIDTH_GBPS of every link (default 10,2: the paper's Myrinet class; 2,12.5 is 100 Gb/s)");
     addNameOption(*cmd, "--method", options->frame.method, "cyclic (default, the paper's), src or srclb");
