@@ -2,11 +2,13 @@
 // each the moment the blocks in front of that piece are composited there, so every held reply is
 // exact. The unit of work is the piece (a block's footprint in one tile): pieces of one block become
 // ready at different times, and each is rendered (same rays, same samples) and sent as soon as it
-// is. When none is ready within readyWaitMs, the front-most block's missing pieces are asked for at
-// once, their transparency as it stands.
+// is. Of the pieces ready, the front-most goes first, unless one costs far less (pickNext). When none
+// is ready within readyWaitMs, the front-most block's missing pieces are asked for at once, their
+// transparency as it stands.
 #include "frame_strategy.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <set>
 
@@ -55,6 +57,7 @@ private:
         eps_ = r_.epsilon();
         readyWait_ = std::chrono::milliseconds(r_.session().setup.frame.readyWaitMs);
         arrived_.clear();
+        estimatedCost_.assign(pieces_.size(), 0.0);
         arrivals_.clear();
         left_ = pieces_.size();
         forced_.assign(work.size(), false);
@@ -79,10 +82,24 @@ private:
             while (r_.receiveReply(frameId_, std::chrono::milliseconds(0), *totals_, &arrivals_)) takeArrivals();
             if (left_ == 0) break;
             if (arrived_.empty()) continue;
-            const std::size_t pick = *arrived_.begin();
+            const std::size_t pick = pickNext();
             finishPiece(pick, tInOf(pieces_[pick]));
         }
     }
+
+    // The front-most ready piece, or the cheapest ready one if it costs under kCheapPiece of that.
+    // Why: a tile's pieces are a chain in depth, and a piece that takes microseconds (its rays nearly
+    // all stopped in front) can hold the rest of its tile's chain behind a renderer's larger pieces.
+    // Followed message by message in a simulated CT head frame at p = 128: two such waits of 0.5 and
+    // 0.9 ms on the frame's critical chain.
+    std::size_t pickNext() const {
+        const std::size_t front = *arrived_.begin();
+        std::size_t pick = front;
+        for (std::size_t i : arrived_)
+            if (estimatedCost_[i] < kCheapPiece * estimatedCost_[front] && estimatedCost_[i] < estimatedCost_[pick]) pick = i;
+        return pick;
+    }
+    static constexpr double kCheapPiece = 0.75;
 
     // The front-most block with a piece left: every piece of it still waiting is asked for again, to
     // be answered at once (once per block, so a slow peer costs readyWait per block). Returns whether
@@ -114,6 +131,11 @@ private:
             const std::size_t i = pieceOf_.at(key);
             const std::vector<float> tIn = tInOf(pieces_[i]);
             arrived_.insert(i);
+            // Its rays that will take samples, each about as long as the block's occupied cells are deep.
+            const float eps = eps_;
+            const auto live = std::count_if(tIn.begin(), tIn.end(), [eps](float t) { return t >= eps; });
+            const CellBox& cells = r_.session().occupied[static_cast<std::size_t>(blockOf(pieces_[i]))];
+            estimatedCost_[i] = static_cast<double>(live) * std::cbrt(static_cast<double>(cells.cellCount()));
             if (allOpaque(tIn)) finishPiece(i, tIn);
         }
         arrivals_.clear();
@@ -179,6 +201,7 @@ private:
     float eps_ = 0;
     std::chrono::milliseconds readyWait_{0};
     std::set<std::size_t> arrived_;              // pieces whose transparency is in, not yet done
+    std::vector<double> estimatedCost_;          // by piece, once arrived: live rays x occupied depth
     std::vector<std::pair<int, int>> arrivals_;  // (block, tile) of the replies receiveReply took
     std::size_t left_ = 0;
     std::vector<bool> forced_;  // by block: its missing pieces were asked for at once
