@@ -286,6 +286,14 @@ void Launcher::takeOccupied(const proto::Ready& ready, int socket) {
     }
 }
 
+void Launcher::sendToCompositorsAndAwait(const proto::Message& message, const std::string& waitingFor) {
+    for (const Peer& p : compositors_) transport_.send(p.socket, message);
+    for (std::size_t acked = 0; acked < compositors_.size();) {
+        const service::Incoming in = receiveOrThrow(waitingFor);
+        if (std::holds_alternative<proto::Ready>(in.message)) ++acked;
+    }
+}
+
 void Launcher::sendOccupancy() {
     // Every process cuts its footprints to the occupied cells, so all must have the same boxes before
     // the next frame. A renderer plans only its own blocks, whose cells it reported itself; the
@@ -300,11 +308,7 @@ void Launcher::sendOccupancy() {
         cells += occupied_[b]->cellCount();
         blocks += occupied_[b]->cellCount() > 0;
     }
-    for (const Peer& p : compositors_) transport_.send(p.socket, occupancy);
-    for (std::size_t acked = 0; acked < compositors_.size();) {
-        const service::Incoming in = receiveOrThrow("the compositors to take the occupied cells");
-        if (std::holds_alternative<proto::Ready>(in.message)) ++acked;
-    }
+    sendToCompositorsAndAwait(occupancy, "the compositors to take the occupied cells");
     setupStats_["blocks_occupied"] = blocks;
     setupStats_["occupied_cells"] = cells;
 }
@@ -584,11 +588,7 @@ Frame Launcher::renderOnce(const ViewSpec& view) {
                                   std::vector<std::int32_t>(splits_.begin(), splits_.end())};
     const auto begin = transport_.now();
 
-    for (const Peer& p : compositors_) transport_.send(p.socket, start);
-    for (std::size_t acked = 0; acked < compositors_.size();) {
-        const service::Incoming in = receiveOrThrow("the compositors to accept frame " + std::to_string(frameId));
-        if (std::holds_alternative<proto::Ready>(in.message)) ++acked;
-    }
+    sendToCompositorsAndAwait(start, "the compositors to accept frame " + std::to_string(frameId));
     for (const Peer& p : renderers_) transport_.send(p.socket, start);
 
     Frame frame;

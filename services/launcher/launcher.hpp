@@ -157,6 +157,8 @@ private:
     // Waits for one message from any service; throws on timeout (naming who is missing) or on an
     // Error, and PeerLost when a live service is lost (a service lost before is no news).
     service::Incoming receiveOrThrow(const std::string& waitingFor);
+    // `message` to every compositor, then one Ready from each (a frame start, the occupied cells).
+    void sendToCompositorsAndAwait(const proto::Message& message, const std::string& waitingFor);
 
     Scene scene_;  // as set up, or as the last restyle left it
     // The ghost layer of the renderers' bricks (1, or 2 with shading: Session::ghost), as the last

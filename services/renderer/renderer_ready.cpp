@@ -131,12 +131,13 @@ private:
             const std::size_t i = pieceOf_.at(key);
             const std::vector<float> tIn = tInOf(pieces_[i]);
             arrived_.insert(i);
-            // Its rays that will take samples, each about as long as the block's occupied cells are deep.
+            // Its rays that will take samples, each about as long as the block's occupied cells are deep;
+            // none: opaque in front.
             const float eps = eps_;
-            const auto live = std::count_if(tIn.begin(), tIn.end(), [eps](float t) { return t >= eps; });
+            const auto live = std::count_if(tIn.begin(), tIn.end(), [eps](float t) { return !(t < eps); });
             const CellBox& cells = r_.session().occupied[static_cast<std::size_t>(blockOf(pieces_[i]))];
             estimatedCost_[i] = static_cast<double>(live) * std::cbrt(static_cast<double>(cells.cellCount()));
-            if (allOpaque(tIn)) finishPiece(i, tIn);
+            if (live == 0) finishPiece(i, tIn);
         }
         arrivals_.clear();
     }

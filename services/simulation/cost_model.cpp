@@ -7,6 +7,7 @@
 #include "tile_compositor.hpp"
 #include "transfer_function.hpp"
 #include "volume_source.hpp"
+#include "process_stats.hpp"
 #include "zmq_transport.hpp"
 
 #include <time.h>
@@ -50,12 +51,11 @@ std::string CostModel::describe() const {
 
 namespace {
 
-double cpuNs(clockid_t clock) {
+double threadCpuNs() {
     timespec t{};
-    clock_gettime(clock, &t);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
     return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
 }
-double threadCpuNs() { return cpuNs(CLOCK_THREAD_CPUTIME_ID); }
 
 }  // namespace
 
@@ -170,9 +170,9 @@ double calibrateMessageNs(int messages, int repeats) {
     exchange(100);  // the connection's handshake and first allocations
     double best = std::numeric_limits<double>::infinity();
     for (int r = 0; r < std::max(1, repeats); ++r) {
-        const double before = cpuNs(CLOCK_PROCESS_CPUTIME_ID);
+        const double before = service::cpuMilliseconds();
         exchange(messages);
-        best = std::min(best, (cpuNs(CLOCK_PROCESS_CPUTIME_ID) - before) / (2.0 * messages));
+        best = std::min(best, (service::cpuMilliseconds() - before) * 1e6 / (2.0 * messages));
     }
     return best;
 }

@@ -275,8 +275,7 @@ void runSimulatedBench(const SimulatedBenchOptions& o) {
                     config.network = network.model;
                     chooseProcesses(scene, p, config);
                     if (m.method == proto::Method::Cyclic && o.parameters == "paper") paperParameters(dataset.paper, p, cells, config);
-                    if (m.schedule == proto::Schedule::Ready && m.method == proto::Method::Cyclic)
-                        config.tiles = readyScheduleTiles(config.tiles, config.blocks, {scene.image.width, scene.image.height});
+                    raiseReadyScheduleTiles(scene, config);
                     config.threads = p <= 8 ? defaultThreads() : 1;  // fewer, larger renders run faster on threads
                     double seconds = 0;
                     const std::vector<SimulatedFrame> frames = simulateViews(scene, config, views, &seconds);

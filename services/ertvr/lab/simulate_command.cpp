@@ -74,9 +74,7 @@ SimulationConfig configure(const SimulateOptions& o, const Scene& scene, nlohman
     if (!o.blocks.empty()) config.blocks = parseDims(o.blocks, "--blocks");
     else if (o.processes == 0)
         config.blocks = cyclicBlockGrid(config.renderers, CellGeometry(header.dims, scene.render.macrocellSize).cells());
-    if (o.tiles.empty() && config.frame.method == proto::Method::Cyclic && config.frame.ert == proto::ErtMode::Global &&
-        config.frame.schedule == proto::Schedule::Ready)
-        config.tiles = readyScheduleTiles(config.tiles, config.blocks, {scene.image.width, scene.image.height});
+    if (o.tiles.empty()) raiseReadyScheduleTiles(scene, config);
     if (config.frame.method == proto::Method::Cyclic) {
         const long long v = 1LL * config.blocks[0] * config.blocks[1] * config.blocks[2];
         if (v < config.renderers)

@@ -25,6 +25,12 @@ void chooseProcesses(const Scene& scene, int p, SimulationConfig& config) {
     config.tiles = plan.tiles;
 }
 
+void raiseReadyScheduleTiles(const Scene& scene, SimulationConfig& config) {
+    const proto::FrameOptions& f = config.frame;
+    if (f.method == proto::Method::Cyclic && f.ert == proto::ErtMode::Global && f.schedule == proto::Schedule::Ready)
+        config.tiles = readyScheduleTiles(config.tiles, config.blocks, {scene.image.width, scene.image.height});
+}
+
 namespace {
 
 nlohmann::json nodeJson(const std::string& role, int rank, const sim::NodeStats& now, const sim::NodeStats& before,

@@ -46,4 +46,8 @@ std::vector<SimulatedFrame> simulateViews(const Scene& scene, const SimulationCo
 // (cyclicBlockGrid) and s raised until s >= c.
 void chooseProcesses(const Scene& scene, int p, SimulationConfig& config);
 
+// For the block-cyclic method's ready schedule under global ERT: config.tiles raised by
+// readyScheduleTiles for its blocks and `scene`'s image; any other frame keeps its tiles.
+void raiseReadyScheduleTiles(const Scene& scene, SimulationConfig& config);
+
 }  // namespace ertvr::cli
