@@ -57,6 +57,10 @@ find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(cppzmq CONFIG REQUIRED)
+# Image files are written through libpng and OpenEXR (common/image_file/image_file.hpp says why not
+# OpenImageIO) and read back in the tests through OpenImageIO.
+find_package(PNG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
 # Debian 12's OpenImageIO config names OpenCV's include folder even when only the core is wanted;
 # deploy/test.sh installs libopencv-core-dev so the folder exists.
 find_package(OpenImageIO CONFIG REQUIRED)

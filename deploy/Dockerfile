@@ -1,8 +1,8 @@
 # ertvr's container images, from the repository root:
 #   docker build -f deploy/Dockerfile --target service -t ertvr-service .   # ertvr-render, ertvr-composite
 #   docker build -f deploy/Dockerfile --target launcher -t ertvr .          # ertvr, ertvr-lab (and the two services)
-# The service image holds only the two services and libzmq; the launcher's image adds OpenImageIO (it
-# writes the PNG/EXR frame; the services never touch an image file). deploy/README.md is the operator's
+# The service image holds only the two services and libzmq; the launcher's image adds libpng and OpenEXR
+# (it writes the PNG/EXR frame; the services never touch an image file). deploy/README.md is the operator's
 # guide; deploy/docker-compose.yml runs a cluster of these.
 
 # --- build: the Debian 12 packages of deploy/common.sh, portable binaries ---------------------------------
@@ -67,13 +67,13 @@ CMD ["ertvr-render", "--help"]
 
 # --- launcher: ertvr and ertvr-lab, on top of the service image -----------------------------------------
 # The launcher finds ertvr-render and ertvr-composite (--local) and ertvr-lab beside itself, so it sits with them.
-# It alone NEEDS libOpenImageIO(_Util).so.2.4 (libopenimageio2.4), for the frame's PNG or EXR file,
-# and libcivetweb.so.1 (libcivetweb1), for `ertvr serve`'s HTTP.
+# It alone NEEDS libpng16.so.16 (libpng16-16) and libOpenEXR-3_1.so.30 (libopenexr-3-1-30), for the
+# frame's PNG or EXR file, and libcivetweb.so.1 (libcivetweb1), for `ertvr serve`'s HTTP.
 FROM service AS launcher
 USER root
 ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libopenimageio2.4 libcivetweb1 \
+ && apt-get install -y --no-install-recommends libpng16-16 libopenexr-3-1-30 libcivetweb1 \
  && apt-get clean \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin
 COPY --from=build /install/bin/ertvr /install/bin/ertvr-lab /usr/local/bin/

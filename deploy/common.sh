@@ -4,13 +4,15 @@
 ERTVR_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 ERTVR_BUILD=${ERTVR_BUILD:-$ERTVR_ROOT/build}
 
-# Debian 12 package names. libopencv-core-dev: OpenImageIO's CMake config names OpenCV's include folder.
+# Debian 12 package names. libpng-dev, libopenexr-dev: the launcher writes PNG and EXR frames through them.
+# libopenimageio-dev: the tests read those files back through OpenImageIO (oiiotool, in openimageio-tools,
+# for the compose test); libopencv-core-dev: OpenImageIO's CMake config names OpenCV's include folder.
 # libhdf5-dev: the HDF5 C library (serial), which reads volumes kept as HDF5 datasets.
 # libcivetweb-dev: HTTP and WebSocket for `ertvr serve` (docs/serve.md, "Why civetweb", says why).
 ERTVR_PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libzmq3-dev cppzmq-dev
-  libopenimageio-dev libopencv-core-dev openimageio-tools
+  libpng-dev libopenexr-dev libopenimageio-dev libopencv-core-dev openimageio-tools
   nlohmann-json3-dev catch2 libcli11-dev zlib1g-dev libhwy-dev
   libhdf5-dev libcivetweb-dev
   python3 iproute2

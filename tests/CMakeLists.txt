@@ -7,7 +7,7 @@ function(ertvr_add_test_dir dir)
   foreach(source IN LISTS sources)
     get_filename_component(name ${source} NAME_WE)
     add_executable(${name} ${source})
-    target_link_libraries(${name} PRIVATE ertvr_common ertvr_image_file Catch2::Catch2WithMain ${ARGN})
+    target_link_libraries(${name} PRIVATE ertvr_common ertvr_image_file ertvr_image_reader Catch2::Catch2WithMain ${ARGN})
     target_compile_definitions(${name} PRIVATE ERTVR_BINARY_DIR="${CMAKE_BINARY_DIR}"
                                                ERTVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
     catch_discover_tests(${name} TEST_PREFIX "${dir}/" PROPERTIES FIXTURES_REQUIRED ertvr_services)

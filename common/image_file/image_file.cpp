@@ -1,11 +1,21 @@
 #include "image_file.hpp"
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <png.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
+#include <csetjmp>
 #include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <functional>
+#include <new>
+#include <string>
 #include <system_error>
 
 namespace ertvr {
@@ -18,23 +28,26 @@ std::string lowerExtension(const std::filesystem::path& file) {
     return ext;
 }
 
-void writeWithOiio(const std::filesystem::path& file, const OIIO::ImageSpec& spec, OIIO::TypeDesc type, const void* data) {
-    // Same extension on the temporary file, so OpenImageIO picks the same format.
+// Writes through `write` (which returns an error message, empty on success) to a temporary name beside
+// `file`, then renames it into place: a failed write never leaves a file that looks valid.
+void writeAtomically(const std::filesystem::path& file, const std::function<std::string(const std::filesystem::path&)>& write) {
     std::filesystem::path temp = file;
     std::string name = file.stem().string();
     name.insert(0, 1, '.');  // (built in steps: GCC 12 warns falsely on "." + std::string)
     name += ".partial";
     name += file.extension().string();
     temp.replace_filename(name);
-    auto out = OIIO::ImageOutput::create(temp.string());
-    if (!out) throw ImageError(file.string() + ": cannot write this format: " + OIIO::geterror());
-    if (!out->open(temp.string(), spec) || !out->write_image(type, data) || !out->close()) {
-        const std::string message = out->geterror();
-        std::error_code ignored;
-        std::filesystem::remove(temp, ignored);
-        throw ImageError(file.string() + ": write failed: " + message);
+    std::string error;
+    try {
+        error = write(temp);
+    } catch (const std::exception& e) {
+        error = e.what();
     }
     std::error_code ec;
+    if (!error.empty()) {
+        std::filesystem::remove(temp, ec);
+        throw ImageError(file.string() + ": write failed: " + error);
+    }
     std::filesystem::rename(temp, file, ec);
     if (ec) {
         std::filesystem::remove(temp, ec);
@@ -42,16 +55,25 @@ void writeWithOiio(const std::filesystem::path& file, const OIIO::ImageSpec& spe
     }
 }
 
-// The frame composited over the background (straight alpha), straight colour in 8 bits, and the
-// spec PNG stores it with.
-std::vector<std::uint8_t> pngPixels(const Image& image, const std::array<float, 4>& background, PngEncoding encoding,
-                                    OIIO::ImageSpec& spec) {
+// 8-bit pixels as a PNG stores them.
+struct PngPixels {
+    int width = 0, height = 0, channels = 0;  // channels: 3 (RGB) or 4 (RGBA, straight alpha)
+    bool srgb = false;                        // tagged sRGB (gAMA, sRGB and cHRM chunks) or untagged
+    std::vector<std::uint8_t> bytes;
+};
+
+// The frame composited over the background (straight alpha), straight colour in 8 bits.
+PngPixels pngPixels(const Image& image, const std::array<float, 4>& background, PngEncoding encoding) {
+    PngPixels out;
+    out.width = image.width;
+    out.height = image.height;
     const std::size_t pixels = static_cast<std::size_t>(image.width) * image.height;
     const bool opaque = background[3] >= 1.0f;
-    const int channels = opaque ? 3 : 4;
-    std::vector<std::uint8_t> bytes(pixels * channels);
+    out.channels = opaque ? 3 : 4;
+    out.srgb = encoding == PngEncoding::Srgb;
+    out.bytes.resize(pixels * out.channels);
     const auto quantise = [&](float linear) {
-        const float v = encoding == PngEncoding::Srgb ? encodeSrgb(linear) : std::clamp(linear, 0.0f, 1.0f);
+        const float v = out.srgb ? encodeSrgb(linear) : std::clamp(linear, 0.0f, 1.0f);
         return static_cast<std::uint8_t>(std::lround(v * 255.0f));
     };
     for (std::size_t i = 0; i < pixels; ++i) {
@@ -61,17 +83,94 @@ std::vector<std::uint8_t> pngPixels(const Image& image, const std::array<float, 
         for (int ch = 0; ch < 3; ++ch) {
             float premultiplied = p[ch] + behind * background[ch] * background[3];
             const float straight = alpha > 0.0f ? premultiplied / alpha : 0.0f;
-            bytes[i * channels + ch] = quantise(straight);
+            out.bytes[i * out.channels + ch] = quantise(straight);
         }
-        if (!opaque) bytes[i * channels + 3] = static_cast<std::uint8_t>(std::lround(std::clamp(alpha, 0.0f, 1.0f) * 255.0f));
+        if (!opaque) out.bytes[i * out.channels + 3] = static_cast<std::uint8_t>(std::lround(std::clamp(alpha, 0.0f, 1.0f) * 255.0f));
     }
-    spec = OIIO::ImageSpec(image.width, image.height, channels, OIIO::TypeDesc::UINT8);
-    if (!opaque) {
-        spec.alpha_channel = 3;
-        spec.attribute("oiio:UnassociatedAlpha", 1);
+    return out;
+}
+
+// libpng reports an error by longjmp out of the call that met it. The error handler keeps the message
+// here; writePng holds no C++ object that is constructed after its setjmp, so the jump skips no destructor.
+struct PngError {
+    char message[256] = "unknown libpng error";
+};
+
+void onPngError(png_structp png, png_const_charp message) {
+    auto* error = static_cast<PngError*>(png_get_error_ptr(png));
+    std::snprintf(error->message, sizeof error->message, "%s", message);
+    png_longjmp(png, 1);
+}
+
+void onPngWarning(png_structp, png_const_charp) {}
+
+void appendToMemory(png_structp png, png_bytep data, png_size_t length) {
+    auto* memory = static_cast<std::vector<unsigned char>*>(png_get_io_ptr(png));
+    try {
+        memory->insert(memory->end(), data, data + length);
+    } catch (const std::bad_alloc&) {
+        png_error(png, "out of memory");  // an exception must not cross libpng's C frames
     }
-    if (encoding == PngEncoding::Srgb) spec.attribute("oiio:ColorSpace", "sRGB");
-    return bytes;
+}
+
+void flushNothing(png_structp) {}
+
+// Writes `pixels` to `file` (when not null) or appends them to `memory`; returns libpng's message on
+// failure, empty on success. zlib `level`: 1 is fastest, 9 smallest.
+std::string writePng(const PngPixels& pixels, std::FILE* file, std::vector<unsigned char>* memory, int level) {
+    PngError error;
+    std::vector<png_bytep> rows(static_cast<std::size_t>(pixels.height));
+    for (int y = 0; y < pixels.height; ++y)
+        rows[y] = const_cast<png_bytep>(pixels.bytes.data() + static_cast<std::size_t>(y) * pixels.width * pixels.channels);
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &error, onPngError, onPngWarning);
+    if (png == nullptr) return "cannot create a PNG writer";
+    png_infop info = png_create_info_struct(png);
+    if (info == nullptr) {
+        png_destroy_write_struct(&png, nullptr);
+        return "cannot create a PNG writer";
+    }
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
+        return error.message;
+    }
+    if (file != nullptr)
+        png_init_io(png, file);
+    else
+        png_set_write_fn(png, memory, appendToMemory, flushNothing);
+    png_set_IHDR(png, info, static_cast<png_uint_32>(pixels.width), static_cast<png_uint_32>(pixels.height), 8,
+                 pixels.channels == 4 ? PNG_COLOR_TYPE_RGB_ALPHA : PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    if (pixels.srgb) png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    png_set_compression_level(png, level);
+    png_set_rows(png, info, rows.data());
+    png_write_png(png, info, PNG_TRANSFORM_IDENTITY, nullptr);
+    png_destroy_write_struct(&png, &info);
+    return {};
+}
+
+std::string writePngFile(const PngPixels& pixels, const std::filesystem::path& file) {
+    std::FILE* out = std::fopen(file.c_str(), "wb");
+    if (out == nullptr) return std::error_code(errno, std::generic_category()).message();
+    std::string error = writePng(pixels, out, nullptr, 6);
+    if (std::fclose(out) != 0 && error.empty()) error = std::error_code(errno, std::generic_category()).message();
+    return error;
+}
+
+// Premultiplied linear RGBA as 32-bit floats, ZIP-compressed (OpenEXR's default, as OpenImageIO wrote it).
+std::string writeExrFile(const Image& image, const std::filesystem::path& file) {
+    Imf::Header header(image.width, image.height);
+    static constexpr const char* channels[4] = {"R", "G", "B", "A"};
+    Imf::FrameBuffer frame;
+    const std::size_t xStride = 4 * sizeof(float), yStride = xStride * image.width;
+    for (int ch = 0; ch < 4; ++ch) {
+        header.channels().insert(channels[ch], Imf::Channel(Imf::FLOAT));
+        frame.insert(channels[ch], Imf::Slice(Imf::FLOAT, const_cast<char*>(reinterpret_cast<const char*>(image.rgba.data() + ch)),
+                                              xStride, yStride));
+    }
+    Imf::OutputFile out(file.c_str(), header);  // throws (an std::exception) on any failure
+    out.setFrameBuffer(frame);
+    out.writePixels(image.height);
+    return {};
 }
 
 }  // namespace
@@ -81,49 +180,24 @@ void writeImage(const Image& image, const std::filesystem::path& file, const std
     if (image.width <= 0 || image.height <= 0) throw ImageError(file.string() + ": image has no pixels");
     const std::string ext = lowerExtension(file);
     if (ext == ".exr") {
-        OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::FLOAT);
-        spec.alpha_channel = 3;
-        writeWithOiio(file, spec, OIIO::TypeDesc::FLOAT, image.rgba.data());
+        writeAtomically(file, [&](const std::filesystem::path& temp) { return writeExrFile(image, temp); });
         return;
     }
     if (ext != ".png") throw ImageError(file.string() + ": unsupported image extension '" + ext + "' (use .png or .exr)");
-
-    OIIO::ImageSpec spec;
-    const std::vector<std::uint8_t> bytes = pngPixels(image, background, encoding, spec);
-    writeWithOiio(file, spec, OIIO::TypeDesc::UINT8, bytes.data());
+    const PngPixels pixels = pngPixels(image, background, encoding);
+    writeAtomically(file, [&](const std::filesystem::path& temp) { return writePngFile(pixels, temp); });
 }
 
 std::vector<unsigned char> encodePng(const Image& image, const std::array<float, 4>& background, PngEncoding encoding) {
     if (image.width <= 0 || image.height <= 0) throw ImageError("PNG in memory: image has no pixels");
-    OIIO::ImageSpec spec;
-    const std::vector<std::uint8_t> bytes = pngPixels(image, background, encoding, spec);
+    const PngPixels pixels = pngPixels(image, background, encoding);
     std::vector<unsigned char> png;
-    OIIO::Filesystem::IOVecOutput proxy(png);
-    auto out = OIIO::ImageOutput::create("frame.png");
-    if (!out || !out->supports("ioproxy") || !out->set_ioproxy(&proxy))
-        throw ImageError("PNG in memory: OpenImageIO cannot write PNG to memory");
+    png.reserve(pixels.bytes.size() / 4);
     // A frame sent once is not worth zlib's default effort: level 1 encodes a 512x512 frame in a
     // fraction of the time for a somewhat larger file (lossless either way).
-    spec.attribute("png:compressionLevel", 1);
-    if (!out->open("frame.png", spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) || !out->close())
-        throw ImageError("PNG in memory: " + out->geterror());
+    const std::string error = writePng(pixels, nullptr, &png, 1);
+    if (!error.empty()) throw ImageError("PNG in memory: " + error);
     return png;
-}
-
-Image readImage(const std::filesystem::path& file) {
-    auto in = OIIO::ImageInput::open(file.string());
-    if (!in) throw ImageError(file.string() + ": cannot read image: " + OIIO::geterror());
-    const OIIO::ImageSpec& spec = in->spec();
-    std::vector<float> data(static_cast<std::size_t>(spec.width) * spec.height * spec.nchannels);
-    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, data.data()))
-        throw ImageError(file.string() + ": cannot read image: " + in->geterror());
-    Image image(spec.width, spec.height);
-    for (std::size_t i = 0; i < static_cast<std::size_t>(spec.width) * spec.height; ++i) {
-        float* p = &image.rgba[4 * i];
-        for (int ch = 0; ch < 4; ++ch)
-            p[ch] = ch < spec.nchannels ? data[i * spec.nchannels + ch] : (ch == 3 ? 1.0f : 0.0f);
-    }
-    return image;
 }
 
 }  // namespace ertvr

@@ -1,11 +1,15 @@
 #include "image_file.hpp"
+#include "image_reader.hpp"
 
 #include "test_support.hpp"
 
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <random>
+#include <string>
 
 using namespace ertvr;
 
@@ -23,6 +27,10 @@ Image gradientImage() {
             p[3] = a;
         }
     return image;
+}
+std::string fileBytes(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 }  // namespace
 
@@ -53,6 +61,47 @@ TEST_CASE("PNG holds the frame over the background, sRGB or linear encoded", "[i
                 CHECK(srgb.at(x, y)[c] == Approx(encodeSrgb(over)).margin(0.5 / 255 + 1e-6));
             }
         }
+    std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("PNG over a transparent background keeps straight alpha; sRGB files are tagged, linear ones not", "[image]") {
+    const auto dir = tempDir();
+    const Image image = gradientImage();
+    const std::array<float, 4> background{0.0f, 0.0f, 0.0f, 0.0f};
+    writeImage(image, dir / "t.png", background, PngEncoding::Linear);
+    const Image back = readImage(dir / "t.png");
+    for (int y = 0; y < 5; ++y)
+        for (int x = 0; x < 7; ++x) {
+            const float* p = image.at(x, y);
+            CHECK(back.at(x, y)[3] == Approx(p[3]).margin(0.5 / 255 + 1e-6));
+            // The file holds straight colour (p / alpha); OpenImageIO multiplies it by alpha as it reads.
+            for (int c = 0; c < 3; ++c) CHECK(back.at(x, y)[c] == Approx(p[c]).margin(1.0 / 255));
+        }
+    writeImage(image, dir / "s.png", {0, 0, 0, 1}, PngEncoding::Srgb);
+    CHECK(fileBytes(dir / "s.png").find("sRGB") != std::string::npos);
+    CHECK(fileBytes(dir / "t.png").find("sRGB") == std::string::npos);
+    std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("a PNG encoded in memory holds the pixels of the PNG file", "[image]") {
+    const auto dir = tempDir();
+    const Image image = gradientImage();
+    const std::array<float, 4> background{0.2f, 0.4f, 0.6f, 1.0f};
+    const std::vector<unsigned char> png = encodePng(image, background, PngEncoding::Srgb);
+    std::ofstream(dir / "memory.png", std::ios::binary).write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+    writeImage(image, dir / "file.png", background, PngEncoding::Srgb);
+    const Image fromMemory = readImage(dir / "memory.png"), fromFile = readImage(dir / "file.png");
+    REQUIRE(fromMemory.width == 7);
+    REQUIRE(fromMemory.height == 5);
+    CHECK(fromMemory.rgba == fromFile.rgba);
+    std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("a write that fails names the file and leaves no file", "[image]") {
+    const auto dir = tempDir();
+    for (const char* name : {"missing/a.png", "missing/a.exr"})
+        CHECK_THROWS_WITH(writeImage(gradientImage(), dir / name, {0, 0, 0, 1}), Catch::Contains(name) && Catch::Contains("write failed"));
+    CHECK(std::filesystem::is_empty(dir));
     std::filesystem::remove_all(dir);
 }
 

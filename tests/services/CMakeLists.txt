@@ -37,10 +37,11 @@ set_tests_properties(services/multihost-netns PROPERTIES LABELS multihost RUN_SE
 add_test(NAME deploy/compose-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests/deploy/validate_compose.py ${CMAKE_SOURCE_DIR}/deploy/docker-compose.yml ${CMAKE_BINARY_DIR}/bin)
 # The Kubernetes manifests (deploy/k8s) the same way, with the same YAML reader. Needs no cluster.
 add_test(NAME deploy/k8s-validates COMMAND python3 ${CMAKE_SOURCE_DIR}/tests/deploy/validate_k8s.py ${CMAKE_SOURCE_DIR}/deploy/k8s ${CMAKE_BINARY_DIR}/bin)
-# The service image holds libzmq, HDF5 and the C++ runtime only: the services must need nothing else.
-# Release builds only, as in the image: a sanitizer build links its runtime and NEEDS more (libhwy).
+# The service image holds libzmq, HDF5 and the C++ runtime only, the launcher's adds libpng, OpenEXR and
+# civetweb: the executables must need nothing else (never OpenImageIO). Release builds only, as in the
+# images: a sanitizer build links its runtime and NEEDS more (libhwy).
 if(NOT ERTVR_SANITIZE)
-  add_test(NAME deploy/service-needs COMMAND ${CMAKE_SOURCE_DIR}/tests/deploy/service_needs.sh ${CMAKE_BINARY_DIR}/bin)
+  add_test(NAME deploy/image-needs COMMAND ${CMAKE_SOURCE_DIR}/tests/deploy/image_needs.sh ${CMAKE_BINARY_DIR}/bin)
 endif()
 
 # The compose file for real on this host's Docker (label compose: installs and starts Docker if it can,
@@ -75,7 +76,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/bad_input_cases.cmake)
 
 # Faults with real processes (label fault): renderer, compositor and launcher killed mid-run.
 add_executable(test_faults fault/test_faults.cpp)
-target_link_libraries(test_faults PRIVATE ertvr_common ertvr_image_file Catch2::Catch2WithMain)
+target_link_libraries(test_faults PRIVATE ertvr_common ertvr_image_file ertvr_image_reader Catch2::Catch2WithMain)
 target_compile_definitions(test_faults PRIVATE ERTVR_BINARY_DIR="${CMAKE_BINARY_DIR}" ERTVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_faults ertvr)
 catch_discover_tests(test_faults TEST_PREFIX "services/" PROPERTIES LABELS fault FIXTURES_REQUIRED ertvr_services)

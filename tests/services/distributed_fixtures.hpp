@@ -3,7 +3,7 @@
 // the processes a test started (by an environment tag their children inherit).
 #pragma once
 
-#include "image_file.hpp"
+#include "image_reader.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
 #include "volume_source.hpp"

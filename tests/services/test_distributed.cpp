@@ -2,7 +2,7 @@
 // processes that talk ZeroMQ over TCP on 127.0.0.1. Its image must equal the sequential renderer's
 // (NOTES.md 1 bounds) over a grid of decompositions, views and effects; global ERT must render no
 // more than local ERT and no less than the sequential floor.
-#include "image_file.hpp"
+#include "image_reader.hpp"
 #include "curve_keys.hpp"
 #include "messages.hpp"
 #include "scene.hpp"

@@ -1,6 +1,6 @@
 // `ertvr render` as a user runs it: a real process writing real files, checked against the
 // renderer run in this process.
-#include "image_file.hpp"
+#include "image_reader.hpp"
 #include "scene.hpp"
 #include "sequential_renderer.hpp"
 #include "volume_source.hpp"

@@ -4,7 +4,7 @@
 // ZeroMQ run of the same configuration on this machine.
 #include "../common/test_support.hpp"
 #include "image.hpp"
-#include "image_file.hpp"
+#include "image_reader.hpp"
 #include "transport.hpp"
 
 #include <catch2/catch.hpp>
