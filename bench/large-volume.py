@@ -267,9 +267,10 @@ def main():
           f"- frame (512 x 512, global ERT): **{frame['wall_ms'] / 1000:.1f} s**, N = {frame['samples']:,} samples",
           f"- N / N_s: not computable here: the sequential renderer cannot hold the volume (below)",
           f"- renderers and compositor: largest peak RSS / bound **{worst:.3f}** ({'within' if worst <= 1 else 'OVER'} the bound)",
-          f"- launcher (`ertvr`, share 0): peak RSS {launcher['peak_rss_bytes'] / MiB:.1f} MiB against the bound of 64 MiB: its"
-          f" baseline (`ertvr --help`: the libraries it links, OpenImageIO with OpenVDB, GDAL, ...) is already"
-          f" {launcher['baseline_bytes'] / MiB:.1f} MiB; the volume adds {(launcher['peak_rss_bytes'] - launcher['baseline_bytes']) / MiB:.1f} MiB\n",
+          f"- launcher (`ertvr`, share 0): peak RSS {launcher['peak_rss_bytes'] / MiB:.1f} MiB against the bound of 64 MiB"
+          f" ({'within' if launcher['peak_rss_bytes'] <= launcher['bound_bytes'] else 'OVER'} it): its baseline (`ertvr --help`:"
+          f" the executable and the libraries it links) is {launcher['baseline_bytes'] / MiB:.1f} MiB; the run adds"
+          f" {(launcher['peak_rss_bytes'] - launcher['baseline_bytes']) / MiB:.1f} MiB\n",
           "Peak RSS per process (VmHWM polled from /proc every 0.2 s; the renderers' own getrusage figures are in the JSON),",
           "against its share of the volume in the file's type (volume bytes / r; 0 for the launcher and the compositor)",
           "and the bound 1.2 x share + 64 MiB; baseline: the same executable's peak RSS for `--help` (its libraries and",
