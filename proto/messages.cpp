@@ -12,8 +12,11 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <compare>
+#include <cstddef>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 #include <limits>
 #include <optional>
 #include <type_traits>
@@ -47,6 +50,56 @@ U loadLittle(const std::uint8_t* bytes) {
     U value = 0;
     for (std::size_t i = 0; i < sizeof(U); ++i) value |= static_cast<U>(static_cast<U>(bytes[i]) << (8 * i));
     return value;
+}
+
+// The little-endian values of type T stored at `bytes`, as a random-access iterator, so that a vector
+// is built from them in one pass. A vector sized first and then copied into was zero-filled first: as
+// many bytes again as the copy, and the compositor decodes every subimage's pixels (17 MB a frame on
+// hydrogen at 512x512).
+template <class T>
+class LittleValues {
+public:
+    using iterator_category = std::random_access_iterator_tag;
+    using value_type = T;
+    using difference_type = std::ptrdiff_t;
+    using pointer = const T*;
+    using reference = T;
+
+    explicit LittleValues(const std::uint8_t* bytes) : bytes_(bytes) {}
+    T operator*() const {
+        if constexpr (std::endian::native == std::endian::little || sizeof(T) == 1) {
+            T value;
+            std::memcpy(&value, bytes_, sizeof(T));
+            return value;
+        } else {
+            using U = std::conditional_t<sizeof(T) == 2, std::uint16_t, std::uint32_t>;
+            return std::bit_cast<T>(loadLittle<U>(bytes_));
+        }
+    }
+    T operator[](difference_type i) const { return *(*this + i); }
+    LittleValues& operator++() { bytes_ += sizeof(T); return *this; }
+    LittleValues operator++(int) { LittleValues old = *this; ++*this; return old; }
+    LittleValues& operator--() { bytes_ -= sizeof(T); return *this; }
+    LittleValues operator--(int) { LittleValues old = *this; --*this; return old; }
+    LittleValues& operator+=(difference_type n) { bytes_ += n * static_cast<difference_type>(sizeof(T)); return *this; }
+    LittleValues& operator-=(difference_type n) { return *this += -n; }
+    friend LittleValues operator+(LittleValues it, difference_type n) { return it += n; }
+    friend LittleValues operator+(difference_type n, LittleValues it) { return it += n; }
+    friend LittleValues operator-(LittleValues it, difference_type n) { return it -= n; }
+    friend difference_type operator-(const LittleValues& a, const LittleValues& b) {
+        return (a.bytes_ - b.bytes_) / static_cast<difference_type>(sizeof(T));
+    }
+    friend auto operator<=>(const LittleValues& a, const LittleValues& b) = default;
+
+private:
+    const std::uint8_t* bytes_;
+};
+
+// The n values of type T at `bytes`, stored little-endian.
+template <class T>
+std::vector<T> littleVector(const std::uint8_t* bytes, std::size_t n) {
+    const LittleValues<T> first(bytes);
+    return std::vector<T>(first, first + static_cast<std::ptrdiff_t>(n));
 }
 
 template <class T>
@@ -295,18 +348,10 @@ private:
         return std::string(reinterpret_cast<const char*>(bytes), n);
     }
 
-    // The pixel vectors are the bulk of the traffic: one copy on little-endian hosts.
+    // The pixel vectors are the bulk of the traffic: one pass over them, no zero-fill.
     std::vector<float> floats(std::string_view field) {
         const std::size_t n = count(field, sizeof(float));
-        const std::uint8_t* bytes = take(field, n * sizeof(float));
-        std::vector<float> values(n);
-        if constexpr (std::endian::native == std::endian::little) {
-            if (n > 0) std::memcpy(values.data(), bytes, n * sizeof(float));
-        } else {
-            for (std::size_t i = 0; i < n; ++i)
-                values[i] = std::bit_cast<float>(loadLittle<std::uint32_t>(bytes + i * sizeof(float)));
-        }
-        return values;
+        return littleVector<float>(take(field, n * sizeof(float)), n);
     }
 
     VoxelRegion::Values voxels(std::string_view field) {
@@ -317,15 +362,7 @@ private:
         withVoxelType(static_cast<VoxelType>(type), [&](auto tag) {
             using T = typename decltype(tag)::type;
             const std::size_t n = count(field, sizeof(T));
-            const std::uint8_t* bytes = take(field, n * sizeof(T));
-            std::vector<T> v(n);
-            if constexpr (std::endian::native == std::endian::little || sizeof(T) == 1) {
-                if (n > 0) std::memcpy(v.data(), bytes, n * sizeof(T));
-            } else {
-                using U = std::conditional_t<sizeof(T) == 2, std::uint16_t, std::uint32_t>;
-                for (std::size_t i = 0; i < n; ++i) v[i] = std::bit_cast<T>(loadLittle<U>(bytes + i * sizeof(T)));
-            }
-            values = std::move(v);
+            values = littleVector<T>(take(field, n * sizeof(T)), n);
         });
         return values;
     }
