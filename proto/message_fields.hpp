@@ -63,6 +63,12 @@ void fields(V& v, M& m) {
     v("bytes", m.bytes);
 }
 
+template <class V, FieldsOf<TransparencyRequest::Piece> M>
+void fields(V& v, M& m) {
+    v("tileId", m.tileId);
+    v("rect", m.rect);
+}
+
 template <class V, FieldsOf<TileBatch::Tile> M>
 void fields(V& v, M& m) {
     v("tileId", m.tileId);
@@ -123,9 +129,8 @@ template <class V, FieldsOf<TransparencyRequest> M>
 void fields(V& v, M& m) {
     v("frameId", m.frameId);
     v("blockId", m.blockId);
-    v("tileId", m.tileId);
-    v("rect", m.rect);
     v("holdUntilReady", m.holdUntilReady);
+    v("pieces", m.pieces);
 }
 
 template <class V, FieldsOf<TransparencyReply> M>

@@ -535,7 +535,10 @@ void check(const Ready& m) {
 
 void check(const FrameStart& m) { checkView("frame_start", m.view); }
 
-void check(const TransparencyRequest& m) { checkRect("transparency_request", m.rect); }
+void check(const TransparencyRequest& m) {
+    if (m.pieces.empty()) fail("transparency_request", "pieces", "no piece");
+    for (const TransparencyRequest::Piece& piece : m.pieces) checkRect("transparency_request", piece.rect);
+}
 
 void check(const TransparencyReply& m) {
     checkRect("transparency_reply", m.rect);

@@ -27,7 +27,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 8;
+inline constexpr std::uint16_t kVersion = 9;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -120,16 +120,21 @@ struct FrameStart {
     std::vector<std::int32_t> splits;
 };
 
-// RP -> CP.
-// holdUntilReady: the compositor answers only once the block is ready for the tile (every block in
-// front of it in list M composited), instead of at once; a later request for the same (block, tile)
+// RP -> CP: the transparency of a block's pieces in this compositor's tiles (a piece: the block's
+// footprint cut to one tile), one message for all of them; each piece is answered by a reply of its own.
+// holdUntilReady: the compositor answers a piece only once the block is ready for its tile (every block
+// in front of it in list M composited), instead of at once; a later request for the same (block, tile)
 // without it replaces the held one, so each (block, tile) gets one reply per frame.
 struct TransparencyRequest {
     static constexpr MessageType kType = MessageType::TransparencyRequest;
     static constexpr std::string_view kName = "transparency_request";
-    std::uint32_t frameId = 0, blockId = 0, tileId = 0;
-    PixelRect rect;
+    struct Piece {
+        std::uint32_t tileId = 0;
+        PixelRect rect;
+    };
+    std::uint32_t frameId = 0, blockId = 0;
     bool holdUntilReady = false;
+    std::vector<Piece> pieces;
 };
 
 // CP -> RP: one float per pixel of rect, row by row. exact: every block in front of this one in the

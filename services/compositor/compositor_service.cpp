@@ -132,18 +132,28 @@ TileCompositor* CompositorService::tile(std::uint32_t frameId, std::uint32_t til
 }
 
 void CompositorService::onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request) {
-    TileCompositor* t = tile(request.frameId, request.tileId, "transparency request");
-    if (!t) return;
-    const PixelRect clipped = intersect(request.rect, t->rect());
-    if (clipped.x0 != request.rect.x0 || clipped.y0 != request.rect.y0 || clipped.x1 != request.rect.x1 ||
-        clipped.y1 != request.rect.y1) {
-        log_.warn("dropped a transparency request whose rectangle leaves tile %u", request.tileId);
+    if (request.pieces.empty()) return;
+    if (!frame_ || request.frameId != *frame_) {
+        (void)tile(request.frameId, request.pieces.front().tileId, "transparency request");  // says so, once a request
         return;
     }
-    const RequestKey key{request.tileId, request.blockId, peer};
+    for (const proto::TransparencyRequest::Piece& piece : request.pieces) onRequestedPiece(peer, request, piece);
+}
+
+void CompositorService::onRequestedPiece(const std::string& peer, const proto::TransparencyRequest& request,
+                                         const proto::TransparencyRequest::Piece& piece) {
+    TileCompositor* t = tile(request.frameId, piece.tileId, "transparency request");
+    if (!t) return;
+    const PixelRect clipped = intersect(piece.rect, t->rect());
+    if (clipped.x0 != piece.rect.x0 || clipped.y0 != piece.rect.y0 || clipped.x1 != piece.rect.x1 ||
+        clipped.y1 != piece.rect.y1) {
+        log_.warn("dropped a transparency request whose rectangle leaves tile %u", piece.tileId);
+        return;
+    }
+    const RequestKey key{piece.tileId, request.blockId, peer};
     if (request.holdUntilReady) {
         if (!t->ready(static_cast<int>(request.blockId))) {
-            held_[key] = request;
+            held_[key] = piece;
             return;
         }
         answeredHeld_.insert(key);  // ready already: answered at once, but it was a held request
@@ -153,24 +163,25 @@ void CompositorService::onTransparencyRequest(const std::string& peer, const pro
         if (answeredHeld_.count(key)) return;
         held_.erase(key);
     }
-    reply(peer, *t, request);
+    reply(peer, *t, request.blockId, piece);
 }
 
-void CompositorService::reply(const std::string& peer, TileCompositor& t, const proto::TransparencyRequest& request) {
+void CompositorService::reply(const std::string& peer, TileCompositor& t, std::uint32_t block,
+                              const proto::TransparencyRequest::Piece& piece) {
     auto& reply = std::get<proto::TransparencyReply>(reply_);
-    reply.frameId = request.frameId;
-    reply.blockId = request.blockId;
-    reply.tileId = request.tileId;
-    reply.rect = request.rect;
-    reply.transparency.resize(static_cast<std::size_t>(request.rect.area()));
-    reply.exact = t.serve(static_cast<int>(request.blockId), request.rect, reply.transparency.data());
+    reply.frameId = *frame_;
+    reply.blockId = block;
+    reply.tileId = piece.tileId;
+    reply.rect = piece.rect;
+    reply.transparency.resize(static_cast<std::size_t>(piece.rect.area()));
+    reply.exact = t.serve(static_cast<int>(block), piece.rect, reply.transparency.data());
     ++requestsServed_;
     // A renderer that has gone is the launcher's to notice (its connection watch), which deals its
     // blocks to the others and starts the frame again; the reply itself is worth nothing then.
     if (!transport_.sendTo(router_, peer, reply_) && disconnected_.insert(peer).second)
         log_.warn("frame %u: a renderer has disconnected; its transparency replies (block %u tile %u and any later) "
                   "are not delivered",
-                  request.frameId, request.blockId, request.tileId);
+                  *frame_, block, piece.tileId);
 }
 
 void CompositorService::answerHeld(int tileId, int blockId) {
@@ -178,7 +189,7 @@ void CompositorService::answerHeld(int tileId, int blockId) {
     const auto tile = static_cast<std::uint32_t>(tileId), block = static_cast<std::uint32_t>(blockId);
     for (auto it = held_.lower_bound({tile, block, std::string()});
          it != held_.end() && std::get<0>(it->first) == tile && std::get<1>(it->first) == block;) {
-        reply(std::get<2>(it->first), t, it->second);
+        reply(std::get<2>(it->first), t, block, it->second);
         ++requestsHeld_;
         answeredHeld_.insert(it->first);
         it = held_.erase(it);

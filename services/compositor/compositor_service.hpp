@@ -40,6 +40,9 @@ private:
     void onOccupancy(const proto::Occupancy& o);
     void onFrameStart(const proto::FrameStart& start);
     void onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request);
+    // One piece of a transparency request: answered now, or held until the block is ready for the tile.
+    void onRequestedPiece(const std::string& peer, const proto::TransparencyRequest& request,
+                          const proto::TransparencyRequest::Piece& piece);
     void onSubimage(const proto::Subimage& sub);
     void onRendererFinish(const proto::RendererFinish& finish);
     void finishFrame();
@@ -49,7 +52,8 @@ private:
     // frame: built anew each frame, they (with the reply) were a third of a frame's allocations.
     void buildTiles();
     TileCompositor* tile(std::uint32_t frameId, std::uint32_t tileId, const char* what);
-    void reply(const std::string& peer, TileCompositor& t, const proto::TransparencyRequest& request);
+    // The transparency of `block` over `piece` of the current frame, to `peer`.
+    void reply(const std::string& peer, TileCompositor& t, std::uint32_t block, const proto::TransparencyRequest::Piece& piece);
     // The prefix of `tileId` reached `blockId`: the requests held for it are answered, now exact.
     void answerHeld(int tileId, int blockId);
 
@@ -73,10 +77,10 @@ private:
     proto::Message reply_ = proto::TransparencyReply{};
     std::uint32_t renderersFinished_ = 0;
     std::uint64_t requestsServed_ = 0, requestsHeld_ = 0;
-    // (tile, block, peer) -> the request held until the block is ready for the tile; and those held
+    // (tile, block, peer) -> the piece held until the block is ready for the tile; and those held
     // ones already answered, whose duplicate (a renderer that stopped waiting) needs no second reply.
     using RequestKey = std::tuple<std::uint32_t, std::uint32_t, std::string>;
-    std::map<RequestKey, proto::TransparencyRequest> held_;
+    std::map<RequestKey, proto::TransparencyRequest::Piece> held_;
     std::set<RequestKey> answeredHeld_;
     std::set<std::string> disconnected_;  // renderers this frame's replies could not reach (said once each)
     TrafficByType receivedBefore_;  // at the frame's start

@@ -67,9 +67,9 @@ public:
     // Asks the owners of `tiles` for the transparency in front of `block` over its footprint; `hold`:
     // to be answered once exact.
     virtual void requestTransparency(std::uint32_t frameId, const Work& w, bool hold, FrameTotals& totals) = 0;
-    // Asks again for `block`'s transparency in `tile`, to be answered at once (it replaces the held
+    // Asks again for `block`'s transparency in `tiles`, to be answered at once (each replaces the held
     // request, or finds its reply already on the way).
-    virtual void requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals) = 0;
+    virtual void requestNow(std::uint32_t frameId, int block, const std::vector<int>& tiles, FrameTotals& totals) = 0;
     // Waits up to `timeout` for one message; a transparency reply goes to its block's fetch (and its
     // (block, tile) to `arrivals` if given). Returns false when nothing came. The wait counts as idle.
     virtual bool receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,

@@ -112,8 +112,8 @@ private:
         const int block = (*work_)[w].block->id;
         if (!forced_[w]) {
             forced_[w] = true;
-            for (int t : std::vector<int>(r_.fetch(block).missing.begin(), r_.fetch(block).missing.end()))
-                r_.requestNow(frameId_, block, t, *totals_);
+            r_.requestNow(frameId_, block, std::vector<int>(r_.fetch(block).missing.begin(), r_.fetch(block).missing.end()),
+                          *totals_);
         }
         // Until a piece can go, or the forced block's replies are all in (its pieces may all have been
         // culled on arrival, the last pieces of the frame among them).

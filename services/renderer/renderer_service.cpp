@@ -272,22 +272,33 @@ void RendererService::requestTransparency(std::uint32_t frameId, const Work& w, 
     fetch.transparency.assign(static_cast<std::size_t>(w.footprint.area()), 1.0f);
     fetch.missing = std::set<int>(w.tiles.begin(), w.tiles.end());
     fetch.arrived.clear();
-    for (int t : w.tiles) {
-        const PixelRect piece = intersect(w.footprint, session_->tiles.rect(t));
-        transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))],
-                        proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(w.block->id),
-                                                   static_cast<std::uint32_t>(t), piece, hold});
-        ++totals.transparencyRequests;
-    }
+    sendRequests(frameId, w.block->id, w.footprint, w.tiles, hold, totals);
 }
 
-void RendererService::requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals) {
-    const TransparencyFetch& fetch = fetches_.at(block);
-    const PixelRect piece = intersect(fetch.footprint, session_->tiles.rect(tile));
-    transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(tile))],
-                    proto::TransparencyRequest{frameId, static_cast<std::uint32_t>(block), static_cast<std::uint32_t>(tile),
-                                               piece, false});
-    ++totals.transparencyRequests;
+void RendererService::requestNow(std::uint32_t frameId, int block, const std::vector<int>& tiles, FrameTotals& totals) {
+    sendRequests(frameId, block, fetches_.at(block).footprint, tiles, false, totals);
+}
+
+void RendererService::sendRequests(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
+                                   bool hold, FrameTotals& totals) {
+    requests_.resize(compositorSockets_.size(), proto::TransparencyRequest{});
+    const auto requestTo = [&](std::size_t c) -> proto::TransparencyRequest& {
+        return std::get<proto::TransparencyRequest>(requests_[c]);
+    };
+    for (std::size_t c = 0; c < requests_.size(); ++c) requestTo(c).pieces.clear();
+    for (int t : tiles) {
+        const auto owner = static_cast<std::size_t>(session_->tileOwner(t));
+        requestTo(owner).pieces.push_back({static_cast<std::uint32_t>(t), intersect(footprint, session_->tiles.rect(t))});
+        ++totals.transparencyRequests;
+    }
+    for (std::size_t c = 0; c < requests_.size(); ++c) {
+        proto::TransparencyRequest& request = requestTo(c);
+        if (request.pieces.empty()) continue;
+        request.frameId = frameId;
+        request.blockId = static_cast<std::uint32_t>(block);
+        request.holdUntilReady = hold;
+        transport_.send(compositorSockets_[c], requests_[c]);
+    }
 }
 
 bool RendererService::receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,

@@ -86,7 +86,7 @@ private:
     void renderBlock(std::uint32_t frameId, const Work& w, const std::vector<float>& tIn, const FramePlan& plan,
                      FrameTotals& totals) override;
     void requestTransparency(std::uint32_t frameId, const Work& w, bool hold, FrameTotals& totals) override;
-    void requestNow(std::uint32_t frameId, int block, int tile, FrameTotals& totals) override;
+    void requestNow(std::uint32_t frameId, int block, const std::vector<int>& tiles, FrameTotals& totals) override;
     bool receiveReply(std::uint32_t frameId, std::chrono::milliseconds timeout, FrameTotals& totals,
                       std::vector<std::pair<int, int>>* arrivals = nullptr) override;
     void awaitReply(std::uint32_t frameId, int block, FrameTotals& totals,
@@ -110,7 +110,15 @@ private:
                                         const TrafficByType& sentBefore, double cpuBefore) const override;
 
     std::unique_ptr<Session> session_;
+    // Sends one transparency_request to each compositor owning some of `tiles`, for all its pieces of
+    // `footprint` (one message per compositor, not per tile: a block overlaps tens of tiles at scale).
+    void sendRequests(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles, bool hold,
+                      FrameTotals& totals);
+
     std::vector<int> compositorSockets_;  // DEALER per compositor rank
+    // sendRequests' transparency_requests, one per compositor, kept as messages so that sending one
+    // copies nothing and its pieces' storage serves every block.
+    std::vector<proto::Message> requests_;
     std::vector<OwnedBlock> owned_;
     std::map<int, TransparencyFetch> fetches_;  // by block id, in the current frame
     std::unique_ptr<FrameStrategy> strategy_;   // the setup's, made once it is loaded

@@ -157,7 +157,7 @@ inline std::vector<proto::Message> everySample() {
     out.push_back(Ready{Role::Compositor, 1, 123456789, 0, {}});
     out.push_back(sampleFrameStart());
     out.push_back(orbitFrameStart());
-    out.push_back(TransparencyRequest{9, 8, 7, {1, 2, 65536, 65536}, true});
+    out.push_back(TransparencyRequest{9, 8, true, {{7, {1, 2, 65536, 65536}}, {6, {0, 0, 0, 0}}}});
     out.push_back(TransparencyReply{1, 2, 3, {10, 20, 13, 22}, {1.0f, 0.5f, 1.0f / 3, 0.25f, 0.2f, 1.0f / 6}, true});
     out.push_back(sampleSubimage());
     out.push_back(Subimage{7, 3, 1, false, rect, PixelEncoding::Half, ramp(24)});

@@ -68,7 +68,7 @@ TEST_CASE("proto/README.md lists every message with the fields and sizes the cod
 
 TEST_CASE("The least size of a message is what an encoding with every vector and string empty takes") {
     // Messages whose rules allow every vector and string empty: the encoder's size must be the walk's.
-    const std::vector<Message> emptyOnes = {Ready{}, FrameStart{}, TransparencyRequest{}, TransparencyReply{}, Subimage{},
+    const std::vector<Message> emptyOnes = {Ready{}, FrameStart{}, TransparencyReply{}, Subimage{},
                                             RendererFinish{}, TileResult{}, CompositorFinish{}, Error{}, Shutdown{},
                                             SwapPiece{}, Heartbeat{}, Release{}, Occupancy{}, SetupProgress{}};
     constexpr std::size_t kHeaderBytes = 8;

@@ -121,9 +121,16 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         CHECK_THROWS_WITH(encode(Ready{Role::Renderer, 0, 0, 0, {{0, {{2, 0, 0}, {1, 1, 1}}}}}), Contains("ready: occupied"));
     }
     SECTION("transparency_request: holdUntilReady must be 0 or 1") {
-        Bytes bytes = encode(TransparencyRequest{1, 2, 3, {1, 2, 3, 4}, true});
-        bytes.back() = 2;
+        Bytes bytes = encode(TransparencyRequest{1, 2, true, {{3, {1, 2, 3, 4}}}});
+        bytes[16] = 2;  // after the header, frameId and blockId
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("holdUntilReady"));
+    }
+    SECTION("transparency_request: at least one piece") {
+        CHECK_THROWS_WITH(encode(TransparencyRequest{1, 2, true, {}}), Contains("transparency_request: pieces: no piece"));
+        Bytes bytes = encode(TransparencyRequest{1, 2, true, {{3, {1, 2, 3, 4}}}});
+        bytes.resize(21);  // the header, frameId, blockId, holdUntilReady and a count
+        putU32(bytes, 17, 0);
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("no piece"));
     }
     SECTION("subimage: NaN pixels stay NaN") {
         CHECK(std::isnan(roundTrip(sampleSubimage()).pixels[10]));
@@ -232,9 +239,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x08, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x09, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x08, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x09, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
@@ -327,22 +334,23 @@ TEST_CASE("forged huge counts are rejected before allocating", "[proto]") {
 
 TEST_CASE("rects must be ordered and in range", "[proto]") {
     SECTION("encode refuses an inverted rect") {
-        CHECK_THROWS_WITH(encode(TransparencyRequest{1, 2, 3, {5, 0, 3, 2}}),
+        CHECK_THROWS_WITH(encode(TransparencyRequest{1, 2, false, {{3, {5, 0, 3, 2}}}}),
                           Contains("transparency_request: rect: [5, 3) x [0, 2) is inverted"));
         CHECK_THROWS_AS(encode(Subimage{1, 2, 3, false, {0, 4, 2, 1}, PixelEncoding::Float32, {}}), ProtocolError);
     }
     SECTION("encode refuses negative and oversized coordinates") {
-        CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, 3, {-1, 0, 3, 2}}), ProtocolError);
-        CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, 3, {0, 0, 65537, 2}}), ProtocolError);
+        CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, false, {{3, {-1, 0, 3, 2}}}}), ProtocolError);
+        CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, false, {{3, {0, 0, 65537, 2}}}}), ProtocolError);
+        CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, false, {{3, {0, 0, 1, 2}}, {4, {0, 0, 65537, 2}}}}), ProtocolError);
     }
     SECTION("decode refuses an inverted rect") {
-        Bytes bytes = encode(TransparencyRequest{1, 2, 3, {1, 2, 3, 4}});
-        putU32(bytes, 20, 5);  // x0 past x1
+        Bytes bytes = encode(TransparencyRequest{1, 2, false, {{3, {1, 2, 3, 4}}}});
+        putU32(bytes, 25, 5);  // x0 past x1 (after the header, frameId, blockId, holdUntilReady, the count, tileId)
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("transparency_request: rect:") && Contains("inverted"));
     }
     SECTION("decode refuses a negative coordinate") {
-        Bytes bytes = encode(TransparencyRequest{1, 2, 3, {1, 2, 3, 4}});
-        putU32(bytes, 24, 0xffffffffu);  // y0 = -1
+        Bytes bytes = encode(TransparencyRequest{1, 2, false, {{3, {1, 2, 3, 4}}}});
+        putU32(bytes, 29, 0xffffffffu);  // y0 = -1
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("outside [0, 65536]"));
     }
 }

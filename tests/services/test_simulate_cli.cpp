@@ -21,13 +21,15 @@ namespace {
 const std::string kErtvr = std::string(ERTVR_BINARY_DIR) + "/bin/ertvr";
 
 // Hydrogen at 48^3 on 96x96 pixels: a few hundred thousand samples.
-fs::path smallScene(const fs::path& dir) {
+// Hydrogen at 48^3 rendered to 96x96; macrocell: voxels per side of a cell (the scene's default if 0).
+fs::path smallScene(const fs::path& dir, int macrocell = 0) {
     std::ifstream in(std::string(ERTVR_SOURCE_DIR) + "/deploy/scenes/hydrogen.json");
     nlohmann::json scene = nlohmann::json::parse(in);
     scene["volume"]["size"] = 48;
     scene["camera"].erase("half_height");
     scene["image"]["width"] = 96;
     scene["image"]["height"] = 96;
+    if (macrocell > 0) scene["render"]["macrocell"] = macrocell;
     std::ofstream(dir / "small.json") << scene.dump();
     return dir / "small.json";
 }
@@ -110,20 +112,21 @@ TEST_CASE("at p = 2 the simulated renderer time agrees with a real run's within 
 
 TEST_CASE("past the DEALER high-water mark a simulated renderer waits for its compositor: same messages and image",
           "[cli][simulation]") {
-    // The ready schedule asks for every (block, tile) piece at the frame's start: 32x32 tiles of 3x3
-    // pixels give each of the 2 renderers over a thousand requests to the one compositor at once,
-    // past the mark of 1000. A ready wait longer than the frame keeps every reply exact, so what is
-    // sent cannot depend on when: the two runs must send the same messages and render the same image.
+    // The ready schedule asks for every block's transparency at the frame's start, one request per
+    // block and compositor: 24^3 blocks (cells of 2 voxels) give each of the 2 renderers over two
+    // thousand requests to the one compositor at once, past the mark of 1000. A ready wait longer than
+    // the frame keeps every reply exact, so what is sent cannot depend on when: the two runs must send
+    // the same messages and render the same image.
     const fs::path dir = ertvr::test::tempDir("ertvr-simulate-");
-    const fs::path scene = smallScene(dir);
+    const fs::path scene = smallScene(dir, 2);
     const std::string common = "simulate " + scene.string() +
-                               " --cost 10,50,2 --renderers 2 --compositors 1 --blocks 4x4x4 --tiles 32x32"
+                               " --cost 10,50,2 --renderers 2 --compositors 1 --blocks 24x24x24 --tiles 8x8"
                                " --ready-wait 600000 --no-reference";
     const nlohmann::json limited = run(common + " --out " + (dir / "limited.exr").string(), dir / "limited.json");
     const nlohmann::json lifted = run(common + " --dealer-hwm 0 --out " + (dir / "lifted.exr").string(), dir / "lifted.json");
     const nlohmann::json &fl = limited.at("frames").at(0), &fu = lifted.at("frames").at(0);
     const int mark = ertvr::service::kDealerHighWaterMark;
-    for (const auto& r : fl.at("renderers")) REQUIRE(r.at("transparency_requests").get<int>() > mark);
+    for (const auto& r : fl.at("renderers")) REQUIRE(r.at("sent").at("transparency_request").at("messages").get<int>() > mark);
 
     CHECK(fl.at("simulation").at("hwm_waits").get<std::uint64_t>() > 0);
     CHECK(fu.at("simulation").at("hwm_waits").get<std::uint64_t>() == 0);

@@ -20,11 +20,12 @@ struct PieceTraffic {
 std::map<std::tuple<int, std::uint32_t, std::uint32_t>, PieceTraffic> pieceTraffic(Simulation& s, int renderers) {
     std::map<std::tuple<int, std::uint32_t, std::uint32_t>, PieceTraffic> out;
     for (int r = 0; r < renderers; ++r) {
-        for (const proto::TransparencyRequest& q : s.cluster().renderer(r).sentOf<proto::TransparencyRequest>()) {
-            PieceTraffic& p = out[{r, q.blockId, q.tileId}];
-            ++(q.holdUntilReady ? p.held : p.immediate);
-            CHECK(p.held == 1);  // the held request comes first, once
-        }
+        for (const proto::TransparencyRequest& q : s.cluster().renderer(r).sentOf<proto::TransparencyRequest>())
+            for (const proto::TransparencyRequest::Piece& piece : q.pieces) {
+                PieceTraffic& p = out[{r, q.blockId, piece.tileId}];
+                ++(q.holdUntilReady ? p.held : p.immediate);
+                CHECK(p.held == 1);  // the held request comes first, once
+            }
         for (const proto::TransparencyReply& a : s.cluster().renderer(r).receivedOf<proto::TransparencyReply>()) {
             PieceTraffic& p = out[{r, a.blockId, a.tileId}];
             ++p.replies;

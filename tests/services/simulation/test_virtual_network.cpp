@@ -114,12 +114,13 @@ TEST_CASE("simulated transports carry protocol messages, a reply reaching the DE
         if (auto in = transport.receive(std::chrono::milliseconds(100)))
             if (const auto* r = std::get_if<proto::TransparencyRequest>(&in->message))
                 transport.sendTo(router, in->peer,
-                                 proto::TransparencyReply{r->frameId, r->blockId, r->tileId, r->rect, {0.5f, 0.25f}, true});
+                                 proto::TransparencyReply{r->frameId, r->blockId, r->pieces[0].tileId, r->pieces[0].rect,
+                                                          {0.5f, 0.25f}, true});
         net.leave(b);
     });
     const int dealer = client.connectDealer("sim://b");
     CHECK_THROWS_WITH(client.connectDealer("sim://nobody"), Catch::Contains("no simulated process at sim://nobody"));
-    client.send(dealer, proto::TransparencyRequest{3, 4, 5, PixelRect{0, 0, 2, 1}, false});
+    client.send(dealer, proto::TransparencyRequest{3, 4, false, {{5, PixelRect{0, 0, 2, 1}}}});
     const auto reply = client.receive(std::chrono::milliseconds(100));
     REQUIRE(reply);
     CHECK(reply->socket == dealer);
@@ -128,7 +129,7 @@ TEST_CASE("simulated transports carry protocol messages, a reply reaching the DE
     CHECK(r->blockId == 4);
     CHECK(r->transparency == std::vector<float>{0.5f, 0.25f});
     CHECK(client.sent().total().messages == 1);
-    CHECK(client.sent().total().bytes == proto::encode(proto::TransparencyRequest{3, 4, 5, PixelRect{0, 0, 2, 1}, false}).size());
+    CHECK(client.sent().total().bytes == proto::encode(proto::TransparencyRequest{3, 4, false, {{5, PixelRect{0, 0, 2, 1}}}}).size());
     REQUIRE(net.awaitOthers(a));
     server.join();
 }
@@ -143,7 +144,7 @@ TEST_CASE("each end of a message pays the model's CPU per message, on its own cl
     const int a = net.addNode("sim://a"), b = net.addNode("sim://b");
     net.enter(a);
     SimulatedTransport client(net, a);
-    const proto::TransparencyRequest request{3, 4, 5, PixelRect{0, 0, 1, 1}, false};
+    const proto::TransparencyRequest request{3, 4, false, {{5, PixelRect{0, 0, 1, 1}}}};
     const proto::TransparencyReply replyMessage{3, 4, 5, PixelRect{0, 0, 1, 1}, {0.5f}, true};
     const auto requestBytes = static_cast<SimTime>(proto::encode(request).size());
     const auto replyBytes = static_cast<SimTime>(proto::encode(replyMessage).size());
