@@ -132,9 +132,9 @@ TileCompositor* CompositorService::tile(std::uint32_t frameId, std::uint32_t til
 }
 
 void CompositorService::onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request) {
-    if (request.pieces.empty()) return;
+    // A request of another frame is said once, not once a piece (the codec refuses a request without one).
     if (!frame_ || request.frameId != *frame_) {
-        (void)tile(request.frameId, request.pieces.front().tileId, "transparency request");  // says so, once a request
+        (void)tile(request.frameId, request.pieces.front().tileId, "transparency request");
         return;
     }
     for (const proto::TransparencyRequest::Piece& piece : request.pieces) onRequestedPiece(peer, request, piece);

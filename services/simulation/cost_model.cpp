@@ -2,12 +2,12 @@
 
 #include "block_grid.hpp"
 #include "camera.hpp"
+#include "process_stats.hpp"
 #include "ray_caster.hpp"
 #include "sequential_renderer.hpp"
 #include "tile_compositor.hpp"
 #include "transfer_function.hpp"
 #include "volume_source.hpp"
-#include "process_stats.hpp"
 #include "zmq_transport.hpp"
 
 #include <time.h>
