@@ -63,10 +63,17 @@ void fields(V& v, M& m) {
     v("bytes", m.bytes);
 }
 
-template <class V, FieldsOf<TransparencyRequest::Piece> M>
+template <class V, FieldsOf<TilePiece> M>
 void fields(V& v, M& m) {
     v("tileId", m.tileId);
     v("rect", m.rect);
+}
+
+template <class V, FieldsOf<TransparencyReply::Piece> M>
+void fields(V& v, M& m) {
+    v("tileId", m.tileId);
+    v("rect", m.rect);
+    v("exact", m.exact);
 }
 
 template <class V, FieldsOf<TileBatch::Tile> M>
@@ -137,20 +144,17 @@ template <class V, FieldsOf<TransparencyReply> M>
 void fields(V& v, M& m) {
     v("frameId", m.frameId);
     v("blockId", m.blockId);
-    v("tileId", m.tileId);
-    v("rect", m.rect);
+    v("pieces", m.pieces);
     v("transparency", m.transparency);
-    v("exact", m.exact);
 }
 
 template <class V, FieldsOf<Subimage> M>
 void fields(V& v, M& m) {
     v("frameId", m.frameId);
     v("blockId", m.blockId);
-    v("tileId", m.tileId);
     v("culled", m.culled);
-    v("rect", m.rect);
     v("encoding", m.encoding);
+    v("pieces", m.pieces);
     v.encoded("pixels", m.pixels, m.encoding);
 }
 

@@ -535,20 +535,38 @@ void check(const Ready& m) {
 
 void check(const FrameStart& m) { checkView("frame_start", m.view); }
 
-void check(const TransparencyRequest& m) {
-    if (m.pieces.empty()) fail("transparency_request", "pieces", "no piece");
-    for (const TransparencyRequest::Piece& piece : m.pieces) checkRect("transparency_request", piece.rect);
+// The pixels of pieces laid one after another: channels floats per pixel of every piece's rect.
+template <class Piece>
+void checkPiecesPixelCount(std::string_view type, std::string_view field, const std::vector<float>& values,
+                           const std::vector<Piece>& pieces, int channels) {
+    std::uint64_t expected = 0;
+    for (const Piece& piece : pieces) expected += static_cast<std::uint64_t>(piece.rect.area()) * static_cast<std::uint64_t>(channels);
+    if (values.size() != expected)
+        fail(type, field,
+             "expected " + std::to_string(expected) + " floats for the " + std::to_string(pieces.size()) +
+                 " pieces' rects, got " + std::to_string(values.size()));
 }
 
+template <class Piece>
+void checkPieces(std::string_view type, const std::vector<Piece>& pieces) {
+    if (pieces.empty()) fail(type, "pieces", "no piece");
+    for (const Piece& piece : pieces) checkRect(type, piece.rect);
+}
+
+void check(const TransparencyRequest& m) { checkPieces("transparency_request", m.pieces); }
+
 void check(const TransparencyReply& m) {
-    checkRect("transparency_reply", m.rect);
-    checkPixelCount("transparency_reply", "transparency", m.transparency, m.rect, kTransparencyChannels);
+    checkPieces("transparency_reply", m.pieces);
+    checkPiecesPixelCount("transparency_reply", "transparency", m.transparency, m.pieces, kTransparencyChannels);
 }
 
 void check(const Subimage& m) {
-    checkRect("subimage", m.rect);
+    checkPieces("subimage", m.pieces);
     checkEnum("subimage", "encoding", m.encoding, PixelEncoding::Unorm8);
-    checkPixelCount("subimage", "pixels", m.pixels, m.rect, kRgbaChannels);
+    if (m.culled)
+        for (const TilePiece& piece : m.pieces)
+            if (!piece.rect.isEmpty()) fail("subimage", "rect", describe(piece.rect) + " in a culled subimage, which has no pixels");
+    checkPiecesPixelCount("subimage", "pixels", m.pixels, m.pieces, kRgbaChannels);
 }
 
 void check(const TileResult& m) {

@@ -27,7 +27,7 @@
 
 namespace ertvr::proto {
 
-inline constexpr std::uint16_t kVersion = 9;
+inline constexpr std::uint16_t kVersion = 10;
 inline constexpr std::uint32_t kMagic = 0x56545245;  // "ERTV" little-endian
 inline constexpr std::size_t kMaxMessageBytes = std::size_t(512) << 20;
 
@@ -120,44 +120,57 @@ struct FrameStart {
     std::vector<std::int32_t> splits;
 };
 
-// RP -> CP: the transparency of a block's pieces in this compositor's tiles (a piece: the block's
-// footprint cut to one tile), one message for all of them; each piece is answered by a reply of its own.
+// A block's footprint cut to one tile, or a rectangle within it: the unit the compositors serve and
+// composite. A request, a reply and a subimage each carry the pieces of one block that one compositor
+// owns, so that a block costs each compositor one message each way, not one a tile.
+struct TilePiece {
+    std::uint32_t tileId = 0;
+    PixelRect rect;
+};
+
+// RP -> CP: the transparency of a block's pieces in this compositor's tiles (at least one).
 // holdUntilReady: the compositor answers a piece only once the block is ready for its tile (every block
 // in front of it in list M composited), instead of at once; a later request for the same (block, tile)
 // without it replaces the held one, so each (block, tile) gets one reply per frame.
 struct TransparencyRequest {
     static constexpr MessageType kType = MessageType::TransparencyRequest;
     static constexpr std::string_view kName = "transparency_request";
-    struct Piece {
-        std::uint32_t tileId = 0;
-        PixelRect rect;
-    };
     std::uint32_t frameId = 0, blockId = 0;
     bool holdUntilReady = false;
-    std::vector<Piece> pieces;
+    std::vector<TilePiece> pieces;
 };
 
-// CP -> RP: one float per pixel of rect, row by row. exact: every block in front of this one in the
-// tile's list M was composited when the reply was made (otherwise the values are an upper bound).
+// CP -> RP: the transparency of the pieces of one block answered together (at least one): those
+// answered at once, or those that became ready while the compositor handled one message. One float
+// per pixel of each piece's rect, row by row, the pieces one after another. exact: every block in
+// front of this one in the tile's list M was composited when the reply was made (otherwise the values
+// are an upper bound).
 struct TransparencyReply {
     static constexpr MessageType kType = MessageType::TransparencyReply;
     static constexpr std::string_view kName = "transparency_reply";
-    std::uint32_t frameId = 0, blockId = 0, tileId = 0;
-    PixelRect rect;
+    struct Piece {
+        std::uint32_t tileId = 0;
+        PixelRect rect;
+        bool exact = false;
+    };
+    std::uint32_t frameId = 0, blockId = 0;
+    std::vector<Piece> pieces;
     std::vector<float> transparency;
-    bool exact = false;
 };
 
-// RP -> CP: rect is the bounding rectangle of the non-blank pixels (may be empty); 4 floats per
-// pixel (r, g, b premultiplied, T), row by row. In memory the pixels are floats; on the wire each
-// channel takes the precision of `encoding` (encode rounds, decode widens back to float).
+// RP -> CP: a block's subimage in each of this compositor's tiles it covers (at least one). A piece's
+// rect is the bounding rectangle of the non-blank pixels of the block's footprint in that tile (may
+// be empty); 4 floats per pixel (r, g, b premultiplied, T), row by row, the pieces one after another.
+// In memory the pixels are floats; on the wire each channel takes the precision of `encoding`
+// (encode rounds, decode widens back to float). culled: the block was not rendered (everything in
+// front of it opaque), and every rect is empty.
 struct Subimage {
     static constexpr MessageType kType = MessageType::Subimage;
     static constexpr std::string_view kName = "subimage";
-    std::uint32_t frameId = 0, blockId = 0, tileId = 0;
+    std::uint32_t frameId = 0, blockId = 0;
     bool culled = false;
-    PixelRect rect;
     PixelEncoding encoding = PixelEncoding::Float32;
+    std::vector<TilePiece> pieces;
     std::vector<float> pixels;
 };
 

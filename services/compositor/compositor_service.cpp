@@ -137,11 +137,12 @@ void CompositorService::onTransparencyRequest(const std::string& peer, const pro
         (void)tile(request.frameId, request.pieces.front().tileId, "transparency request");
         return;
     }
-    for (const proto::TransparencyRequest::Piece& piece : request.pieces) onRequestedPiece(peer, request, piece);
+    for (const proto::TilePiece& piece : request.pieces) onRequestedPiece(peer, request, piece);
+    sendReplies();
 }
 
 void CompositorService::onRequestedPiece(const std::string& peer, const proto::TransparencyRequest& request,
-                                         const proto::TransparencyRequest::Piece& piece) {
+                                         const proto::TilePiece& piece) {
     TileCompositor* t = tile(request.frameId, piece.tileId, "transparency request");
     if (!t) return;
     const PixelRect clipped = intersect(piece.rect, t->rect());
@@ -166,22 +167,40 @@ void CompositorService::onRequestedPiece(const std::string& peer, const proto::T
     reply(peer, *t, request.blockId, piece);
 }
 
-void CompositorService::reply(const std::string& peer, TileCompositor& t, std::uint32_t block,
-                              const proto::TransparencyRequest::Piece& piece) {
-    auto& reply = std::get<proto::TransparencyReply>(reply_);
-    reply.frameId = *frame_;
-    reply.blockId = block;
-    reply.tileId = piece.tileId;
-    reply.rect = piece.rect;
-    reply.transparency.resize(static_cast<std::size_t>(piece.rect.area()));
-    reply.exact = t.serve(static_cast<int>(block), piece.rect, reply.transparency.data());
+void CompositorService::reply(const std::string& peer, TileCompositor& t, std::uint32_t block, const proto::TilePiece& piece) {
+    std::size_t i = 0;
+    while (i < repliesUsed_ &&
+           (std::get<proto::TransparencyReply>(replies_[i].message).blockId != block || replies_[i].peer != peer))
+        ++i;
+    if (i == repliesUsed_) {
+        if (repliesUsed_ == replies_.size()) replies_.emplace_back();
+        ++repliesUsed_;
+        replies_[i].peer = peer;
+        auto& fresh = std::get<proto::TransparencyReply>(replies_[i].message);
+        fresh.frameId = *frame_;
+        fresh.blockId = block;
+        fresh.pieces.clear();
+        fresh.transparency.clear();
+    }
+    auto& out = std::get<proto::TransparencyReply>(replies_[i].message);
+    const std::size_t offset = out.transparency.size();
+    out.transparency.resize(offset + static_cast<std::size_t>(piece.rect.area()));
+    const bool exact = t.serve(static_cast<int>(block), piece.rect, out.transparency.data() + offset);
+    out.pieces.push_back({piece.tileId, piece.rect, exact});
     ++requestsServed_;
-    // A renderer that has gone is the launcher's to notice (its connection watch), which deals its
-    // blocks to the others and starts the frame again; the reply itself is worth nothing then.
-    if (!transport_.sendTo(router_, peer, reply_) && disconnected_.insert(peer).second)
-        log_.warn("frame %u: a renderer has disconnected; its transparency replies (block %u tile %u and any later) "
-                  "are not delivered",
-                  *frame_, block, piece.tileId);
+}
+
+void CompositorService::sendReplies() {
+    for (std::size_t i = 0; i < repliesUsed_; ++i) {
+        const PendingReply& r = replies_[i];
+        // A renderer that has gone is the launcher's to notice (its connection watch), which deals its
+        // blocks to the others and starts the frame again; the reply itself is worth nothing then.
+        if (!transport_.sendTo(router_, r.peer, r.message) && disconnected_.insert(r.peer).second)
+            log_.warn("frame %u: a renderer has disconnected; its transparency replies (block %u and any later) "
+                      "are not delivered",
+                      *frame_, std::get<proto::TransparencyReply>(r.message).blockId);
+    }
+    repliesUsed_ = 0;
 }
 
 void CompositorService::answerHeld(int tileId, int blockId) {
@@ -197,18 +216,31 @@ void CompositorService::answerHeld(int tileId, int blockId) {
 }
 
 void CompositorService::onSubimage(const proto::Subimage& sub) {
-    TileCompositor* t = tile(sub.frameId, sub.tileId, "subimage");
-    if (!t) return;
-    try {
-        const bool wasComplete = t->complete();
-        t->accept(static_cast<int>(sub.blockId), sub.rect, sub.pixels.data());
-        transport_.spent({0, 0, static_cast<std::uint64_t>(sub.rect.area())});
-        fault_.countWork();
-        const std::size_t b = batchOf_.at(t->tileId());
-        if (!wasComplete && t->complete() && --batchTilesLeft_[b] == 0) sendBatch(b);
-    } catch (const std::invalid_argument& e) {
-        log_.warn("dropped a subimage: %s", e.what());
+    // A subimage of another frame is said once, not once a piece (the codec refuses one without any).
+    if (!frame_ || sub.frameId != *frame_) {
+        (void)tile(sub.frameId, sub.pieces.front().tileId, "subimage");
+        return;
     }
+    const float* pixels = sub.pixels.data();
+    for (const proto::TilePiece& piece : sub.pieces) {
+        const float* piecePixels = pixels;
+        pixels += 4 * static_cast<std::size_t>(piece.rect.area());
+        TileCompositor* t = tile(sub.frameId, piece.tileId, "subimage");
+        if (!t) continue;
+        try {
+            const bool wasComplete = t->complete();
+            t->accept(static_cast<int>(sub.blockId), piece.rect, piecePixels);
+            transport_.spent({0, 0, static_cast<std::uint64_t>(piece.rect.area())});
+            fault_.countWork();
+            const std::size_t b = batchOf_.at(t->tileId());
+            if (!wasComplete && t->complete() && --batchTilesLeft_[b] == 0) sendBatch(b);
+        } catch (const std::invalid_argument& e) {
+            log_.warn("dropped a subimage: %s", e.what());
+        }
+    }
+    // The blocks behind this one that it made ready, in each of its tiles: their held requests'
+    // replies, one message per renderer and block.
+    sendReplies();
 }
 
 void CompositorService::onRendererFinish(const proto::RendererFinish& finish) {

@@ -41,8 +41,7 @@ private:
     void onFrameStart(const proto::FrameStart& start);
     void onTransparencyRequest(const std::string& peer, const proto::TransparencyRequest& request);
     // One piece of a transparency request: answered now, or held until the block is ready for the tile.
-    void onRequestedPiece(const std::string& peer, const proto::TransparencyRequest& request,
-                          const proto::TransparencyRequest::Piece& piece);
+    void onRequestedPiece(const std::string& peer, const proto::TransparencyRequest& request, const proto::TilePiece& piece);
     void onSubimage(const proto::Subimage& sub);
     void onRendererFinish(const proto::RendererFinish& finish);
     void finishFrame();
@@ -52,8 +51,10 @@ private:
     // frame: built anew each frame, they (with the reply) were a third of a frame's allocations.
     void buildTiles();
     TileCompositor* tile(std::uint32_t frameId, std::uint32_t tileId, const char* what);
-    // The transparency of `block` over `piece` of the current frame, to `peer`.
-    void reply(const std::string& peer, TileCompositor& t, std::uint32_t block, const proto::TransparencyRequest::Piece& piece);
+    // The transparency of `block` over `piece` of the current frame, for `peer`: added to the reply
+    // for (peer, block) that sendReplies() sends once the message at hand is handled.
+    void reply(const std::string& peer, TileCompositor& t, std::uint32_t block, const proto::TilePiece& piece);
+    void sendReplies();
     // The prefix of `tileId` reached `blockId`: the requests held for it are answered, now exact.
     void answerHeld(int tileId, int blockId);
 
@@ -72,15 +73,22 @@ private:
     std::map<int, std::size_t> batchOf_;
     std::vector<std::size_t> batchTilesLeft_;
     std::vector<bool> batchSent_;
-    // The transparency reply being sent, its buffer kept for the next: as a TransparencyReply, each
-    // was allocated and then copied into a proto::Message.
-    proto::Message reply_ = proto::TransparencyReply{};
+    // The replies made while one message is handled, one per (renderer, block): a subimage can make
+    // a block ready in several tiles at once, and a request's pieces are mostly answered together.
+    // The first repliesUsed_ are this message's; all keep their buffers for the next (kept as
+    // messages: a TransparencyReply sent as such was copied into a proto::Message).
+    struct PendingReply {
+        std::string peer;
+        proto::Message message = proto::TransparencyReply{};
+    };
+    std::vector<PendingReply> replies_;
+    std::size_t repliesUsed_ = 0;
     std::uint32_t renderersFinished_ = 0;
     std::uint64_t requestsServed_ = 0, requestsHeld_ = 0;
     // (tile, block, peer) -> the piece held until the block is ready for the tile; and those held
     // ones already answered, whose duplicate (a renderer that stopped waiting) needs no second reply.
     using RequestKey = std::tuple<std::uint32_t, std::uint32_t, std::string>;
-    std::map<RequestKey, proto::TransparencyRequest::Piece> held_;
+    std::map<RequestKey, proto::TilePiece> held_;
     std::set<RequestKey> answeredHeld_;
     std::set<std::string> disconnected_;  // renderers this frame's replies could not reach (said once each)
     TrafficByType receivedBefore_;  // at the frame's start

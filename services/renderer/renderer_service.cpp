@@ -313,25 +313,29 @@ bool RendererService::receiveReply(std::uint32_t frameId, std::chrono::milliseco
         return true;
     }
     const auto found = fetches_.find(static_cast<int>(reply->blockId));
-    const PixelRect& r = reply->rect;
-    if (reply->frameId != frameId || found == fetches_.end() ||
-        !found->second.missing.count(static_cast<int>(reply->tileId)) ||
-        intersect(r, found->second.footprint).area() != r.area()) {
-        if (reply->frameId < frameId)  // from a frame abandoned at a new setup
-            log_.debug("ignored a transparency reply of earlier frame %u", reply->frameId);
-        else
-            log_.warn("ignored a stale or foreign transparency reply (frame %u block %u tile %u)", reply->frameId,
-                      reply->blockId, reply->tileId);
-        return true;
+    const float* values = reply->transparency.data();
+    for (const proto::TransparencyReply::Piece& piece : reply->pieces) {
+        const PixelRect& r = piece.rect;
+        const float* pieceValues = values;
+        values += r.area();
+        if (reply->frameId != frameId || found == fetches_.end() || !found->second.missing.count(static_cast<int>(piece.tileId)) ||
+            intersect(r, found->second.footprint).area() != r.area()) {
+            if (reply->frameId < frameId)  // from a frame abandoned at a new setup
+                log_.debug("ignored a transparency reply of earlier frame %u", reply->frameId);
+            else
+                log_.warn("ignored a stale or foreign transparency reply (frame %u block %u tile %u)", reply->frameId,
+                          reply->blockId, piece.tileId);
+            continue;
+        }
+        TransparencyFetch& fetch = found->second;
+        for (int y = r.y0; y < r.y1; ++y)
+            std::copy_n(pieceValues + static_cast<std::size_t>(y - r.y0) * r.width(), r.width(),
+                        &fetch.transparency[static_cast<std::size_t>(y - fetch.footprint.y0) * fetch.footprint.width() +
+                                            (r.x0 - fetch.footprint.x0)]);
+        fetch.missing.erase(static_cast<int>(piece.tileId));
+        fetch.arrived[static_cast<int>(piece.tileId)] = piece.exact;
+        if (arrivals) arrivals->emplace_back(static_cast<int>(reply->blockId), static_cast<int>(piece.tileId));
     }
-    TransparencyFetch& fetch = found->second;
-    for (int y = r.y0; y < r.y1; ++y)
-        std::copy_n(&reply->transparency[static_cast<std::size_t>(y - r.y0) * r.width()], r.width(),
-                    &fetch.transparency[static_cast<std::size_t>(y - fetch.footprint.y0) * fetch.footprint.width() +
-                                        (r.x0 - fetch.footprint.x0)]);
-    fetch.missing.erase(static_cast<int>(reply->tileId));
-    fetch.arrived[static_cast<int>(reply->tileId)] = reply->exact;
-    if (arrivals) arrivals->emplace_back(static_cast<int>(reply->blockId), static_cast<int>(reply->tileId));
     return true;
 }
 
@@ -359,17 +363,20 @@ std::vector<float> RendererService::takeTransparency(int block, FrameTotals& tot
 
 void RendererService::sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint,
                                  const std::vector<int>& tiles, const SubImage* sub) {
+    // One subimage per compositor, with the block's pieces in its tiles.
+    subimages_.resize(compositorSockets_.size(), proto::Subimage{});
+    const auto subimageTo = [&](std::size_t c) -> proto::Subimage& { return std::get<proto::Subimage>(subimages_[c]); };
+    for (std::size_t c = 0; c < subimages_.size(); ++c) {
+        subimageTo(c).pieces.clear();
+        subimageTo(c).pixels.clear();
+    }
     for (int t : tiles) {
-        proto::Subimage piece;
-        piece.frameId = frameId;
-        piece.blockId = static_cast<std::uint32_t>(block);
-        piece.tileId = static_cast<std::uint32_t>(t);
-        piece.culled = sub == nullptr;
-        piece.encoding = session_->setup.subimageEncoding;
+        proto::Subimage& out = subimageTo(static_cast<std::size_t>(session_->tileOwner(t)));
+        PixelRect box;
         if (sub) {
             // Only the bounding rectangle of the non-blank pixels travels (paper phase 5).
             const PixelRect area = intersect(footprint, session_->tiles.rect(t));
-            PixelRect box{area.x1, area.y1, area.x0, area.y0};
+            box = {area.x1, area.y1, area.x0, area.y0};
             for (int y = area.y0; y < area.y1; ++y)
                 for (int x = area.x0; x < area.x1; ++x) {
                     const float* p = sub->at(x, y);
@@ -379,15 +386,20 @@ void RendererService::sendPieces(std::uint32_t frameId, int block, const PixelRe
                     box.x1 = std::max(box.x1, x + 1);
                     box.y1 = std::max(box.y1, y + 1);
                 }
-            if (!box.isEmpty()) {
-                piece.rect = box;
-                piece.pixels.reserve(4 * static_cast<std::size_t>(box.area()));
-                for (int y = box.y0; y < box.y1; ++y)
-                    piece.pixels.insert(piece.pixels.end(), sub->at(box.x0, y), sub->at(box.x0, y) + 4 * box.width());
-            }
+            if (box.isEmpty()) box = PixelRect{};
+            for (int y = box.y0; y < box.y1; ++y)
+                out.pixels.insert(out.pixels.end(), sub->at(box.x0, y), sub->at(box.x0, y) + 4 * box.width());
         }
-        // Moved into the message: passed as an lvalue it would be copied, pixels and all.
-        transport_.send(compositorSockets_[static_cast<std::size_t>(session_->tileOwner(t))], std::move(piece));
+        out.pieces.push_back({static_cast<std::uint32_t>(t), box});
+    }
+    for (std::size_t c = 0; c < subimages_.size(); ++c) {
+        proto::Subimage& out = subimageTo(c);
+        if (out.pieces.empty()) continue;
+        out.frameId = frameId;
+        out.blockId = static_cast<std::uint32_t>(block);
+        out.culled = sub == nullptr;
+        out.encoding = session_->setup.subimageEncoding;
+        transport_.send(compositorSockets_[c], subimages_[c]);
     }
 }
 

@@ -119,6 +119,7 @@ private:
     // sendRequests' transparency_requests, one per compositor, kept as messages so that sending one
     // copies nothing and its pieces' storage serves every block.
     std::vector<proto::Message> requests_;
+    std::vector<proto::Message> subimages_;  // to each compositor, its buffers kept for the next block
     std::vector<OwnedBlock> owned_;
     std::map<int, TransparencyFetch> fetches_;  // by block id, in the current frame
     std::unique_ptr<FrameStrategy> strategy_;   // the setup's, made once it is loaded

@@ -153,8 +153,8 @@ double calibrateMessageNs(int messages, int repeats) {
     const PixelRect rect{0, 0, 16, 16};
     const std::vector<proto::Message> piece{
         proto::TransparencyRequest{1, 2, true, {{3, rect}}},
-        proto::TransparencyReply{1, 2, 3, rect, std::vector<float>(256, 0.5f), true},
-        proto::Subimage{1, 2, 3, false, rect, proto::PixelEncoding::Float32, std::vector<float>(4 * 256, 0.25f)},
+        proto::TransparencyReply{1, 2, {{3, rect, true}}, std::vector<float>(256, 0.5f)},
+        proto::Subimage{1, 2, false, proto::PixelEncoding::Float32, {{3, rect}}, std::vector<float>(4 * 256, 0.25f)},
     };
     const auto exchange = [&](int count) {
         std::thread sender([&] {

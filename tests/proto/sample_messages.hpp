@@ -109,16 +109,14 @@ inline proto::FrameStart orbitFrameStart() {
     return f;
 }
 
-// rect 4x6 at (4, 6), 96 floats including values a renderer should never produce but must not
-// crash on: NaN, infinity, negative zero.
+// Three pieces: 4x6 at (4, 6), an empty one and 2x1 at (8, 6); 104 floats including values a
+// renderer should never produce but must not crash on: NaN, infinity, negative zero.
 inline proto::Subimage sampleSubimage() {
     proto::Subimage s;
     s.frameId = 7;
     s.blockId = 3;
-    s.tileId = 5;
-    s.culled = true;
-    s.rect = {4, 6, 8, 12};
-    for (int i = 0; i < 96; ++i) s.pixels.push_back(0.25f * static_cast<float>(i) - 3.0f);
+    s.pieces = {{5, {4, 6, 8, 12}}, {6, {}}, {9, {8, 6, 10, 7}}};
+    for (int i = 0; i < 104; ++i) s.pixels.push_back(0.25f * static_cast<float>(i) - 3.0f);
     s.pixels[10] = std::numeric_limits<float>::quiet_NaN();
     s.pixels[11] = std::numeric_limits<float>::infinity();
     s.pixels[12] = -0.0f;
@@ -158,11 +156,13 @@ inline std::vector<proto::Message> everySample() {
     out.push_back(sampleFrameStart());
     out.push_back(orbitFrameStart());
     out.push_back(TransparencyRequest{9, 8, true, {{7, {1, 2, 65536, 65536}}, {6, {0, 0, 0, 0}}}});
-    out.push_back(TransparencyReply{1, 2, 3, {10, 20, 13, 22}, {1.0f, 0.5f, 1.0f / 3, 0.25f, 0.2f, 1.0f / 6}, true});
+    out.push_back(TransparencyReply{1, 2, {{3, {10, 20, 13, 22}, true}, {4, {0, 0, 0, 0}, false}, {5, {7, 8, 8, 9}, false}},
+                                    {1.0f, 0.5f, 1.0f / 3, 0.25f, 0.2f, 1.0f / 6, 0.125f}});
+    out.push_back(TransparencyReply{1, 2, {{3, {10, 20, 13, 22}, false}}, {1.0f, 0.5f, 1.0f / 3, 0.25f, 0.2f, 1.0f / 6}});
     out.push_back(sampleSubimage());
-    out.push_back(Subimage{7, 3, 1, false, rect, PixelEncoding::Half, ramp(24)});
-    out.push_back(Subimage{7, 3, 1, false, rect, PixelEncoding::Unorm8, ramp(24)});
-    out.push_back(Subimage{7, 4, 1, true, PixelRect{}, PixelEncoding::Float32, {}});
+    out.push_back(Subimage{7, 3, false, PixelEncoding::Half, {{1, rect}}, ramp(24)});
+    out.push_back(Subimage{7, 3, false, PixelEncoding::Unorm8, {{1, rect}, {2, {}}}, ramp(24)});
+    out.push_back(Subimage{7, 4, true, PixelEncoding::Float32, {{1, {}}, {2, {}}}, {}});
     out.push_back(sampleRendererFinish());
     TileResult tile{11, 12, {0, 0, 3, 1}, {}};
     for (int i = 0; i < 12; ++i) tile.pixels.push_back(static_cast<float>(i) * 1e-3f);

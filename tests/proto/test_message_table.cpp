@@ -68,14 +68,19 @@ TEST_CASE("proto/README.md lists every message with the fields and sizes the cod
 
 TEST_CASE("The least size of a message is what an encoding with every vector and string empty takes") {
     // Messages whose rules allow every vector and string empty: the encoder's size must be the walk's.
-    const std::vector<Message> emptyOnes = {Ready{}, FrameStart{}, TransparencyReply{}, Subimage{},
-                                            RendererFinish{}, TileResult{}, CompositorFinish{}, Error{}, Shutdown{},
+    // (A reply and a subimage need a piece: with one empty piece they are the least size plus it.)
+    const std::vector<Message> emptyOnes = {Ready{}, FrameStart{}, RendererFinish{}, TileResult{}, CompositorFinish{}, Error{}, Shutdown{},
                                             SwapPiece{}, Heartbeat{}, Release{}, Occupancy{}, SetupProgress{}};
     constexpr std::size_t kHeaderBytes = 8;
     for (const Message& m : emptyOnes) {
         INFO(typeName(typeOf(m)));
         CHECK(encode(m).size() == kHeaderBytes + minBodyBytes(typeOf(m)));
     }
+    constexpr std::size_t kTilePieceBytes = 4 + 16, kExactBytes = 1;
+    CHECK(encode(TransparencyReply{0, 0, {{}}, {}}).size() ==
+          kHeaderBytes + minBodyBytes(MessageType::TransparencyReply) + kTilePieceBytes + kExactBytes);
+    CHECK(encode(Subimage{0, 0, false, PixelEncoding::Float32, {{}}, {}}).size() ==
+          kHeaderBytes + minBodyBytes(MessageType::Subimage) + kTilePieceBytes);
     CHECK(minBodyBytes(static_cast<MessageType>(0)) == 0);
     CHECK(describeFields(static_cast<MessageType>(99)).empty());
 }

@@ -132,6 +132,23 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
         putU32(bytes, 17, 0);
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("no piece"));
     }
+    SECTION("transparency_reply and subimage: at least one piece, the pixels of every piece in turn") {
+        CHECK_THROWS_WITH(encode(TransparencyReply{1, 2, {}, {}}), Contains("transparency_reply: pieces: no piece"));
+        CHECK_THROWS_WITH(encode(Subimage{1, 2, false, PixelEncoding::Float32, {}, {}}), Contains("subimage: pieces: no piece"));
+        const TransparencyReply two{1, 2, {{3, {0, 0, 2, 1}, true}, {4, {2, 0, 3, 1}, false}}, {0.25f, 0.5f, 0.75f}};
+        const TransparencyReply back = roundTrip(two);
+        CHECK(back.transparency == two.transparency);
+        CHECK((back.pieces[0].exact && !back.pieces[1].exact && back.pieces[1].tileId == 4));
+        CHECK_THROWS_WITH(encode(TransparencyReply{1, 2, two.pieces, {0.25f, 0.5f}}),
+                          Contains("expected 3 floats for the 2 pieces' rects, got 2"));
+    }
+    SECTION("subimage: a culled one has no pixels") {
+        CHECK_THROWS_WITH(encode(Subimage{1, 2, true, PixelEncoding::Float32, {{3, {0, 0, 1, 1}}}, {0, 0, 0, 1}}),
+                          Contains("subimage: rect: [0, 1) x [0, 1) in a culled subimage"));
+        Bytes bytes = encode(Subimage{1, 2, false, PixelEncoding::Float32, {{3, {0, 0, 1, 1}}}, {0, 0, 0, 1}});
+        bytes[16] = 1;  // culled
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("in a culled subimage"));
+    }
     SECTION("subimage: NaN pixels stay NaN") {
         CHECK(std::isnan(roundTrip(sampleSubimage()).pixels[10]));
     }
@@ -178,12 +195,12 @@ TEST_CASE("every message type survives a round trip", "[proto]") {
 TEST_CASE("subimage pixels in half and 8-bit precision", "[proto]") {
     Subimage s;
     s.frameId = 3;
-    s.rect = {0, 0, 4, 2};
+    s.pieces = {{0, {0, 0, 4, 2}}};
     for (int i = 0; i < 32; ++i) s.pixels.push_back(static_cast<float>(i) / 31.0f);
     SECTION("half: 2 bytes per channel, relative error <= 2^-11") {
         s.encoding = PixelEncoding::Half;
         const Bytes bytes = encode(s);
-        CHECK(bytes.size() == encode(Subimage{s.frameId, 0, 0, false, s.rect, PixelEncoding::Float32, s.pixels}).size() - 64);
+        CHECK(bytes.size() == encode(Subimage{s.frameId, 0, false, PixelEncoding::Float32, s.pieces, s.pixels}).size() - 64);
         const Subimage back = std::get<Subimage>(decode(bytes.data(), bytes.size()));
         CHECK(back.encoding == PixelEncoding::Half);
         REQUIRE(back.pixels.size() == s.pixels.size());
@@ -207,7 +224,7 @@ TEST_CASE("subimage pixels in half and 8-bit precision", "[proto]") {
     SECTION("an unknown encoding byte is refused") {
         s.encoding = PixelEncoding::Half;
         Bytes bytes = encode(s);
-        bytes[8 + 13 + 16] = 3;  // after the header, ids and culled (13 bytes) and the rect (16)
+        bytes[8 + 9] = 3;  // after the header, ids and culled (9 bytes)
         CHECK_THROWS_WITH(decode(bytes.data(), bytes.size()), Contains("subimage: encoding"));
     }
 }
@@ -231,7 +248,7 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
     for (const PixelRect rect : {PixelRect{10, 10, 10, 10}, PixelRect{3, 5, 3, 9}, PixelRect{0, 0, 0, 0}}) {
         Subimage s;
         s.frameId = 1;
-        s.rect = rect;
+        s.pieces = {{0, rect}};
         const Subimage back = roundTrip(s);
         CHECK(same(s, back));
         CHECK(back.pixels.empty());
@@ -239,9 +256,9 @@ TEST_CASE("subimages with an empty rect round-trip", "[proto]") {
 }
 
 TEST_CASE("the bytes are the documented little-endian layout", "[proto]") {
-    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x09, 0x00, 0x0b, 0x00});
+    CHECK(encode(Shutdown{}) == Bytes{0x45, 0x52, 0x54, 0x56, 0x0a, 0x00, 0x0b, 0x00});
     const Bytes error = encode(Error{0x01020304, "hi"});
-    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x09, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
+    CHECK(error == Bytes{0x45, 0x52, 0x54, 0x56, 0x0a, 0x00, 0x0a, 0x00, 0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00,
                          0x00, 'h', 'i'});
     // 1.0f is 0x3f800000.
     const Bytes tile = encode(TileResult{0, 0, {0, 0, 1, 1}, {1.0f, 0.0f, 0.0f, 0.0f}});
@@ -308,8 +325,13 @@ TEST_CASE("forged huge counts are rejected before allocating", "[proto]") {
     const auto start = std::chrono::steady_clock::now();
     SECTION("subimage pixels") {
         Bytes bytes = encode(sampleSubimage());
-        putU32(bytes, 8 + 12 + 1 + 16 + 1, 0xffffffffu);  // header, ids, culled, rect, encoding
+        putU32(bytes, 8 + 8 + 1 + 1 + 4 + 3 * 20, 0xffffffffu);  // header, ids, culled, encoding, pieces
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("subimage: pixels: count 4294967295"));
+    }
+    SECTION("subimage pieces") {
+        Bytes bytes = encode(sampleSubimage());
+        putU32(bytes, 8 + 8 + 1 + 1, 0xffffffffu);  // header, ids, culled, encoding
+        CHECK_THROWS_WITH(decodeBytes(bytes), Contains("subimage: pieces: count 4294967295"));
     }
     SECTION("setup sceneJson") {
         Bytes bytes = encode(sampleSetup());
@@ -336,7 +358,7 @@ TEST_CASE("rects must be ordered and in range", "[proto]") {
     SECTION("encode refuses an inverted rect") {
         CHECK_THROWS_WITH(encode(TransparencyRequest{1, 2, false, {{3, {5, 0, 3, 2}}}}),
                           Contains("transparency_request: rect: [5, 3) x [0, 2) is inverted"));
-        CHECK_THROWS_AS(encode(Subimage{1, 2, 3, false, {0, 4, 2, 1}, PixelEncoding::Float32, {}}), ProtocolError);
+        CHECK_THROWS_AS(encode(Subimage{1, 2, false, PixelEncoding::Float32, {{3, {0, 4, 2, 1}}}, {}}), ProtocolError);
     }
     SECTION("encode refuses negative and oversized coordinates") {
         CHECK_THROWS_AS(encode(TransparencyRequest{1, 2, false, {{3, {-1, 0, 3, 2}}}}), ProtocolError);
@@ -359,23 +381,23 @@ TEST_CASE("pixel counts must match the rect", "[proto]") {
     SECTION("encode") {
         Subimage s = sampleSubimage();
         s.pixels.pop_back();
-        CHECK_THROWS_WITH(encode(s), "subimage: pixels: expected 96 floats for rect 4x6, got 95");
-        CHECK_THROWS_WITH(encode(TransparencyReply{1, 2, 3, {0, 0, 2, 2}, {1, 1, 1, 1, 1}}),
-                          "transparency_reply: transparency: expected 4 floats for rect 2x2, got 5");
+        CHECK_THROWS_WITH(encode(s), "subimage: pixels: expected 104 floats for the 3 pieces' rects, got 103");
+        CHECK_THROWS_WITH(encode(TransparencyReply{1, 2, {{3, {0, 0, 2, 2}, false}}, {1, 1, 1, 1, 1}}),
+                          "transparency_reply: transparency: expected 4 floats for the 1 pieces' rects, got 5");
         CHECK_THROWS_AS(encode(TileResult{1, 2, {0, 0, 1, 1}, {1, 1, 1}}), ProtocolError);
     }
     SECTION("decode") {
         Bytes bytes = encode(sampleSubimage());
-        putU32(bytes, 8 + 12 + 1 + 16 + 1, 95);
+        putU32(bytes, 8 + 8 + 1 + 1 + 4 + 3 * 20, 103);  // the pixel count, after the ids, culled, encoding, pieces
         bytes.erase(bytes.end() - 4, bytes.end());
-        CHECK_THROWS_WITH(decodeBytes(bytes), "subimage: pixels: expected 96 floats for rect 4x6, got 95");
+        CHECK_THROWS_WITH(decodeBytes(bytes), "subimage: pixels: expected 104 floats for the 3 pieces' rects, got 103");
     }
 }
 
 TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
     SECTION("bool 2") {
         Bytes bytes = encode(sampleSubimage());
-        bytes[20] = 2;  // culled, after header and ids
+        bytes[16] = 2;  // culled, after header and ids
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("subimage: culled: invalid bool byte 2"));
     }
     SECTION("role 7") {
@@ -412,8 +434,8 @@ TEST_CASE("invalid enum and bool bytes are rejected", "[proto]") {
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("setup: schedule"));
     }
     SECTION("exact byte 2") {
-        Bytes bytes = encode(TransparencyReply{1, 2, 3, {0, 0, 1, 1}, {0.5f}, true});
-        bytes.back() = 2;
+        Bytes bytes = encode(TransparencyReply{1, 2, {{3, {0, 0, 1, 1}, true}}, {0.5f}});
+        bytes[8 + 8 + 4 + 4 + 16] = 2;  // exact, after the ids, the count, tileId and rect
         CHECK_THROWS_WITH(decodeBytes(bytes), Contains("transparency_reply: exact: invalid bool byte 2"));
     }
     SECTION("view kind 2") {

@@ -72,13 +72,14 @@ TEST_CASE("v = 16x16x16 with r = 8 and c = 4 renders the sequential image", "[di
     fs::remove_all(dir);
 }
 
-TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as many as the simulation sends",
+TEST_CASE("over 13 times the high-water mark per pair: every message arrives, as many as the simulation sends",
           "[distributed][scale][simulation]") {
-    // Paper schedule: one request and one subimage per (block, tile) piece, fixed by the geometry,
+    // Paper schedule: one request and one subimage per block and compositor, fixed by the geometry,
     // so the real and the simulated run must send the same messages, not just about as many (their
-    // samples may differ: each reply is the transparency as it stands when asked).
+    // samples may differ: each reply is the transparency as it stands when asked). 24^3 blocks of 2
+    // voxels make 6,912 blocks a renderer, over 13 times the mark in requests and subimages alone.
     // Noise leaves next to no empty space, so nearly every block projects over its whole footprint.
-    const Config k{2, 1, "8x8x8", "128x128", 30, 20, false, false, R"({"generator": "noise", "size": 48, "feature": 6})"};
+    const Config k{2, 1, "24x24x24", "128x128", 30, 20, false, false, R"({"generator": "noise", "size": 48, "feature": 6})", 2};
     const fs::path dir = distTempDir();
     const fs::path on = writeScene(dir, k, 512, 512, 0.99);
     const Run seqOn = runSequential(on);
@@ -86,7 +87,7 @@ TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as
     CHECK(maxDifference(real.image, seqOn.image) <= 0.01 + 1e-5);
 
     const std::string simulate = kErtvr + " simulate " + on.string() +
-                                 " --renderers 2 --compositors 1 --blocks 8x8x8 --tiles 128x128 --schedule paper" +
+                                 " --renderers 2 --compositors 1 --blocks 24x24x24 --tiles 128x128 --schedule paper" +
                                  " --cost 1,0,1 --no-reference --out " + (dir / "sim.exr").string() + " --stats " +
                                  (dir / "sim.json").string() + " > " + (dir / "sim.txt").string() + " 2>&1";
     REQUIRE(std::system(simulate.c_str()) == 0);
@@ -103,7 +104,7 @@ TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as
     for (std::size_t rank = 0; rank < 2; ++rank) {
         const nlohmann::json r = byRank(real.frame.at("renderers"), rank), s = byRank(sim.at("renderers"), rank);
         INFO("renderer " << rank);
-        CHECK(r.at("messages_sent").get<int>() >= 20 * service::kDealerHighWaterMark);
+        CHECK(r.at("messages_sent").get<int>() >= 13 * service::kDealerHighWaterMark);
         CHECK(messageCounts(r.at("sent")) == messageCounts(s.at("sent")));
         CHECK(r.at("transparency_requests") == s.at("transparency_requests"));
     }
@@ -111,7 +112,7 @@ TEST_CASE("over 20 times the high-water mark per pair: every message arrives, as
     CHECK(messageCounts(rc.at("received")) == messageCounts(sc.at("received")));
     CHECK(rc.at("transparency_requests_served") == sc.at("transparency_requests_served"));
     CHECK(rc.at("subimages_composited") == sc.at("subimages_composited"));
-    // Over 20 times the mark in the frame, but never the mark at once: on the paper schedule a renderer
+    // Over 13 times the mark in the frame, but never the mark at once: on the paper schedule a renderer
     // waits for a block's replies before it renders the block, so no DEALER's send waits there (the
     // wait itself: test_simulate_cli), and since the compositor batches its tiles no queue between one
     // pair reaches it either (16,385 tile results to the launcher did before).

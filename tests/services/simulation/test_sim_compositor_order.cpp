@@ -15,7 +15,7 @@ namespace {
 class Reversing : public TransportShim {
 public:
     using TransportShim::TransportShim;
-    std::size_t reversed = 0;
+    std::size_t reversed = 0;  // the subimages' pieces handed over reversed
 
     std::optional<Incoming> receive(std::chrono::milliseconds timeout) override {
         for (;;) {
@@ -31,7 +31,7 @@ public:
                 continue;
             }
             if (std::holds_alternative<proto::RendererFinish>(in->message)) {
-                reversed += held_.size();
+                for (const Incoming& h : held_) reversed += std::get<proto::Subimage>(h.message).pieces.size();
                 ready_.insert(ready_.end(), std::make_move_iterator(held_.rbegin()), std::make_move_iterator(held_.rend()));
                 held_.clear();
             }

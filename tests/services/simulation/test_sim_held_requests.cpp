@@ -21,16 +21,17 @@ std::map<std::tuple<int, std::uint32_t, std::uint32_t>, PieceTraffic> pieceTraff
     std::map<std::tuple<int, std::uint32_t, std::uint32_t>, PieceTraffic> out;
     for (int r = 0; r < renderers; ++r) {
         for (const proto::TransparencyRequest& q : s.cluster().renderer(r).sentOf<proto::TransparencyRequest>())
-            for (const proto::TransparencyRequest::Piece& piece : q.pieces) {
+            for (const proto::TilePiece& piece : q.pieces) {
                 PieceTraffic& p = out[{r, q.blockId, piece.tileId}];
                 ++(q.holdUntilReady ? p.held : p.immediate);
                 CHECK(p.held == 1);  // the held request comes first, once
             }
-        for (const proto::TransparencyReply& a : s.cluster().renderer(r).receivedOf<proto::TransparencyReply>()) {
-            PieceTraffic& p = out[{r, a.blockId, a.tileId}];
-            ++p.replies;
-            p.exactReplies += a.exact;
-        }
+        for (const proto::TransparencyReply& a : s.cluster().renderer(r).receivedOf<proto::TransparencyReply>())
+            for (const proto::TransparencyReply::Piece& piece : a.pieces) {
+                PieceTraffic& p = out[{r, a.blockId, piece.tileId}];
+                ++p.replies;
+                p.exactReplies += piece.exact;
+            }
     }
     return out;
 }
@@ -59,11 +60,16 @@ TEST_CASE("held requests: each (block, tile) gets one reply, answered when ready
         }
         CHECK(wrongReplies == 0);
         CHECK(notHeld == 0);
-        // The compositors' side: as many replies sent as pieces, and served as many.
-        std::size_t repliesSent = 0;
+        // The compositors' side: as many pieces answered as asked for, and served as many; a reply
+        // holds one block's pieces for one renderer, so there are fewer replies than pieces.
+        std::size_t repliesSent = 0, piecesSent = 0;
         for (int c = 0; c < config.compositors; ++c)
-            repliesSent += s.cluster().compositor(c).sentOf<proto::TransparencyReply>().size();
-        CHECK(repliesSent == traffic.size());
+            for (const proto::TransparencyReply& a : s.cluster().compositor(c).sentOf<proto::TransparencyReply>()) {
+                ++repliesSent;
+                piecesSent += a.pieces.size();
+            }
+        CHECK(piecesSent == traffic.size());
+        CHECK(repliesSent < piecesSent);
         CHECK(sumOver(statsOf(frame), "compositors", "transparency_requests_served") == traffic.size());
         CHECK(sumOver(statsOf(frame), "renderers", "transparency_requests") == traffic.size() + static_cast<std::size_t>(replaced));
         if (readyWaitMs == 1000) {

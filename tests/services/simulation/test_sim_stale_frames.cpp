@@ -68,9 +68,9 @@ std::vector<proto::Message> opaqueReplies(TestCluster& cluster, std::uint32_t id
     std::vector<proto::Message> out;
     for (const proto::TransparencyRequest& q : cluster.renderer(0).sentOf<proto::TransparencyRequest>())
         if (q.frameId == 0)
-            for (const proto::TransparencyRequest::Piece& piece : q.pieces)
-                out.push_back(proto::TransparencyReply{id, q.blockId, piece.tileId, piece.rect,
-                                                       std::vector<float>(static_cast<std::size_t>(piece.rect.area()), 0.0f), true});
+            for (const proto::TilePiece& piece : q.pieces)
+                out.push_back(proto::TransparencyReply{id, q.blockId, {{piece.tileId, piece.rect, true}},
+                                                       std::vector<float>(static_cast<std::size_t>(piece.rect.area()), 0.0f)});
     return out;
 }
 

@@ -114,8 +114,8 @@ TEST_CASE("simulated transports carry protocol messages, a reply reaching the DE
         if (auto in = transport.receive(std::chrono::milliseconds(100)))
             if (const auto* r = std::get_if<proto::TransparencyRequest>(&in->message))
                 transport.sendTo(router, in->peer,
-                                 proto::TransparencyReply{r->frameId, r->blockId, r->pieces[0].tileId, r->pieces[0].rect,
-                                                          {0.5f, 0.25f}, true});
+                                 proto::TransparencyReply{r->frameId, r->blockId, {{r->pieces[0].tileId, r->pieces[0].rect, true}},
+                                                          {0.5f, 0.25f}});
         net.leave(b);
     });
     const int dealer = client.connectDealer("sim://b");
@@ -145,7 +145,7 @@ TEST_CASE("each end of a message pays the model's CPU per message, on its own cl
     net.enter(a);
     SimulatedTransport client(net, a);
     const proto::TransparencyRequest request{3, 4, false, {{5, PixelRect{0, 0, 1, 1}}}};
-    const proto::TransparencyReply replyMessage{3, 4, 5, PixelRect{0, 0, 1, 1}, {0.5f}, true};
+    const proto::TransparencyReply replyMessage{3, 4, {{5, PixelRect{0, 0, 1, 1}, true}}, {0.5f}};
     const auto requestBytes = static_cast<SimTime>(proto::encode(request).size());
     const auto replyBytes = static_cast<SimTime>(proto::encode(replyMessage).size());
     SimTime served = -1;
