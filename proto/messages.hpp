@@ -162,8 +162,8 @@ struct TransparencyReply {
 // rect is the bounding rectangle of the non-blank pixels of the block's footprint in that tile (may
 // be empty); 4 floats per pixel (r, g, b premultiplied, T), row by row, the pieces one after another.
 // In memory the pixels are floats; on the wire each channel takes the precision of `encoding`
-// (encode rounds, decode widens back to float). culled: none of these pieces was rendered
-// (everything in front of them opaque), and every rect is empty.
+// (encode rounds, decode widens back to float). culled: the block was not rendered (everything in
+// front of it opaque), and every rect is empty.
 struct Subimage {
     static constexpr MessageType kType = MessageType::Subimage;
     static constexpr std::string_view kName = "subimage";

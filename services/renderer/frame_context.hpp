@@ -93,15 +93,9 @@ public:
     // in the simulation).
     virtual RenderCounters castRays(const Brick& brick, const CellBox& region, const Camera& camera,
                                     const PixelRect& rect, const float* transparencyIn, SubImage& out) = 0;
-    // A piece of a block to send: its tile, the block's footprint there, and the subimage holding
-    // those pixels (nullptr: culled, nothing rendered).
-    struct PieceImage {
-        int tile;
-        PixelRect area;
-        const SubImage* sub;
-    };
-    // Block `block`'s pieces, in one subimage message to each of their tiles' owners.
-    virtual void sendPieces(std::uint32_t frameId, int block, const std::vector<PieceImage>& pieces) = 0;
+    // The pieces of `sub` (nullptr: culled) over `footprint`, one per tile, to the tiles' owners.
+    virtual void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
+                            const SubImage* sub) = 0;
 
     // The DEALER to a peer's endpoint, kept across sessions.
     virtual int dealerTo(const std::string& endpoint) = 0;

@@ -82,7 +82,8 @@ private:
             while (r_.receiveReply(frameId_, std::chrono::milliseconds(0), *totals_, &arrivals_)) takeArrivals();
             if (left_ == 0) break;
             if (arrived_.empty()) continue;
-            finishWithSiblings(pickNext());
+            const std::size_t pick = pickNext();
+            finishPiece(pick, tInOf(pieces_[pick]));
         }
     }
 
@@ -136,49 +137,29 @@ private:
             const auto live = std::count_if(tIn.begin(), tIn.end(), [eps](float t) { return !(t < eps); });
             const CellBox& cells = r_.session().occupied[static_cast<std::size_t>(blockOf(pieces_[i]))];
             estimatedCost_[i] = static_cast<double>(live) * std::cbrt(static_cast<double>(cells.cellCount()));
-            if (live == 0) {
-                const int block = blockOf(pieces_[i]);
-                sends_.clear();
-                finishPiece(i, tIn, images_.front());
-                r_.sendPieces(frameId_, block, sends_);
-            }
+            if (live == 0) finishPiece(i, tIn);
         }
         arrivals_.clear();
     }
 
-    // Piece `pick` and every other piece of its block whose transparency is in, rendered one after
-    // the other and sent together, one subimage to each compositor: the siblings would come next
-    // anyway (list L keeps a block's pieces together), so only `pick`'s subimage leaves later, by
-    // their render time, and a compositor then makes the blocks behind ready in all those tiles at
-    // once, answered in one reply per renderer and block.
-    void finishWithSiblings(std::size_t pick) {
-        group_.assign(1, pick);
-        for (std::size_t i : arrived_)
-            if (i != pick && pieces_[i].work == pieces_[pick].work) group_.push_back(i);
-        if (images_.size() < group_.size()) images_.resize(group_.size());
-        sends_.clear();
-        const int block = blockOf(pieces_[pick]);
-        for (std::size_t k = 0; k < group_.size(); ++k) finishPiece(group_[k], tInOf(pieces_[group_[k]]), images_[k]);
-        r_.sendPieces(frameId_, block, sends_);
-    }
-
-    // Renders piece i into `image` (or culls it) and adds it to sends_.
-    void finishPiece(std::size_t i, const std::vector<float>& tIn, SubImage& image) {
+    void finishPiece(std::size_t i, const std::vector<float>& tIn) {
         const Piece& p = pieces_[i];
         const Work& w = (*work_)[p.work];
         BlockProgress& b = progress_[p.work];
         b.exact = b.exact && fetchOf(p).arrived.at(p.tile);
+        const std::vector<int> tile{p.tile};
         if (p.rect.isEmpty() || allOpaque(tIn)) {
             totals_->counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(p.rect.area());
-            sends_.push_back({p.tile, p.rect, nullptr});
+            r_.sendPieces(frameId_, w.block->id, p.rect, tile, nullptr);
         } else {
             if (!b.rendered) {
                 b.rendered = true;
                 r_.beforeBlockWork();
             }
+            SubImage sub;
             totals_->counters += r_.castRays(w.block->brick, r_.session().blocks.block(w.block->id).cells,
-                                             plan_->camera, p.rect, tIn.data(), image);
-            sends_.push_back({p.tile, p.rect, &image});
+                                             plan_->camera, p.rect, tIn.data(), sub);
+            r_.sendPieces(frameId_, w.block->id, p.rect, tile, &sub);
         }
         arrived_.erase(i);
         --left_;
@@ -225,10 +206,6 @@ private:
     std::vector<std::pair<int, int>> arrivals_;  // (block, tile) of the replies receiveReply took
     std::size_t left_ = 0;
     std::vector<bool> forced_;  // by block: its missing pieces were asked for at once
-    // finishWithSiblings': the pieces, their subimages (kept from piece to piece) and what goes.
-    std::vector<std::size_t> group_;
-    std::vector<SubImage> images_ = std::vector<SubImage>(1);
-    std::vector<FrameContext::PieceImage> sends_;
     std::size_t front_ = 0;     // every piece before it is done
 };
 

@@ -222,7 +222,7 @@ void RendererService::renderBlock(std::uint32_t frameId, const Work& w, const st
         // Everything in front is already opaque: the block is culled whole.
         ++totals.blocksCulled;
         totals.counters.pixelsSkippedOpaque += static_cast<std::uint64_t>(w.footprint.area());
-        sendBlock(frameId, w.block->id, w.footprint, w.tiles, nullptr);
+        sendPieces(frameId, w.block->id, w.footprint, w.tiles, nullptr);
         return;
     }
     delay_.beforeBlock();
@@ -232,7 +232,7 @@ void RendererService::renderBlock(std::uint32_t frameId, const Work& w, const st
                                 w.footprint, tIn.empty() ? nullptr : tIn.data(), sub);
     ++totals.blocksRendered;
     fault_.countWork();
-    sendBlock(frameId, w.block->id, w.footprint, w.tiles, &sub);
+    sendPieces(frameId, w.block->id, w.footprint, w.tiles, &sub);
 }
 
 RenderCounters RendererService::castRays(const Brick& brick, const CellBox& region, const Camera& camera,
@@ -361,27 +361,21 @@ std::vector<float> RendererService::takeTransparency(int block, FrameTotals& tot
     return transparency;
 }
 
-void RendererService::sendBlock(std::uint32_t frameId, int block, const PixelRect& footprint,
-                                const std::vector<int>& tiles, const SubImage* sub) {
-    blockPieces_.clear();
-    for (int t : tiles) blockPieces_.push_back({t, intersect(footprint, session_->tiles.rect(t)), sub});
-    sendPieces(frameId, block, blockPieces_);
-}
-
-void RendererService::sendPieces(std::uint32_t frameId, int block, const std::vector<PieceImage>& pieces) {
+void RendererService::sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint,
+                                 const std::vector<int>& tiles, const SubImage* sub) {
+    // One subimage per compositor, with the block's pieces in its tiles.
     subimages_.resize(compositorSockets_.size(), proto::Subimage{});
     const auto subimageTo = [&](std::size_t c) -> proto::Subimage& { return std::get<proto::Subimage>(subimages_[c]); };
     for (std::size_t c = 0; c < subimages_.size(); ++c) {
         subimageTo(c).pieces.clear();
         subimageTo(c).pixels.clear();
-        subimageTo(c).culled = true;
     }
-    for (const PieceImage& piece : pieces) {
-        proto::Subimage& out = subimageTo(static_cast<std::size_t>(session_->tileOwner(piece.tile)));
+    for (int t : tiles) {
+        proto::Subimage& out = subimageTo(static_cast<std::size_t>(session_->tileOwner(t)));
         PixelRect box;
-        if (const SubImage* sub = piece.sub) {
+        if (sub) {
             // Only the bounding rectangle of the non-blank pixels travels (paper phase 5).
-            const PixelRect& area = piece.area;
+            const PixelRect area = intersect(footprint, session_->tiles.rect(t));
             box = {area.x1, area.y1, area.x0, area.y0};
             for (int y = area.y0; y < area.y1; ++y)
                 for (int x = area.x0; x < area.x1; ++x) {
@@ -395,15 +389,15 @@ void RendererService::sendPieces(std::uint32_t frameId, int block, const std::ve
             if (box.isEmpty()) box = PixelRect{};
             for (int y = box.y0; y < box.y1; ++y)
                 out.pixels.insert(out.pixels.end(), sub->at(box.x0, y), sub->at(box.x0, y) + 4 * box.width());
-            out.culled = false;
         }
-        out.pieces.push_back({static_cast<std::uint32_t>(piece.tile), box});
+        out.pieces.push_back({static_cast<std::uint32_t>(t), box});
     }
     for (std::size_t c = 0; c < subimages_.size(); ++c) {
         proto::Subimage& out = subimageTo(c);
         if (out.pieces.empty()) continue;
         out.frameId = frameId;
         out.blockId = static_cast<std::uint32_t>(block);
+        out.culled = sub == nullptr;
         out.encoding = session_->setup.subimageEncoding;
         transport_.send(compositorSockets_[c], subimages_[c]);
     }

@@ -101,10 +101,8 @@ private:
     }
     RenderCounters castRays(const Brick& brick, const CellBox& region, const Camera& camera, const PixelRect& rect,
                             const float* transparencyIn, SubImage& out) override;
-    void sendPieces(std::uint32_t frameId, int block, const std::vector<PieceImage>& pieces) override;
-    // The pieces of `sub` (nullptr: culled) over `footprint`, one per tile.
-    void sendBlock(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
-                   const SubImage* sub);
+    void sendPieces(std::uint32_t frameId, int block, const PixelRect& footprint, const std::vector<int>& tiles,
+                    const SubImage* sub) override;
     int dealerTo(const std::string& endpoint) override { return Service::dealerTo(endpoint); }
     void unexpectedDuringFrame(Incoming& in, const char* when) override;
     void sendToLauncher(const proto::Message& message) override { Service::sendToLauncher(message); }
@@ -122,7 +120,6 @@ private:
     // copies nothing and its pieces' storage serves every block.
     std::vector<proto::Message> requests_;
     std::vector<proto::Message> subimages_;  // to each compositor, its buffers kept for the next block
-    std::vector<PieceImage> blockPieces_;    // sendBlock's
     std::vector<OwnedBlock> owned_;
     std::map<int, TransparencyFetch> fetches_;  // by block id, in the current frame
     std::unique_ptr<FrameStrategy> strategy_;   // the setup's, made once it is loaded

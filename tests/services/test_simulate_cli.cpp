@@ -116,8 +116,7 @@ TEST_CASE("past the DEALER high-water mark a simulated renderer waits for its co
     // block and compositor: 24^3 blocks (cells of 2 voxels) give each of the 2 renderers over two
     // thousand requests to the one compositor at once, past the mark of 1000. A ready wait longer than
     // the frame keeps every reply exact, so what is sent cannot depend on when: the two runs must send
-    // the same requests and pieces and render the same image. (Not the same subimage messages: a
-    // renderer sends together the pieces of a block whose replies are in, which depends on when.)
+    // the same messages and render the same image.
     const fs::path dir = ertvr::test::tempDir("ertvr-simulate-");
     const fs::path scene = smallScene(dir, 2);
     const std::string common = "simulate " + scene.string() +
@@ -145,13 +144,7 @@ TEST_CASE("past the DEALER high-water mark a simulated renderer waits for its co
     CHECK(fl.at("blocks_stale") == 0);
     CHECK(fu.at("blocks_stale") == 0);
     CHECK(fl.at("samples") == fu.at("samples"));
-    for (std::size_t r = 0; r < 2; ++r) {
-        CHECK(fl.at("renderers").at(r).at("sent").at("transparency_request") ==
-              fu.at("renderers").at(r).at("sent").at("transparency_request"));
-        CHECK(fl.at("renderers").at(r).at("transparency_requests") == fu.at("renderers").at(r).at("transparency_requests"));
-    }
-    const nlohmann::json &cl = fl.at("compositors").at(0), &cu = fu.at("compositors").at(0);
-    CHECK(cl.at("subimages_composited") == cu.at("subimages_composited"));
-    CHECK(cl.at("transparency_requests_served") == cu.at("transparency_requests_served"));
+    CHECK(fl.at("simulation").at("messages") == fu.at("simulation").at("messages"));
+    for (std::size_t r = 0; r < 2; ++r) CHECK(fl.at("renderers").at(r).at("sent") == fu.at("renderers").at(r).at("sent"));
     CHECK(ertvr::maxDifference(ertvr::readImage(dir / "limited.exr"), ertvr::readImage(dir / "lifted.exr")) == 0);
 }
