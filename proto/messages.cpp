@@ -431,14 +431,18 @@ void checkRect(std::string_view type, const PixelRect& r) {
     if (r.x1 < r.x0 || r.y1 < r.y0) fail(type, "rect", describe(r) + " is inverted");
 }
 
+// `values` must hold `expected` floats; `what` says what they are for.
+void checkFloatCount(std::string_view type, std::string_view field, const std::vector<float>& values,
+                     std::uint64_t expected, const std::string& what) {
+    if (values.size() != expected)
+        fail(type, field, "expected " + std::to_string(expected) + " floats for " + what + ", got " + std::to_string(values.size()));
+}
+
 // Call after checkRect, which makes the area non-negative.
 void checkPixelCount(std::string_view type, std::string_view field, const std::vector<float>& values,
                      const PixelRect& r, int channels) {
-    const auto expected = static_cast<std::uint64_t>(r.area()) * static_cast<std::uint64_t>(channels);
-    if (values.size() != expected)
-        fail(type, field,
-             "expected " + std::to_string(expected) + " floats for rect " + std::to_string(r.width()) + "x" +
-                 std::to_string(r.height()) + ", got " + std::to_string(values.size()));
+    checkFloatCount(type, field, values, static_cast<std::uint64_t>(r.area()) * static_cast<std::uint64_t>(channels),
+                    "rect " + std::to_string(r.width()) + "x" + std::to_string(r.height()));
 }
 
 void checkView(std::string_view type, const ViewSpec& view) {
@@ -541,10 +545,7 @@ void checkPiecesPixelCount(std::string_view type, std::string_view field, const 
                            const std::vector<Piece>& pieces, int channels) {
     std::uint64_t expected = 0;
     for (const Piece& piece : pieces) expected += static_cast<std::uint64_t>(piece.rect.area()) * static_cast<std::uint64_t>(channels);
-    if (values.size() != expected)
-        fail(type, field,
-             "expected " + std::to_string(expected) + " floats for the " + std::to_string(pieces.size()) +
-                 " pieces' rects, got " + std::to_string(values.size()));
+    checkFloatCount(type, field, values, expected, "the " + std::to_string(pieces.size()) + " pieces' rects");
 }
 
 template <class Piece>

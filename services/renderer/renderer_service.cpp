@@ -313,21 +313,28 @@ bool RendererService::receiveReply(std::uint32_t frameId, std::chrono::milliseco
         return true;
     }
     const auto found = fetches_.find(static_cast<int>(reply->blockId));
+    // Said once a reply, not once a piece.
+    const auto ignored = [&](std::uint32_t tileId) {
+        if (reply->frameId < frameId)  // from a frame abandoned at a new setup
+            log_.debug("ignored a transparency reply of earlier frame %u", reply->frameId);
+        else
+            log_.warn("ignored a stale or foreign transparency reply (frame %u block %u tile %u)", reply->frameId,
+                      reply->blockId, tileId);
+    };
+    if (reply->frameId != frameId || found == fetches_.end()) {
+        ignored(reply->pieces.front().tileId);  // the codec refuses a reply without a piece
+        return true;
+    }
+    TransparencyFetch& fetch = found->second;
     const float* values = reply->transparency.data();
     for (const proto::TransparencyReply::Piece& piece : reply->pieces) {
         const PixelRect& r = piece.rect;
         const float* pieceValues = values;
         values += r.area();
-        if (reply->frameId != frameId || found == fetches_.end() || !found->second.missing.count(static_cast<int>(piece.tileId)) ||
-            intersect(r, found->second.footprint).area() != r.area()) {
-            if (reply->frameId < frameId)  // from a frame abandoned at a new setup
-                log_.debug("ignored a transparency reply of earlier frame %u", reply->frameId);
-            else
-                log_.warn("ignored a stale or foreign transparency reply (frame %u block %u tile %u)", reply->frameId,
-                          reply->blockId, piece.tileId);
+        if (!fetch.missing.count(static_cast<int>(piece.tileId)) || intersect(r, fetch.footprint).area() != r.area()) {
+            ignored(piece.tileId);
             continue;
         }
-        TransparencyFetch& fetch = found->second;
         for (int y = r.y0; y < r.y1; ++y)
             std::copy_n(pieceValues + static_cast<std::size_t>(y - r.y0) * r.width(), r.width(),
                         &fetch.transparency[static_cast<std::size_t>(y - fetch.footprint.y0) * fetch.footprint.width() +
