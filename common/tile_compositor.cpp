@@ -41,46 +41,44 @@ void TileCompositor::reset(const std::vector<int>& order, const std::vector<Pixe
     const std::size_t n = order.size();
     order_.assign(order.begin(), order.end());
     received_.assign(n, false);
-    done_.assign(n, false);
     ready_.assign(n, false);
     composited_ = 0;
     bufferedEarly_ = 0;
     staleness_ = {};
-    position_.assign(n == 0 ? 0 : static_cast<std::size_t>(*std::max_element(order_.begin(), order_.end())) + 1, npos);
+    position_.clear();
     pieces_.clear();
     for (std::size_t i = 0; i < n; ++i) {
-        position_[static_cast<std::size_t>(order_[i])] = i;
+        position_.push_back({order_[i], i});
         pieces_.push_back(pieces.empty() ? rect_ : intersect(pieces[i], rect_));
     }
+    std::sort(position_.begin(), position_.end());
     if (behind_.size() < n) behind_.resize(n);
     if (pending_.size() < n) pending_.resize(n);
     if (served_.size() < n) served_.resize(n);
     // Two blocks are ordered here only if their pieces share pixels; an empty piece (a block that
     // touches the tile only at its edge) then waits for nothing and holds nothing up.
+    waiting_.assign(n, 0);
     for (std::size_t i = 0; i < n; ++i) {
         behind_[i].clear();
         pending_[i].held = false;
         served_[i].clear();
         for (std::size_t j = i + 1; j < n; ++j)
-            if (overlap(pieces_[i], pieces_[j])) behind_[i].push_back(j);
+            if (overlap(pieces_[i], pieces_[j])) {
+                behind_[i].push_back(j);
+                ++waiting_[j];
+            }
     }
-    for (std::size_t i = 0; i < n; ++i) ready_[i] = inFrontDone(i);
+    for (std::size_t i = 0; i < n; ++i) ready_[i] = waiting_[i] == 0;
     image_.reset(rect_);
 }
 
 std::size_t TileCompositor::indexOf(int blockId) const {
-    return blockId >= 0 && static_cast<std::size_t>(blockId) < position_.size() ? position_[static_cast<std::size_t>(blockId)]
-                                                                                : npos;
+    const auto found = std::lower_bound(position_.begin(), position_.end(), std::pair<int, std::size_t>(blockId, 0));
+    return found != position_.end() && found->first == blockId ? found->second : npos;
 }
 
 bool TileCompositor::inside(const PixelRect& r, const PixelRect& outer) const {
     return r.isEmpty() || (r.x0 >= outer.x0 && r.y0 >= outer.y0 && r.x1 <= outer.x1 && r.y1 <= outer.y1);
-}
-
-bool TileCompositor::inFrontDone(std::size_t index) const {
-    for (std::size_t j = 0; j < index; ++j)
-        if (!done_[j] && overlap(pieces_[j], pieces_[index])) return false;
-    return true;
 }
 
 void TileCompositor::accept(int blockId, const PixelRect& rect, const float* pixels) {
@@ -112,12 +110,11 @@ void TileCompositor::composite(std::size_t index, const PixelRect& rect, const f
             const float* in = pixels + 4 * static_cast<std::size_t>(y - rect.y0) * rect.width();
             compositeUnder(acc, in, static_cast<std::size_t>(rect.width()));
         }
-    done_[index] = true;
     ++composited_;
     // The blocks behind this one that it was holding up; those whose subimage is buffered go next
     // (in M order, each before anything behind it).
     for (std::size_t j : behind_[index]) {
-        if (ready_[j] || !inFrontDone(j)) continue;
+        if (--waiting_[j] > 0) continue;
         ready_[j] = true;
         becameReady(j);
         Pending& buffered = pending_[j];

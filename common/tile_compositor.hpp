@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <functional>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace ertvr {
@@ -85,8 +86,6 @@ private:
     };
     void composite(std::size_t index, const PixelRect& rect, const float* pixels);
     bool inside(const PixelRect& r, const PixelRect& outer) const;
-    // Every block in front of `index` whose piece overlaps its piece is composited.
-    bool inFrontDone(std::size_t index) const;
     double meanTransparency(const PixelRect& rect) const;
     // Block `index` became ready: measure what was served for it and tell the listener.
     void becameReady(std::size_t index);
@@ -101,8 +100,14 @@ private:
     // The vectors of vectors below are by index in M and only ever grow, so that the inner ones keep
     // their memory from frame to frame; past order_.size() they are unused.
     std::vector<std::vector<std::size_t>> behind_;  // the later blocks whose pieces overlap it
-    std::vector<std::size_t> position_;     // block id -> index in M, or npos
-    std::vector<bool> received_, done_, ready_;
+    // How many blocks in front whose pieces overlap it are not composited yet: a count, not a walk
+    // of M per composited block, which made a tile of n blocks cost n^3 (8x8 tiles, 24^3 blocks:
+    // 260 us a piece).
+    std::vector<std::size_t> waiting_;
+    // (block id, index in M), sorted by id: a map as large as the tile's list, not as the volume's
+    // block count (a dense one was 110 KB a tile with 24^3 blocks: 1.8 GB for 16,384 tiles).
+    std::vector<std::pair<int, std::size_t>> position_;
+    std::vector<bool> received_, ready_;
     std::size_t composited_ = 0;
     std::vector<Pending> pending_;          // the subimages buffered early (held)
     SubImage image_;                        // the tile composited so far
