@@ -70,13 +70,15 @@ struct Run {
     nlohmann::json frame;  // the frame's stats
 };
 
-// `extra`: more options for ertvr render; `environment`: VAR=value assignments for its command line.
+// `extra`: more options for ertvr render; `environment`: VAR=value assignments for its command line;
+// `timeoutSeconds`: the launcher's --timeout, which bounds the silence of a whole frame (the compositors
+// answer only when their tiles are done), so frames that are long by design need more than the default.
 inline Run runDistributed(const fs::path& dir, const fs::path& scene, const Config& k, const std::string& ert,
-                          const std::string& extra = "", const std::string& environment = "") {
+                          const std::string& extra = "", const std::string& environment = "", int timeoutSeconds = 30) {
     const fs::path out = dir / ("d-" + ert + ".exr"), stats = dir / ("d-" + ert + ".json");
     const std::string command = environment + " " + kErtvr + " render " + scene.string() + " --renderers " +
                                 std::to_string(k.r) + " --compositors " + std::to_string(k.c) + " --blocks " + k.blocks +
-                                " --tiles " + k.tiles + " --ert " + ert + " --timeout 30 " + extra + " --out " +
+                                " --tiles " + k.tiles + " --ert " + ert + " --timeout " + std::to_string(timeoutSeconds) + " " + extra + " --out " +
                                 out.string() + " --stats " + stats.string() + " > " + (dir / "log.txt").string() + " 2>&1";
     const int rc = std::system(command.c_str());
     if (rc != 0) {

@@ -81,9 +81,10 @@ TEST_CASE("over 13 times the high-water mark per pair: every message arrives, as
     // Noise leaves next to no empty space, so nearly every block projects over its whole footprint.
     const Config k{2, 1, "24x24x24", "128x128", 30, 20, false, false, R"({"generator": "noise", "size": 48, "feature": 6})", 2};
     const fs::path dir = distTempDir();
-    const fs::path on = writeScene(dir, k, 512, 512, 0.99);
+    const fs::path on = writeScene(dir, k, 256, 256, 0.99);
     const Run seqOn = runSequential(on);
-    const Run real = runDistributed(dir, on, k, "global", "--schedule paper");
+    // 13,824 blocks make a long frame: at 512x512 under ASan on a 2-core Xeon it took over 30 s.
+    const Run real = runDistributed(dir, on, k, "global", "--schedule paper", "", 300);
     CHECK(maxDifference(real.image, seqOn.image) <= 0.01 + 1e-5);
 
     const std::string simulate = kErtvr + " simulate " + on.string() +
