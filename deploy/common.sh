@@ -10,7 +10,7 @@ ERTVR_BUILD=${ERTVR_BUILD:-$ERTVR_ROOT/build}
 # libhdf5-dev: the HDF5 C library (serial), which reads volumes kept as HDF5 datasets.
 # libcivetweb-dev: HTTP and WebSocket for `ertvr serve` (docs/serve.md, "Why civetweb", says why).
 ERTVR_PACKAGES=(
-  build-essential cmake ninja-build pkg-config
+  build-essential cmake ninja-build pkg-config lld
   libzmq3-dev cppzmq-dev
   libpng-dev libopenexr-dev libopenimageio-dev libopencv-core-dev openimageio-tools
   nlohmann-json3-dev catch2 libcli11-dev zlib1g-dev libhwy-dev

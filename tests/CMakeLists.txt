@@ -2,14 +2,25 @@
 include(Catch)
 set(ERTVR_TESTS_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 
+# Catch2's single header, nlohmann/json and the standard headers the tests share take 5 s of a test
+# file's 11 s at -O3 (test_tile_compositor.cpp): they are compiled once, into a precompiled header that
+# every test reuses (REUSE_FROM needs the same flags, so this target gets the tests' definitions too).
+set(ERTVR_TEST_DEFINITIONS ERTVR_BINARY_DIR="${CMAKE_BINARY_DIR}" ERTVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/test_pch.cpp CONTENT "// The precompiled header's anchor: no code.\n")
+add_library(ertvr_test_pch OBJECT ${CMAKE_CURRENT_BINARY_DIR}/test_pch.cpp)
+target_link_libraries(ertvr_test_pch PRIVATE Catch2::Catch2 nlohmann_json::nlohmann_json)
+target_compile_definitions(ertvr_test_pch PRIVATE ${ERTVR_TEST_DEFINITIONS})
+target_precompile_headers(ertvr_test_pch PRIVATE <catch2/catch.hpp> <nlohmann/json.hpp> <filesystem> <fstream> <sstream>
+                          <string> <vector>)
+
 function(ertvr_add_test_dir dir)
   file(GLOB sources CONFIGURE_DEPENDS ${ERTVR_TESTS_ROOT}/${dir}/test_*.cpp)
   foreach(source IN LISTS sources)
     get_filename_component(name ${source} NAME_WE)
     add_executable(${name} ${source})
     target_link_libraries(${name} PRIVATE ertvr_common ertvr_image_file ertvr_image_reader Catch2::Catch2WithMain ${ARGN})
-    target_compile_definitions(${name} PRIVATE ERTVR_BINARY_DIR="${CMAKE_BINARY_DIR}"
-                                               ERTVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    target_compile_definitions(${name} PRIVATE ${ERTVR_TEST_DEFINITIONS})
+    target_precompile_headers(${name} REUSE_FROM ertvr_test_pch)
     catch_discover_tests(${name} TEST_PREFIX "${dir}/" PROPERTIES FIXTURES_REQUIRED ertvr_services)
   endforeach()
 endfunction()
