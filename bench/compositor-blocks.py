@@ -18,7 +18,7 @@ with the machine, date and commit.
                              [--rounds 2] [--scene S.json] [--out-dir DIR]
 """
 import argparse, json, os, statistics, subprocess, sys, tempfile
-from report_common import machine_meta, write_markdown
+from report_common import machine_meta, write_csv, write_markdown
 
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -74,10 +74,7 @@ def main():
                           f"wall {f['wall_ms']:.0f} ms", flush=True)
     meta.update({"command": " ".join(sys.argv), "rounds": o.rounds, "baseline": o.baseline, "scene": o.scene or NOISE_SCENE})
     json.dump({"meta": meta, "rows": rows}, open(os.path.join(out, "compositor-blocks.json"), "w"), indent=1)
-    with open(os.path.join(out, "compositor-blocks.csv"), "w") as csv:
-        csv.write(",".join(rows[0].keys()) + "\n")
-        for row in rows:
-            csv.write(",".join(str(v) for v in row.values()) + "\n")
+    write_csv(os.path.join(out, "compositor-blocks.csv"), rows)
     m = meta["machine"]
     md = ["# The compositor's CPU and memory as blocks and tiles grow\n",
           f"Machine: {m['cpu']}, {m['cores']} cores; date {meta['date']}; commit `{meta['commit']}`; `{meta['command']}`.",

@@ -18,7 +18,7 @@ CPU(all processes) / CPU(sequential), and of wall(distributed) / wall(sequential
                            [--views 4] [--rounds 2] [--out-dir DIR] [--baseline OLD_ERTVR]
 """
 import argparse, datetime, json, os, platform, statistics, subprocess, sys, tempfile
-from report_common import write_markdown
+from report_common import write_csv, write_markdown
 
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -97,10 +97,7 @@ def main():
     meta = {"machine": {"cpu": cpu, "cores": os.cpu_count(), "host": platform.node()}, "date": day, "commit": commit,
             "command": " ".join(sys.argv), "views": o.views, "rounds": o.rounds, "baseline": o.baseline}
     json.dump({"meta": meta, "rows": rows}, open(os.path.join(out, "distributed-cpu.json"), "w"), indent=1)
-    with open(os.path.join(out, "distributed-cpu.csv"), "w") as csv:
-        csv.write(",".join(rows[0].keys()) + "\n")
-        for row in rows:
-            csv.write(",".join(str(v) for v in row.values()) + "\n")
+    write_csv(os.path.join(out, "distributed-cpu.csv"), rows)
     builds = ["current"] + (["baseline"] if o.baseline else [])
     md = [f"# Distributed CPU per frame against the sequential renderer\n",
           f"Machine: {cpu}, {os.cpu_count()} cores; date {day}; commit `{commit}`; `{meta['command']}`.",

@@ -160,6 +160,14 @@ def machine_meta(repo):
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"), "commit": commit}
 
 
+def write_csv(path, rows):
+    """Writes rows (dicts with the same keys, in the same order) as CSV with a header line."""
+    with open(path, "w") as f:
+        f.write(",".join(rows[0].keys()) + "\n")
+        for row in rows:
+            f.write(",".join(str(v) for v in row.values()) + "\n")
+
+
 def write_markdown(path, lines):
     """Writes a benchmark's readable table (lines of markdown) to `path` and prints it."""
     text_ = "\n".join(lines) + "\n"

@@ -41,7 +41,6 @@ void TileCompositor::reset(const std::vector<int>& order, const std::vector<Pixe
     const std::size_t n = order.size();
     order_.assign(order.begin(), order.end());
     received_.assign(n, false);
-    ready_.assign(n, false);
     composited_ = 0;
     bufferedEarly_ = 0;
     staleness_ = {};
@@ -68,7 +67,6 @@ void TileCompositor::reset(const std::vector<int>& order, const std::vector<Pixe
                 ++waiting_[j];
             }
     }
-    for (std::size_t i = 0; i < n; ++i) ready_[i] = waiting_[i] == 0;
     image_.reset(rect_);
 }
 
@@ -91,7 +89,7 @@ void TileCompositor::accept(int blockId, const PixelRect& rect, const float* pix
     if (!inside(rect, pieces_[index])) throw std::invalid_argument(where() + ": subimage rectangle outside its footprint");
     received_[index] = true;
 
-    if (!ready_[index]) {
+    if (waiting_[index] > 0) {
         const std::size_t n = 4 * static_cast<std::size_t>(rect.isEmpty() ? 0 : rect.area());
         Pending& p = pending_[index];
         p.held = true;
@@ -115,7 +113,6 @@ void TileCompositor::composite(std::size_t index, const PixelRect& rect, const f
     // (in M order, each before anything behind it).
     for (std::size_t j : behind_[index]) {
         if (--waiting_[j] > 0) continue;
-        ready_[j] = true;
         becameReady(j);
         Pending& buffered = pending_[j];
         if (!buffered.held) continue;
@@ -136,14 +133,14 @@ void TileCompositor::becameReady(std::size_t index) {
 
 bool TileCompositor::ready(int blockId) const {
     const std::size_t index = indexOf(blockId);
-    return index != npos && ready_[index];
+    return index != npos && waiting_[index] == 0;
 }
 
 bool TileCompositor::serve(int blockId, const PixelRect& rect, float* out) {
     transparency(rect, out);
     const std::size_t index = indexOf(blockId);
     if (index == npos) return false;
-    const bool exact = ready_[index];
+    const bool exact = waiting_[index] == 0;
     if (rect.isEmpty()) return exact;
     const double mean = laneSum(out, static_cast<std::size_t>(rect.area()), 1) / static_cast<double>(rect.area());
     if (exact) {

@@ -100,14 +100,14 @@ private:
     // The vectors of vectors below are by index in M and only ever grow, so that the inner ones keep
     // their memory from frame to frame; past order_.size() they are unused.
     std::vector<std::vector<std::size_t>> behind_;  // the later blocks whose pieces overlap it
-    // How many blocks in front whose pieces overlap it are not composited yet: a count, not a walk
-    // of M per composited block, which made a tile of n blocks cost n^3 (8x8 tiles, 24^3 blocks:
-    // 260 us a piece).
+    // How many blocks in front whose pieces overlap it are not composited yet; 0 is ready. A count,
+    // not a walk of M per composited block, which made a tile of n blocks cost n^3 (8x8 tiles, 24^3
+    // blocks: 260 us a piece).
     std::vector<std::size_t> waiting_;
     // (block id, index in M), sorted by id: a map as large as the tile's list, not as the volume's
     // block count (a dense one was 110 KB a tile with 24^3 blocks: 1.8 GB for 16,384 tiles).
     std::vector<std::pair<int, std::size_t>> position_;
-    std::vector<bool> received_, ready_;
+    std::vector<bool> received_;
     std::size_t composited_ = 0;
     std::vector<Pending> pending_;          // the subimages buffered early (held)
     SubImage image_;                        // the tile composited so far
